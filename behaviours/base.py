@@ -1,0 +1,28 @@
+"""The base class of every mission leaf: ports plus the injected mission context."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from py_trees.ports import BehaviourWithPorts
+
+from vinum_bt.runner.context import MissionContext
+
+__all__ = ["MissionLeaf"]
+
+
+class MissionLeaf(BehaviourWithPorts):
+    """A ports leaf that receives the run's :class:`MissionContext` at build time.
+
+    Subclasses declare ``INPUT_PORTS``/``OUTPUT_PORTS`` (which registers them in the
+    catalogue) and implement ``update()``; long work is started in ``initialise()`` or
+    the first ``update()`` and polled on later ticks, and cancelled in ``terminate()``.
+    """
+
+    def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
+        super().__init__(name=name, **kwargs)
+        self.context = context
+
+    def emit(self, event: str, **data: Any) -> None:
+        """Publish a mission event from this leaf."""
+        self.context.emit(event, source=self.name, **data)

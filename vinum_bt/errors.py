@@ -1,0 +1,66 @@
+"""The project's one error type, and the positioned diagnostics it carries.
+
+Every user error (a bad tree file, a bad profile, a bad CLI value, a corrupt bag)
+becomes a :class:`VinumError` holding one or more :class:`Diagnostic` lines of the
+form ``path:line:col: message (hint: ...)``. The CLI prints them, exits with code 2
+and never shows a traceback. Code that finds several problems in one file collects
+them all before raising, so a user fixes a file in one go.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+__all__ = ["Diagnostic", "VinumError", "Position", "closest"]
+
+
+@dataclass(frozen=True)
+class Position:
+    """Where something is in a file: 1-based line and column (0 when unknown)."""
+
+    path: str
+    line: int = 0
+    col: int = 0
+
+    def __str__(self) -> str:
+        if self.line:
+            return f"{self.path}:{self.line}:{self.col}"
+        return self.path
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One problem found in user input, with where it is and how to fix it."""
+
+    where: Position
+    message: str
+    hint: str = ""
+    severity: str = "error"
+
+    def format(self) -> str:
+        """``path:line:col: error: message (hint: ...)``."""
+        text = f"{self.where}: {self.severity}: {self.message}"
+        return f"{text} (hint: {self.hint})" if self.hint else text
+
+
+class VinumError(Exception):
+    """A user error: bad input that the user can fix. Carries its diagnostics."""
+
+    def __init__(self, diagnostics: Iterable[Diagnostic] | str, *, where: Position | None = None, hint: str = ""):
+        if isinstance(diagnostics, str):
+            diagnostics = [Diagnostic(where or Position("vinum"), diagnostics, hint)]
+        self.diagnostics: list[Diagnostic] = list(diagnostics)
+        super().__init__("\n".join(d.format() for d in self.diagnostics))
+
+
+def closest(name: str, candidates: Iterable[str]) -> str:
+    """A 'did you mean' hint for ``name`` among ``candidates``, or '' when nothing is close."""
+    import difflib
+
+    pool = list(candidates)
+    matches = difflib.get_close_matches(name, pool, n=1, cutoff=0.6)
+    if not matches:
+        lowered = {c.lower(): c for c in pool}
+        matches = [lowered[name.lower()]] if name.lower() in lowered else []
+    return f"did you mean '{matches[0]}'?" if matches else ""

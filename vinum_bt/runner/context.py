@@ -1,0 +1,50 @@
+"""What every leaf is given at build time: the robot port, the event stream, the clock.
+
+The tree builder injects one :class:`MissionContext` into every mission leaf (as
+``functools.partial(cls, context=ctx)``, the way py_trees' XML parser injects
+dependencies), so leaves never import an adapter and never look anything up
+globally. Leaves report what viewers should show through :meth:`MissionContext.show`
+(the runner copies it into each tick event) and what happened through
+:meth:`MissionContext.emit` (a mission event).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from vinum_bt.runner.events import EventStream, MissionEvent
+
+if TYPE_CHECKING:
+    from vinum_bt.robot.interface import Robot
+
+__all__ = ["MissionContext"]
+
+
+@dataclass
+class MissionContext:
+    """The injected dependencies of one run.
+
+    ``robot`` is the robot port (any adapter); ``events`` the run's event stream;
+    ``shown`` the mission values viewers display (``tracks``, ``row``, ``goal``,
+    ``current_vine``, ``detections``, ...), keyed by name, JSON-able after
+    :func:`vinum_bt.runner.events.jsonable`; ``services`` holds optional shared
+    services by name (``ledger``, ``operator``, ``segmenter`` ...).
+    """
+
+    robot: Robot
+    events: EventStream = field(default_factory=EventStream)
+    shown: dict[str, Any] = field(default_factory=dict)
+    services: dict[str, Any] = field(default_factory=dict)
+
+    def now(self) -> float:
+        """The run's clock (the robot's: simulated or ROS time)."""
+        return self.robot.clock.now()
+
+    def emit(self, name: str, source: str = "", **data: Any) -> None:
+        """Publish a mission event ``name`` with ``data`` at the current time."""
+        self.events.publish(MissionEvent(self.now(), name, data, source))
+
+    def show(self, key: str, value: Any) -> None:
+        """Make ``value`` visible to viewers under ``key`` from the next tick on."""
+        self.shown[key] = value
