@@ -1,0 +1,164 @@
+"""The tick loop: tick a built tree at a fixed rate on the robot's clock until it ends.
+
+:class:`Runner` owns nothing but time and stopping. It
+
+* publishes the tree's structure (a ``tree`` event) before the first tick,
+* ticks the root at ``rate_hz``; between ticks it advances a simulated robot's time
+  (:class:`vinum_bt.robot.interface.Steppable`) or sleeps on the wall clock,
+* publishes a ``tick`` event after every tick,
+* stops at SUCCESS or FAILURE, on :meth:`Runner.request_stop` (Ctrl-C / SIGTERM
+  from the CLI), or when ``max_time`` seconds of mission time have passed; on a
+  stop it terminates the running behaviours (which cancel their goals in
+  ``terminate()``) and halts the robot.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import py_trees
+from py_trees.common import Status
+
+from vinum_bt.robot.interface import Steppable
+from vinum_bt.runner.context import MissionContext
+from vinum_bt.runner.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
+
+__all__ = ["Runner", "RunResult", "describe_tree", "node_path"]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """How a run ended: the root's status, ticks done, mission seconds, and why."""
+
+    status: Status
+    ticks: int
+    duration: float
+    reason: str  # "success" | "failure" | "interrupted" | "timeout"
+
+    @property
+    def exit_code(self) -> int:
+        """0 on SUCCESS, 1 on FAILURE or timeout, 130 when interrupted."""
+        return {"success": 0, "interrupted": 130}.get(self.reason, 1)
+
+
+def node_path(node: py_trees.behaviour.Behaviour) -> str:
+    """The node's path from the root: names joined by ``/``."""
+    names = []
+    current: py_trees.behaviour.Behaviour | None = node
+    while current is not None:
+        names.append(current.name)
+        current = current.parent
+    return "/".join(reversed(names))
+
+
+def _ports_of(node: py_trees.behaviour.Behaviour) -> dict[str, str]:
+    ports: dict[str, str] = {}
+    get_key = getattr(node, "_get_blackboard_key", None)
+    inputs = getattr(node, "input_ports", None)
+    if get_key is None or inputs is None or getattr(node, "_blackboard_client", None) is None:
+        return ports
+    for port in list(node.input_ports()) + list(node.output_ports()):
+        ports[port] = get_key(port)
+    return ports
+
+
+def describe_tree(root: py_trees.behaviour.Behaviour) -> tuple[NodeInfo, ...]:
+    """The static :class:`NodeInfo` of every node, in depth-first order."""
+    infos = []
+    for node in root.iterate():
+        infos.append(
+            NodeInfo(
+                id=str(node.id),
+                parent=str(node.parent.id) if node.parent is not None else None,
+                name=node.name,
+                path=node_path(node),
+                type=getattr(node, "behaviour_class_name", type(node).__name__),
+                ports=_ports_of(node),
+                children=tuple(str(c.id) for c in node.children),
+            )
+        )
+    return tuple(infos)
+
+
+class Runner:
+    """Tick ``root`` at ``rate_hz`` with ``context`` until it ends or is stopped."""
+
+    def __init__(
+        self,
+        root: py_trees.behaviour.Behaviour,
+        context: MissionContext,
+        *,
+        rate_hz: float = 10.0,
+        tree_name: str = "",
+        source: str = "",
+        meta: dict | None = None,
+        max_time: float | None = None,
+    ) -> None:
+        if rate_hz <= 0:
+            raise ValueError("rate_hz must be positive")
+        self.root = root
+        self.context = context
+        self.period = 1.0 / rate_hz
+        self.tree_name = tree_name or root.name
+        self.source = source
+        self.meta = dict(meta or {})
+        self.max_time = max_time
+        self._stop = threading.Event()
+        self._nodes = list(root.iterate())
+        self.ticks = 0
+
+    def request_stop(self) -> None:
+        """Ask the loop to stop after the current tick (safe from a signal handler)."""
+        self._stop.set()
+
+    def _snapshot(self) -> TickEvent:
+        nodes = tuple(NodeStatus(str(n.id), n.status.name, n.feedback_message) for n in self._nodes)
+        mission = dict(self.context.shown)
+        mission["pose"] = self.context.robot.base_pose()
+        return TickEvent(self.ticks, self.context.now(), self.root.status.name, nodes, mission)
+
+    def _shutdown(self) -> None:
+        if self.root.status == Status.RUNNING:
+            self.root.stop(Status.INVALID)
+        self.context.robot.halt()
+
+    def run(self, max_ticks: int | None = None) -> RunResult:
+        """Tick until the root ends (or a stop/timeout); returns how it ended."""
+        robot = self.context.robot
+        stepped = isinstance(robot, Steppable)
+        start = self.context.now()
+        events = self.context.events
+        events.publish(TreeEvent(self.tree_name, self.source, describe_tree(self.root), self.meta))
+        reason = "interrupted"
+        next_wall = time.monotonic()
+        try:
+            while not self._stop.is_set():
+                self.root.tick_once()
+                self.ticks += 1
+                events.publish(self._snapshot())
+                status = self.root.status
+                if status == Status.SUCCESS:
+                    reason = "success"
+                    break
+                if status == Status.FAILURE:
+                    reason = "failure"
+                    break
+                if (max_ticks is not None and self.ticks >= max_ticks) or (
+                    self.max_time is not None and self.context.now() - start >= self.max_time
+                ):
+                    reason = "timeout"
+                    break
+                if stepped:
+                    robot.advance(self.period)  # type: ignore[attr-defined]
+                else:
+                    next_wall += self.period
+                    self._stop.wait(max(0.0, next_wall - time.monotonic()))
+        except KeyboardInterrupt:
+            reason = "interrupted"
+        finally:
+            status = self.root.status
+            self._shutdown()
+        final = {"success": Status.SUCCESS, "failure": Status.FAILURE}.get(reason, status)
+        return RunResult(final, self.ticks, self.context.now() - start, reason)
