@@ -25,7 +25,7 @@ from vinum_bt.robot.interface import Steppable
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
 
-__all__ = ["Runner", "RunResult", "describe_tree", "node_path"]
+__all__ = ["Runner", "RunResult", "describe_tree", "node_path", "preorder"]
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,17 @@ def node_path(node: py_trees.behaviour.Behaviour) -> str:
     return "/".join(reversed(names))
 
 
+def preorder(root: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
+    """Every node, parents before their children (py_trees' ``iterate`` is post-order)."""
+    nodes: list[py_trees.behaviour.Behaviour] = []
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        nodes.append(node)
+        stack.extend(reversed(node.children))
+    return nodes
+
+
 def _ports_of(node: py_trees.behaviour.Behaviour) -> dict[str, str]:
     ports: dict[str, str] = {}
     get_key = getattr(node, "_get_blackboard_key", None)
@@ -67,7 +78,7 @@ def _ports_of(node: py_trees.behaviour.Behaviour) -> dict[str, str]:
 def describe_tree(root: py_trees.behaviour.Behaviour) -> tuple[NodeInfo, ...]:
     """The static :class:`NodeInfo` of every node, in depth-first order."""
     infos = []
-    for node in root.iterate():
+    for node in preorder(root):
         infos.append(
             NodeInfo(
                 id=str(node.id),
@@ -106,7 +117,7 @@ class Runner:
         self.meta = dict(meta or {})
         self.max_time = max_time
         self._stop = threading.Event()
-        self._nodes = list(root.iterate())
+        self._nodes = preorder(root)
         self.ticks = 0
 
     def request_stop(self) -> None:
@@ -158,7 +169,6 @@ class Runner:
         except KeyboardInterrupt:
             reason = "interrupted"
         finally:
-            status = self.root.status
+            final = self.root.status
             self._shutdown()
-        final = {"success": Status.SUCCESS, "failure": Status.FAILURE}.get(reason, status)
         return RunResult(final, self.ticks, self.context.now() - start, reason)

@@ -1,0 +1,195 @@
+"""``vinum run``: build a tree with a robot adapter injected and tick it to the end.
+
+With no arguments it runs the main job: ``trees/vineyard_row.yaml`` on the default
+simulated vineyard with the HyQReal profile, and ends with the paper's measure (the
+arm-base arrival error per vine, mean and std). Everything a run produces goes to
+``--out`` (default ``runs/<tree>-<time>/``): the score table as JSON and a top-down
+PNG (simulator), the event log, the HTML report.
+
+Exit codes: 0 when the tree ends in SUCCESS, 1 on FAILURE or timeout, 2 for bad
+input, 130 when interrupted (Ctrl-C / SIGTERM), after running behaviours have been
+terminated and their goals cancelled.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from vinum_bt.errors import VinumError
+
+__all__ = ["register", "parse_host_port"]
+
+DEFAULT_TREE = "vineyard_row"
+
+
+def parse_host_port(text: str, default_port: int = 8765) -> tuple[str, int]:
+    """``HOST:PORT``, ``HOST`` or ``:PORT`` -> (host, port); bad values are a VinumError."""
+    host, _, port_text = text.rpartition(":") if ":" in text else (text, "", "")
+    host = host or "127.0.0.1"
+    if not port_text:
+        return host, default_port
+    try:
+        port = int(port_text)
+    except ValueError:
+        raise VinumError(f"--dashboard: port '{port_text}' is not a number", hint="use HOST:PORT, e.g. 127.0.0.1:8765") from None
+    if not 0 < port < 65536:
+        raise VinumError(f"--dashboard: port {port} is out of range", hint="use a port between 1 and 65535")
+    return host, port
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``vinum run``."""
+    p = subparsers.add_parser("run", help="run a mission tree (default: the simulated vineyard row)", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("tree", nargs="?", default=DEFAULT_TREE, help="tree file or built-in tree name (default: vineyard_row)")
+    p.add_argument("--robot", choices=("sim", "ros2", "replay"), default="sim", help="robot adapter (default: sim)")
+    p.add_argument("--scenario", default="default_row", help="simulated scenario (built-in name or YAML path)")
+    p.add_argument("--profile", default="hyqreal", help="robot profile (built-in name or YAML path; default hyqreal)")
+    p.add_argument("--seed", type=int, default=0, help="simulator seed")
+    p.add_argument("--bag", type=Path, help="rosbag2 to replay (with --robot replay)")
+    p.add_argument("--ros-params", type=Path, help="ROS 2 adapter parameters file (with --robot ros2)")
+    p.add_argument("--rate", type=_positive, default=10.0, help="tick rate in Hz (default 10)")
+    p.add_argument("--max-time", type=_positive, default=1800.0, help="stop after this many mission seconds (default 1800)")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE", help="override a tree param (repeatable)")
+    p.add_argument("--config", type=Path, help="YAML file of param overrides")
+    p.add_argument("--behaviours", dest="behaviour_dirs", action="append", type=Path, default=[], metavar="DIR", help="extra folder of behaviour modules")
+    p.add_argument("--view", choices=("auto", "tui", "plain", "none"), default="auto", help="live view (auto: tui on a terminal, plain lines otherwise)")
+    p.add_argument("--dashboard", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT", help="serve the live web dashboard (default 127.0.0.1:8765)")
+    p.add_argument("--token", help="dashboard access token (required to bind beyond loopback)")
+    p.add_argument("--log", type=Path, help="record the event stream as JSONL")
+    p.add_argument("--record", type=Path, help="record the trial as a rosbag2 MCAP")
+    p.add_argument("--ledger", type=Path, help="per-vine ledger (SQLite) to write")
+    p.add_argument("--resume", type=Path, help="continue the row recorded in this ledger")
+    p.add_argument("--out", type=Path, help="folder for the score, plot and report (default runs/<tree>-<time>)")
+    p.set_defaults(func=run_command)
+
+
+def _make_robot(args: argparse.Namespace) -> Any:
+    if args.robot == "sim":
+        from vinum_bt.robot.sim import make_sim_robot
+
+        return make_sim_robot(args.scenario, args.profile, seed=args.seed)
+    if args.robot == "replay":
+        if args.bag is None:
+            raise VinumError("--robot replay needs --bag BAG", hint="vinum run --robot replay --bag trial.mcap TREE")
+        from vinum_bt.robot.replay import make_replay_robot
+
+        return make_replay_robot(args.bag, args.profile)
+    from vinum_bt.robot.ros2.adapter import make_ros2_robot
+
+    return make_ros2_robot(args.profile, params_file=args.ros_params)
+
+
+def _live_view(mode: str) -> Any:
+    if mode == "none":
+        return None
+    from vinum_bt.viz.tui import TerminalView
+
+    if mode == "auto":
+        return TerminalView()
+    if mode == "plain":
+        return TerminalView(plain=True)
+    return TerminalView(plain=False)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Load, build and run the tree; print the score; return the exit code."""
+    from vinum_bt import __version__
+    from vinum_bt.resources import tree_path
+    from vinum_bt.runner.context import MissionContext
+    from vinum_bt.runner.loop import Runner
+    from vinum_bt.tree import build_tree, load_tree, parse_set
+
+    path = tree_path(args.tree)
+    spec = load_tree(path, params=parse_set(args.sets), config=args.config, behaviour_dirs=args.behaviour_dirs)
+    for warning in spec.warnings:
+        print(warning.format(), file=sys.stderr)
+    if args.dashboard is not None:
+        host, port = parse_host_port(args.dashboard)
+    out_dir = args.out or Path("runs") / f"{spec.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+    robot = _make_robot(args)
+    context = MissionContext(robot=robot)
+    closers: list[Callable[[], None]] = []
+    events: list = []
+    context.events.subscribe(events.append)
+    header = {"tree": spec.name, "source": spec.source, "version": __version__, "robot": args.robot, "profile": robot.profile.name, "params": spec.params}
+    if args.robot == "sim":
+        header.update(scenario=args.scenario, seed=args.seed)
+        robot.on_arrival(lambda arrival: context.emit("scored", source="sim", **arrival.to_dict()))
+    try:
+        if args.ledger or args.resume:
+            from vinum_bt.mission.ledger import Ledger
+
+            ledger = Ledger.open(args.resume or args.ledger, tree=spec.name, profile=robot.profile.name, resume=args.resume is not None)
+            context.services["ledger"] = ledger
+            closers.append(ledger.close)
+        root = build_tree(spec, context)
+        if args.log:
+            from vinum_bt.runner.log import JsonlRecorder
+
+            recorder = JsonlRecorder(args.log, header)
+            context.events.subscribe(recorder)
+            closers.append(recorder.close)
+        if args.record:
+            from vinum_bt.robot.ros2.record import McapRecorder
+
+            bag = McapRecorder(args.record, robot)
+            context.events.subscribe(bag)
+            closers.append(bag.close)
+        if args.dashboard is not None:
+            from vinum_bt.viz.dashboard import Dashboard
+
+            dashboard = Dashboard(host=host, port=port, token=args.token)
+            dashboard.start()
+            context.events.subscribe(dashboard)
+            closers.append(dashboard.stop)
+            print(f"dashboard: {dashboard.url}", file=sys.stderr)
+        view = _live_view(args.view)
+        if view is not None:
+            context.events.subscribe(view)
+            closers.append(view.close)
+
+        runner = Runner(root, context, rate_hz=args.rate, tree_name=spec.name, source=spec.source, meta=header, max_time=args.max_time)
+        previous = {sig: signal.signal(sig, lambda *_: runner.request_stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            result = runner.run()
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+    finally:
+        for close in reversed(closers):
+            close()
+    _finish(args, spec.name, robot, events, result, out_dir)
+    return result.exit_code
+
+
+def _finish(args: argparse.Namespace, tree_name: str, robot: Any, events: list, result: Any, out_dir: Path) -> None:
+    """Print how the run ended and write the score, plot and report to ``out_dir``."""
+    from vinum_bt.mission.report import write_report
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    extra: dict[str, Any] = {"result": {"status": result.status.name, "reason": result.reason, "ticks": result.ticks, "duration_s": result.duration}}
+    print(f"{tree_name}: {result.status.name} ({result.reason}) after {result.ticks} ticks, {result.duration:.1f} s mission time")
+    if args.robot == "sim":
+        score = robot.score()
+        score.write(out_dir)
+        extra["score"] = score.to_dict()
+        print(score.table())
+    write_report(events, out_dir / "report.html", out_dir / "report.json", extra=extra)
+    print(f"report: {out_dir / 'report.html'}")
