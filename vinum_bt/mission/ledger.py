@@ -1,0 +1,263 @@
+"""The per-vine ledger: what was done to every vine, safe against crashes.
+
+One SQLite file (WAL mode, ``synchronous=FULL``) holds
+
+``vines``
+    one row per vine: stable id, map position, status (pending, reached, pruned,
+    skipped, failed), reason, arrival and heading error where known, attempts, times,
+    and which tree and robot profile handled it;
+``history``
+    an append-only journal of every change and every operator decision, in order.
+
+Every change is committed *before* :meth:`Ledger.record` returns, so the mission acts
+only on what is already on disk: a process killed at any instant loses nothing it
+has acted on. Two rules make a resumed row safe:
+
+* a vine is handed to the arm only after ``prune_started`` is committed; a vine found
+  with an unfinished pruning cycle on resume (killed mid-cycle) is offered to the arm
+  again to *finish* that cycle, and completion is recorded once, so the journal holds
+  exactly one ``pruned`` entry per vine;
+* vines seen in an earlier run are re-associated with new detections by position
+  (:meth:`Ledger.associate`), so a vine already pruned is never approached again even
+  though the new run's clustering filter numbers tracks afresh.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import sqlite3
+import time
+from pathlib import Path
+from typing import Any
+
+from vinum_bt.errors import Position, VinumError
+from vinum_bt.types import VineRecord, VineStatus
+
+__all__ = ["Ledger"]
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS vines (
+    id INTEGER PRIMARY KEY,
+    x REAL NOT NULL, y REAL NOT NULL,
+    status TEXT NOT NULL, reason TEXT NOT NULL DEFAULT '',
+    arrival_error_m REAL, heading_error_rad REAL,
+    attempts INTEGER NOT NULL DEFAULT 0,
+    prune_open INTEGER NOT NULL DEFAULT 0,
+    first_seen REAL NOT NULL, updated REAL NOT NULL,
+    tree TEXT NOT NULL DEFAULT '', profile TEXT NOT NULL DEFAULT ''
+);
+CREATE TABLE IF NOT EXISTS history (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT,
+    wall REAL NOT NULL, t REAL NOT NULL, run INTEGER NOT NULL,
+    vine_id INTEGER, kind TEXT NOT NULL, detail TEXT NOT NULL
+);
+"""
+
+_COLUMNS = "id, x, y, status, reason, arrival_error_m, heading_error_rad, attempts, prune_open, first_seen, updated"
+
+
+class Ledger:
+    """A crash-safe record of every vine of a row (see the module docstring)."""
+
+    def __init__(self, connection: sqlite3.Connection, path: Path, tree: str, profile: str, run: int) -> None:
+        self._db = connection
+        self.path = path
+        self.tree = tree
+        self.profile = profile
+        self.run = run
+
+    @classmethod
+    def open(cls, path: str | Path, *, tree: str = "", profile: str = "", resume: bool = False) -> Ledger:
+        """Open (resume) or create a ledger file; a file that is not a ledger is a VinumError."""
+        p = Path(path)
+        if resume and not p.is_file():
+            raise VinumError(f"no ledger to resume at {p}", where=Position(str(p)), hint="start with --ledger FILE first")
+        if not resume and p.is_file():
+            raise VinumError(
+                f"ledger {p} already exists", where=Position(str(p)), hint="use --resume to continue it, or choose a new file"
+            )
+        p.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            db = sqlite3.connect(str(p), isolation_level=None, timeout=10.0)
+            db.execute("PRAGMA journal_mode=WAL")
+            db.execute("PRAGMA synchronous=FULL")
+            db.executescript(_SCHEMA)
+            run = int(db.execute("SELECT COUNT(*) FROM history WHERE kind='run_started'").fetchone()[0]) + 1
+        except sqlite3.DatabaseError as exc:
+            raise VinumError(f"{p} is not a vinum ledger ({exc})", where=Position(str(p)), hint="pass the .sqlite file written by --ledger") from None
+        ledger = cls(db, p, tree, profile, run)
+        ledger._journal(None, "run_started", {"tree": tree, "profile": profile, "resume": resume}, 0.0)
+        return ledger
+
+    @classmethod
+    def read(cls, path: str | Path) -> list[VineRecord]:
+        """The records of a ledger file, read-only (for ``vinum ledger``)."""
+        p = Path(path)
+        if not p.is_file():
+            raise VinumError(f"ledger not found: {p}", where=Position(str(p)), hint="check the path")
+        try:
+            db = sqlite3.connect(f"file:{p}?mode=ro", uri=True)
+            rows = db.execute(f"SELECT {_COLUMNS} FROM vines ORDER BY id").fetchall()
+            db.close()
+        except sqlite3.DatabaseError as exc:
+            raise VinumError(f"{p} is not a vinum ledger ({exc})", where=Position(str(p))) from None
+        return [_record(row) for row in rows]
+
+    def close(self) -> None:
+        """Close the file (everything is already committed)."""
+        self._db.close()
+
+    # --- reading ---------------------------------------------------------------
+
+    def records(self) -> list[VineRecord]:
+        """Every vine, by id."""
+        return [_record(r) for r in self._db.execute(f"SELECT {_COLUMNS} FROM vines ORDER BY id")]
+
+    def get(self, vine_id: int) -> VineRecord | None:
+        """The record of ``vine_id`` or None."""
+        row = self._db.execute(f"SELECT {_COLUMNS} FROM vines WHERE id=?", (vine_id,)).fetchone()
+        return _record(row) if row else None
+
+    def associate(self, x: float, y: float, radius: float) -> VineRecord | None:
+        """The recorded vine nearest to ``(x, y)`` within ``radius`` metres, if any."""
+        rows = self._db.execute(
+            f"SELECT {_COLUMNS} FROM vines WHERE x BETWEEN ? AND ? AND y BETWEEN ? AND ?",
+            (x - radius, x + radius, y - radius, y + radius),
+        ).fetchall()
+        best = min(rows, key=lambda r: math.hypot(r[1] - x, r[2] - y), default=None)
+        if best is None or math.hypot(best[1] - x, best[2] - y) > radius:
+            return None
+        return _record(best)
+
+    def history(self, vine_id: int | None = None) -> list[dict[str, Any]]:
+        """The journal (optionally of one vine), oldest first."""
+        query = "SELECT seq, wall, t, run, vine_id, kind, detail FROM history"
+        rows = self._db.execute(query + (" WHERE vine_id=? ORDER BY seq" if vine_id is not None else " ORDER BY seq"), (() if vine_id is None else (vine_id,))).fetchall()
+        return [
+            {"seq": s, "wall": w, "t": t, "run": r, "vine_id": v, "kind": k, **json.loads(d)} for s, w, t, r, v, k, d in rows
+        ]
+
+    # --- writing (each call is one committed transaction) -------------------------
+
+    def add_vine(self, x: float, y: float, t: float) -> VineRecord:
+        """Record a newly confirmed vine (pending) and return it with its ledger id."""
+        with self._transaction():
+            cur = self._db.execute(
+                "INSERT INTO vines (x, y, status, first_seen, updated, tree, profile) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (x, y, VineStatus.PENDING.value, t, t, self.tree, self.profile),
+            )
+            vine_id = int(cur.lastrowid)
+            self._journal(vine_id, "confirmed", {"x": x, "y": y}, t, commit=False)
+        return self.get(vine_id)  # type: ignore[return-value]
+
+    def update_position(self, vine_id: int, x: float, y: float, t: float) -> None:
+        """Refine a pending vine's position as more detections arrive."""
+        with self._transaction():
+            self._db.execute("UPDATE vines SET x=?, y=?, updated=? WHERE id=? AND status=?", (x, y, t, vine_id, VineStatus.PENDING.value))
+
+    def prune_started(self, vine_id: int, t: float) -> None:
+        """Write ahead of handing ``vine_id`` to the arm."""
+        with self._transaction():
+            self._db.execute("UPDATE vines SET prune_open=1, attempts=attempts+1, updated=? WHERE id=?", (t, vine_id))
+            self._journal(vine_id, "prune_started", {}, t, commit=False)
+
+    def record(
+        self,
+        vine_id: int,
+        status: VineStatus,
+        t: float,
+        reason: str = "",
+        arrival_error_m: float | None = None,
+        heading_error_rad: float | None = None,
+    ) -> VineRecord:
+        """Set a vine's status (and its errors where known); returns the committed record."""
+        current = self.get(vine_id)
+        if current is None:
+            raise KeyError(f"vine {vine_id} is not in the ledger")
+        if current.status is VineStatus.PRUNED and status is VineStatus.PRUNED:
+            raise RuntimeError(f"vine {vine_id} is already pruned: refusing to record it twice")
+        with self._transaction():
+            self._db.execute(
+                "UPDATE vines SET status=?, reason=?, arrival_error_m=COALESCE(?, arrival_error_m),"
+                " heading_error_rad=COALESCE(?, heading_error_rad), prune_open=0, updated=? WHERE id=?",
+                (status.value, reason, arrival_error_m, heading_error_rad, t, vine_id),
+            )
+            detail = {"status": status.value, "reason": reason}
+            if arrival_error_m is not None:
+                detail["arrival_error_m"] = arrival_error_m
+            self._journal(vine_id, "status", detail, t, commit=False)
+        return self.get(vine_id)  # type: ignore[return-value]
+
+    def decision(self, vine_id: int | None, who: str, decision: str, t: float, reason: str = "") -> None:
+        """Journal an operator decision (pause, resume, confirm, skip, e-stop)."""
+        self._journal(vine_id, "operator", {"who": who, "decision": decision, "reason": reason}, t)
+
+    def prune_open(self, vine_id: int) -> bool:
+        """True when a pruning cycle on ``vine_id`` was started but never recorded as done."""
+        row = self._db.execute("SELECT prune_open FROM vines WHERE id=?", (vine_id,)).fetchone()
+        return bool(row and row[0])
+
+    # --- export ------------------------------------------------------------------
+
+    @staticmethod
+    def to_csv(records: list[VineRecord]) -> str:
+        """The records as CSV text."""
+        out = io.StringIO()
+        writer = csv.writer(out)
+        writer.writerow(["id", "x", "y", "status", "reason", "arrival_error_m", "heading_error_rad", "attempts", "first_seen", "updated"])
+        for r in records:
+            writer.writerow([r.id, f"{r.x:.4f}", f"{r.y:.4f}", r.status.value, r.reason, "" if r.arrival_error_m is None else f"{r.arrival_error_m:.4f}", "" if r.heading_error_rad is None else f"{r.heading_error_rad:.4f}", r.attempts, r.first_seen, r.updated])
+        return out.getvalue()
+
+    @staticmethod
+    def to_geojson(records: list[VineRecord]) -> dict[str, Any]:
+        """The records as a GeoJSON FeatureCollection of points in the map frame (metres)."""
+        return {
+            "type": "FeatureCollection",
+            "features": [
+                {
+                    "type": "Feature",
+                    "geometry": {"type": "Point", "coordinates": [r.x, r.y]},
+                    "properties": {"id": r.id, "status": r.status.value, "reason": r.reason, "arrival_error_m": r.arrival_error_m, "attempts": r.attempts},
+                }
+                for r in records
+            ],
+        }
+
+    # --- internals ---------------------------------------------------------------
+
+    def _transaction(self) -> _Transaction:
+        return _Transaction(self._db)
+
+    def _journal(self, vine_id: int | None, kind: str, detail: dict[str, Any], t: float, commit: bool = True) -> None:
+        statement = "INSERT INTO history (wall, t, run, vine_id, kind, detail) VALUES (?, ?, ?, ?, ?, ?)"
+        values = (time.time(), t, self.run, vine_id, kind, json.dumps(detail))
+        if commit:
+            with self._transaction():
+                self._db.execute(statement, values)
+        else:
+            self._db.execute(statement, values)
+
+
+class _Transaction:
+    """``BEGIN IMMEDIATE`` ... ``COMMIT`` (``ROLLBACK`` on error) on an autocommit connection."""
+
+    def __init__(self, db: sqlite3.Connection) -> None:
+        self._db = db
+
+    def __enter__(self) -> None:
+        self._db.execute("BEGIN IMMEDIATE")
+
+    def __exit__(self, exc_type: Any, *_: Any) -> None:
+        self._db.execute("ROLLBACK" if exc_type else "COMMIT")
+
+
+def _record(row: tuple) -> VineRecord:
+    vid, x, y, status, reason, err, herr, attempts, _open, first, updated = row
+    return VineRecord(
+        id=vid, x=x, y=y, status=VineStatus(status), reason=reason, arrival_error_m=err, heading_error_rad=herr, attempts=attempts, first_seen=first, updated=updated
+    )
