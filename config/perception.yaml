@@ -1,0 +1,41 @@
+# Perception settings: the segmenters `make_detector(name)` and `vinum detector` know,
+# and how a trunk point is taken from a mask. Read by vinum_bt/perception/config.py.
+#
+# Colour ranges are HSV on OpenCV's scale: hue 0-179, saturation and value 0-255.
+# Tune them with `vinum detector predict IMAGE --segmenter NAME -o overlay.png`.
+
+trunk_point:
+  method: lower_band        # center (the paper's) | lower_band | bottom_center
+  band: 0.3                 # lower_band: the lowest fraction of the mask's height
+  axis_correction: true     # move from the visible surface to the trunk axis (half the mask width)
+
+segmenters:
+  bark:                     # the simulator's trunk bark, about RGB(110, 75, 40) -> HSV(15, 162, 110)
+    kind: colour
+    label: trunk
+    ranges:
+      - {low: [8, 110, 35], high: [22, 230, 190]}
+    open_px: 3
+    close_px: 7
+    min_area_px: 150
+
+  red_balls:                # the lab's red balls, about RGB(200, 30, 30): red wraps around hue 0
+    kind: colour
+    label: ball
+    ranges:
+      - {low: [0, 120, 60], high: [6, 255, 255]}
+      - {low: [172, 120, 60], high: [179, 255, 255]}
+    open_px: 3
+    close_px: 5
+    min_area_px: 60
+
+  maskrcnn:                 # torchvision Mask R-CNN; a checkpoint from `vinum detector train`
+    kind: maskrcnn
+    variant: mobilenet_v3   # mobilenet_v3 (light) | resnet50_fpn_v2 (the paper's class of model)
+    device: auto            # auto (cuda when available) | cpu | cuda | cuda:N
+    min_size: 480           # shorter image side the network sees
+    max_size: 640
+    score_threshold: 0.5
+    mask_threshold: 0.5
+    detections_per_img: 20
+    label: trunk            # which class the trunk detector keeps

@@ -1,0 +1,159 @@
+"""Mask R-CNN trunk segmenters (torchvision), built from scratch or from a checkpoint.
+
+The paper segments trunks with a Detectron2 Mask R-CNN. Here two torchvision models
+share one code path:
+
+``resnet50_fpn_v2``
+    torchvision's ``maskrcnn_resnet50_fpn_v2``, the same class of model as the paper's;
+``mobilenet_v3``
+    a light Mask R-CNN on a MobileNetV3-Large FPN backbone (torchvision has the
+    Faster R-CNN of it; the mask head is added here), with extra tall anchors for
+    thin trunks; usable on a CPU.
+
+Nothing is ever downloaded: models are built with ``weights=None`` and
+``weights_backbone=None`` and get their weights from a checkpoint written by
+:mod:`vinum_bt.perception.train`. A checkpoint is a ``torch.save`` dict (loaded with
+``weights_only=True``) holding the format tag, variant, class names, the network's
+input size and the state dict, plus the optimiser state and progress for resuming.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torchvision.models.detection import MaskRCNN, maskrcnn_resnet50_fpn_v2
+from torchvision.models.detection.anchor_utils import AnchorGenerator
+from torchvision.models.detection.backbone_utils import mobilenet_backbone
+
+from vinum_bt.errors import Position, VinumError
+from vinum_bt.perception.config import VARIANTS, MaskRCNNConfig
+from vinum_bt.perception.segmenter import Instance
+
+__all__ = ["CHECKPOINT_FORMAT", "build_model", "resolve_device", "load_checkpoint", "save_checkpoint", "model_from_checkpoint", "MaskRCNNSegmenter"]
+
+CHECKPOINT_FORMAT = "vinum_bt.maskrcnn/1"
+
+
+def build_model(variant: str, num_classes: int, min_size: int = 480, max_size: int = 640, score_threshold: float = 0.05, detections_per_img: int = 100) -> MaskRCNN:
+    """A randomly initialised Mask R-CNN of ``variant`` with ``num_classes`` (background included)."""
+    common: dict[str, Any] = dict(
+        num_classes=num_classes,
+        min_size=min_size,
+        max_size=max_size,
+        box_score_thresh=score_threshold,
+        box_detections_per_img=detections_per_img,
+    )
+    if variant == "resnet50_fpn_v2":
+        return maskrcnn_resnet50_fpn_v2(weights=None, weights_backbone=None, **common)
+    if variant == "mobilenet_v3":
+        backbone = mobilenet_backbone(backbone_name="mobilenet_v3_large", weights=None, fpn=True, trainable_layers=6, norm_layer=nn.BatchNorm2d)
+        anchors = AnchorGenerator(sizes=((32, 64, 128, 256, 512),) * 3, aspect_ratios=((0.5, 1.0, 2.0, 4.0),) * 3)
+        return MaskRCNN(backbone, rpn_anchor_generator=anchors, **common)
+    raise VinumError(f"unknown Mask R-CNN variant '{variant}'", hint=f"use one of {', '.join(VARIANTS)}")
+
+
+def resolve_device(name: str) -> torch.device:
+    """``auto`` -> CUDA when available else CPU; ``cuda`` without a GPU is a user error."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        device = torch.device(name)
+    except RuntimeError:
+        raise VinumError(f"unknown device '{name}'", hint="use auto, cpu, cuda or cuda:N") from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise VinumError(f"device '{name}' asked for but no CUDA GPU is available", hint="use --device cpu (or auto)")
+    return device
+
+
+def save_checkpoint(path: Path, model: MaskRCNN, variant: str, categories: list[str], **extra: Any) -> None:
+    """Write a checkpoint atomically (a partial file never replaces a good one)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "format": CHECKPOINT_FORMAT,
+        "variant": variant,
+        "categories": list(categories),
+        "min_size": int(model.transform.min_size[0]),
+        "max_size": int(model.transform.max_size),
+        "model": model.state_dict(),
+        **extra,
+    }
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(payload, tmp)
+    tmp.replace(path)
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Read a checkpoint written by :func:`save_checkpoint`; a bad file is a :class:`VinumError`."""
+    p = Path(path)
+    if not p.is_file():
+        raise VinumError(f"checkpoint not found: {p}", where=Position(str(p)), hint="train one with `vinum detector train --coco DIR --out CKPT`")
+    try:
+        data = torch.load(p, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for a corrupt or foreign file
+        raise VinumError(f"cannot read checkpoint {p}: {type(exc).__name__}: {exc}", where=Position(str(p)), hint="pass a file written by `vinum detector train`") from None
+    if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
+        raise VinumError(f"{p} is not a vinum detector checkpoint", where=Position(str(p)), hint="pass a file written by `vinum detector train`")
+    return data
+
+
+def model_from_checkpoint(data: dict[str, Any], **sizes: Any) -> MaskRCNN:
+    """The network of a loaded checkpoint; ``sizes`` override build options (``min_size``, ...)."""
+    options = {"min_size": data["min_size"], "max_size": data["max_size"], **sizes}
+    model = build_model(data["variant"], len(data["categories"]) + 1, **options)
+    try:
+        model.load_state_dict(data["model"])
+    except RuntimeError as exc:
+        raise VinumError(f"checkpoint weights do not fit a {data['variant']} model: {str(exc).splitlines()[0]}", hint="the checkpoint's variant and classes must match the file it was trained as") from None
+    return model
+
+
+class MaskRCNNSegmenter:
+    """A :class:`~vinum_bt.perception.segmenter.Segmenter` running a trained Mask R-CNN.
+
+    The checkpoint's variant wins over ``config.variant`` (a mismatch is an error, so
+    a config never silently runs something else). ``slow`` is True on a CPU.
+    """
+
+    def __init__(self, config: MaskRCNNConfig, name: str = "maskrcnn") -> None:
+        if not config.checkpoint:
+            raise VinumError("the Mask R-CNN segmenter needs a checkpoint", hint="pass checkpoint=PATH (CLI: --checkpoint PATH); train one with `vinum detector train`")
+        data = load_checkpoint(config.checkpoint)
+        if data["variant"] != config.variant:
+            raise VinumError(
+                f"checkpoint {config.checkpoint} holds a {data['variant']} model, the config asks for {config.variant}",
+                hint=f"set variant: {data['variant']} (CLI: --variant {data['variant']})",
+            )
+        self.name = name
+        self.config = config
+        self.categories: list[str] = list(data["categories"])
+        self.device = resolve_device(config.device)
+        self.slow = self.device.type == "cpu"
+        self.model = model_from_checkpoint(
+            data,
+            min_size=config.min_size,
+            max_size=config.max_size,
+            score_threshold=config.score_threshold,
+            detections_per_img=config.detections_per_img,
+        )
+        self.model.eval().to(self.device)
+
+    def segment(self, rgb: np.ndarray) -> list[Instance]:
+        """Instances scoring at least ``score_threshold``, masks cut at ``mask_threshold``."""
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+            raise ValueError(f"expected an HxWx3 uint8 RGB image, got {rgb.dtype} {rgb.shape}")
+        image = torch.from_numpy(np.ascontiguousarray(rgb)).to(self.device).permute(2, 0, 1).float().div_(255.0)
+        with torch.inference_mode():
+            out = self.model([image])[0]
+        masks = (out["masks"][:, 0] > self.config.mask_threshold).cpu().numpy()
+        boxes = out["boxes"].cpu().numpy()
+        scores = out["scores"].cpu().numpy()
+        labels = out["labels"].cpu().numpy()
+        return [
+            Instance(mask=masks[i], box=tuple(float(b) for b in boxes[i]), score=float(scores[i]), label=self.categories[int(labels[i]) - 1])
+            for i in range(len(scores))
+            if masks[i].any()
+        ]

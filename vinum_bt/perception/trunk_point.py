@@ -1,0 +1,97 @@
+"""One point per trunk mask: which pixel, at which depth.
+
+The paper takes the mask's centre pixel and asks Algorithm 2 for its depth. A trunk
+mask is tall and thin, its centre often falls where the depth camera left a hole or
+on a branch, and the mission wants the trunk where it meets the ground. The methods:
+
+``center``
+    the paper's choice: the mask centroid, depth by reliable depth (Algorithm 2);
+``lower_band``
+    the centroid of the mask's lowest ``band`` fraction of rows, depth the median of
+    the valid depths under the mask there (robust to holes and stray background);
+``bottom_center``
+    the mask's bottom centre (the trunk base), depth the median over its lowest rows.
+
+Each returns a :class:`TrunkPixel` that also carries the mask's width (median pixels
+per row where the depth was taken), so the pipeline can move from the visible
+surface to the trunk axis. When a band has no valid depth the reliable depth at its
+pixel is used instead. ``benchmarks/perception_trunk_point.py`` measures which is
+best on simulated frames; docs/perception.md records the numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from vinum_bt.perception.depth import ReliableDepth
+
+__all__ = ["TrunkPixel", "METHODS", "trunk_pixel", "BOTTOM_ROWS"]
+
+BOTTOM_ROWS = 4
+"""How many of the mask's lowest rows ``bottom_center`` takes its depth from."""
+
+
+@dataclass(frozen=True)
+class TrunkPixel:
+    """The chosen pixel ``(u, v)`` of a mask, its depth (metres, NaN if none) and width in pixels."""
+
+    u: float
+    v: float
+    depth: float
+    width_px: float
+
+
+def _median_width(rows: np.ndarray) -> float:
+    _, counts = np.unique(rows, return_counts=True)
+    return float(np.median(counts)) if counts.size else 0.0
+
+
+def _band_point(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, rows_from_bottom: int, v_at_bottom: bool) -> TrunkPixel:
+    rows, cols = np.nonzero(mask)
+    bottom = int(rows.max())
+    keep = rows > bottom - rows_from_bottom
+    rows, cols = rows[keep], cols[keep]
+    u = float(cols.mean())
+    v = float(bottom) if v_at_bottom else float(rows.mean())
+    values = depth[rows, cols]
+    values = values[np.isfinite(values)]
+    z = float(np.median(values)) if values.size else reliable(int(round(u)), int(round(v)))
+    return TrunkPixel(u, v, z, _median_width(rows))
+
+
+def center(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:
+    """The paper's point: the mask centroid at its reliable depth."""
+    rows, cols = np.nonzero(mask)
+    u, v = float(cols.mean()), float(rows.mean())
+    return TrunkPixel(u, v, reliable(int(round(u)), int(round(v))), _median_width(rows))
+
+
+def lower_band(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:
+    """The centroid of the lowest ``band`` of the mask's height, at the median depth there."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    height = int(rows[-1] - rows[0] + 1)
+    return _band_point(mask, depth, reliable, max(1, math.ceil(band * height)), v_at_bottom=False)
+
+
+def bottom_center(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:
+    """The mask's bottom centre (the trunk base), at the median depth of its lowest rows."""
+    return _band_point(mask, depth, reliable, BOTTOM_ROWS, v_at_bottom=True)
+
+
+METHODS: dict[str, Callable[[np.ndarray, np.ndarray, ReliableDepth, float], TrunkPixel]] = {
+    "center": center,
+    "lower_band": lower_band,
+    "bottom_center": bottom_center,
+}
+"""The trunk-point methods by name, as ``make_detector(trunk_point=...)`` accepts them."""
+
+
+def trunk_pixel(method: str, mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float = 0.3) -> TrunkPixel:
+    """Apply the trunk-point ``method`` to a non-empty boolean ``mask``."""
+    if not mask.any():
+        raise ValueError("trunk_pixel needs a non-empty mask")
+    return METHODS[method](mask, depth, reliable, band)
