@@ -1,0 +1,164 @@
+"""The clustering filter of the paper (Algorithm 1, eq. 1) on a spatial hash grid.
+
+Mask R-CNN sees the same trunk in many frames, each time at a slightly different
+world position, and now and then sees a trunk where there is none. The filter turns
+that stream of detections into one *track* per trunk: a detection within radius
+``r`` of an existing track is merged into it by the rolling average of eq. 1::
+
+    p = (p * a + q) / (a + 1);   a = a + 1
+
+otherwise it starts a new track with ``a = 1``. A track is a *confirmed vine* once
+``a > min_hits`` (the paper uses ``> 2``), so a one-off false positive never becomes a
+waypoint.
+
+Interpretation choices (the paper's pseudo-code is ambiguous; each choice is ours):
+
+1. **Nearest track only.** Algorithm 1 merges the detection into *every* track whose
+   window holds it and its window test names the wrong variables (``tpx``/``yx``).
+   Merging one detection into two tracks counts it twice and drags neighbouring
+   trunks together, so a detection is merged into the single nearest track within
+   ``r`` (ties: the older, lower id).
+2. **A disc, not a box.** The paper's window is the square ``|dx| <= r, |dy| <= r``;
+   we use the disc ``dx^2 + dy^2 <= r^2`` so the result does not depend on how the map
+   frame is rotated. (The transcription in :mod:`paper_clustering` keeps the box.)
+3. **The window is centred on the track's current mean**, which moves as detections
+   merge; tracks are never merged with each other afterwards, so ids stay stable.
+4. **Confirmation is** ``hits > min_hits`` (strictly greater, as in the paper).
+5. **Ids** are consecutive integers from 1 in order of creation and never reused.
+6. **Spread** is the RMS distance of the merged detections from the track mean (the
+   population standard deviation in 2-D), kept with Welford's update so it costs O(1);
+   it is 0 for a single detection. A caller can distrust wide tracks.
+
+Spatial hashing: tracks live in a dict keyed by the integer grid cell
+``(floor(x / r), floor(y / r))``. Every track within ``r`` of a point lies in the 3 x 3
+cells around the point's cell, so one update inspects a bounded number of tracks
+(those in 9 cells) whether the filter holds 10 tracks or 100,000, provided trunks are
+not packed closer than ``r`` (which the radius is chosen to avoid). A track whose mean
+moves into another cell is re-filed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from vinum_bt.types import TrunkDetection, VineTrack
+
+__all__ = ["ClusterFilter", "FilterUpdate"]
+
+
+@dataclass
+class _Track:
+    """Mutable state of one track (the public view is :class:`VineTrack`)."""
+
+    id: int
+    x: float
+    y: float
+    hits: int
+    m2: float  # sum of squared distances from the mean (Welford), for the spread
+    first_seen: float
+    last_seen: float
+    cell: tuple[int, int]
+
+
+@dataclass(frozen=True)
+class FilterUpdate:
+    """What one detection did: the track it went to, and whether that track was new or just confirmed."""
+
+    track_id: int
+    created: bool
+    confirmed_now: bool
+
+
+class ClusterFilter:
+    """Rolling-average clustering of trunk detections into stable, confirmed vine tracks.
+
+    ``radius`` is the paper's window ``r`` in metres; ``min_hits`` the count a track must
+    exceed to be confirmed. See the module docstring for every interpretation choice.
+    """
+
+    def __init__(self, radius: float, min_hits: int = 2) -> None:
+        if not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
+            raise ValueError(f"radius must be a positive number of metres, got {radius!r}")
+        if int(min_hits) != min_hits or min_hits < 0:
+            raise ValueError(f"min_hits must be a non-negative integer, got {min_hits!r}")
+        self.radius = float(radius)
+        self.min_hits = int(min_hits)
+        self._r2 = self.radius * self.radius
+        self._tracks: dict[int, _Track] = {}
+        self._grid: dict[tuple[int, int], list[_Track]] = {}
+        self._next_id = 1
+
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def _cell(self, x: float, y: float) -> tuple[int, int]:
+        return (math.floor(x / self.radius), math.floor(y / self.radius))
+
+    def _nearest(self, x: float, y: float) -> _Track | None:
+        cx, cy = self._cell(x, y)
+        best: _Track | None = None
+        best_d2 = self._r2
+        for gx in (cx - 1, cx, cx + 1):
+            for gy in (cy - 1, cy, cy + 1):
+                for track in self._grid.get((gx, gy), ()):
+                    d2 = (track.x - x) ** 2 + (track.y - y) ** 2
+                    if d2 < best_d2 or (d2 == best_d2 and (best is None or track.id < best.id)):
+                        best, best_d2 = track, d2
+        return best
+
+    def update(self, x: float, y: float, stamp: float = 0.0) -> FilterUpdate:
+        """Feed one detection at world ``(x, y)``; returns which track it joined."""
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"detection position must be finite, got ({x!r}, {y!r})")
+        track = self._nearest(x, y)
+        if track is None:
+            cell = self._cell(x, y)
+            track = _Track(self._next_id, float(x), float(y), 1, 0.0, stamp, stamp, cell)
+            self._next_id += 1
+            self._tracks[track.id] = track
+            self._grid.setdefault(cell, []).append(track)
+            return FilterUpdate(track.id, created=True, confirmed_now=self._is_confirmed(track))
+        was_confirmed = self._is_confirmed(track)
+        a = track.hits
+        old_x, old_y = track.x, track.y
+        track.x = (track.x * a + x) / (a + 1)  # eq. 1
+        track.y = (track.y * a + y) / (a + 1)
+        track.m2 += (x - old_x) * (x - track.x) + (y - old_y) * (y - track.y)
+        track.hits = a + 1
+        track.last_seen = max(track.last_seen, stamp)
+        cell = self._cell(track.x, track.y)
+        if cell != track.cell:
+            bucket = self._grid[track.cell]
+            bucket.remove(track)
+            if not bucket:
+                del self._grid[track.cell]
+            self._grid.setdefault(cell, []).append(track)
+            track.cell = cell
+        return FilterUpdate(track.id, created=False, confirmed_now=not was_confirmed and self._is_confirmed(track))
+
+    def update_many(self, detections: Iterable[TrunkDetection]) -> list[FilterUpdate]:
+        """Feed detections in order; returns one :class:`FilterUpdate` per detection."""
+        return [self.update(d.x, d.y, d.stamp) for d in detections]
+
+    def _is_confirmed(self, track: _Track) -> bool:
+        return track.hits > self.min_hits
+
+    def _view(self, track: _Track) -> VineTrack:
+        spread = math.sqrt(max(track.m2, 0.0) / track.hits)
+        return VineTrack(
+            track.id, track.x, track.y, track.hits, spread, self._is_confirmed(track), track.first_seen, track.last_seen
+        )
+
+    def track(self, track_id: int) -> VineTrack:
+        """The current state of track ``track_id`` (KeyError if unknown)."""
+        return self._view(self._tracks[track_id])
+
+    def tracks(self) -> list[VineTrack]:
+        """Every track, confirmed or not, in id order."""
+        return [self._view(t) for t in self._tracks.values()]
+
+    def confirmed(self) -> list[VineTrack]:
+        """The confirmed vines (``hits > min_hits``), in id order."""
+        return [self._view(t) for t in self._tracks.values() if self._is_confirmed(t)]

@@ -1,0 +1,78 @@
+"""Choosing the next vine, and the look-ahead walked before the row is declared done.
+
+After a vine is handled the paper removes it from the list and goes to the closest
+remaining one, until none is left. Taken literally, "closest" can send the robot back
+to a vine it passed, or across the alley to the other row, so the choice is narrowed:
+
+* only confirmed vines within ``lateral_tolerance`` metres of the working row line;
+* never a handled one (reached, pruned, skipped or failed: the vine book's ids);
+* never one behind: its coordinate along the row must be at least the reference's
+  minus ``behind_tolerance``. The reference is the **arm base** (the robot profile's
+  arm mount on the current pose), which stands level with the vine just worked on;
+  the body centre may be well behind it on a long robot;
+* of those, the nearest ahead along the row (smallest along-row coordinate; ties go to
+  the smaller Euclidean distance, then the lower id).
+
+When none is left the row may still go on beyond what the camera confirmed so far, so
+the mission walks ``distance`` metres further along the row (:func:`look_ahead_pose`:
+same lateral offset from the line, heading down the row) and detects again before it
+concludes that the row is complete.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Collection, Sequence
+
+import numpy as np
+
+from vinum_bt.geometry.linefit import along, perpendicular_distances
+from vinum_bt.types import Pose2D, RowLine, VineTrack
+
+__all__ = ["candidates_ahead", "select_next_vine", "look_ahead_pose"]
+
+
+def candidates_ahead(
+    tracks: Sequence[VineTrack],
+    row: RowLine,
+    reference: tuple[float, float],
+    handled: Collection[int],
+    lateral_tolerance: float,
+    behind_tolerance: float,
+) -> list[VineTrack]:
+    """The vines still to visit, nearest ahead first (see the module docstring)."""
+    if not tracks:
+        return []
+    point, direction = np.array(row.point), np.array(row.direction)
+    pts = np.array([[t.x, t.y] for t in tracks], dtype=float)
+    s = along(pts, point, direction)
+    s_ref = float(along(np.array([reference]), point, direction)[0])
+    lateral = perpendicular_distances(pts, point, direction)
+    keep = [
+        k
+        for k, t in enumerate(tracks)
+        if t.confirmed and t.id not in handled and lateral[k] <= lateral_tolerance and s[k] >= s_ref - behind_tolerance
+    ]
+    keep.sort(key=lambda k: (s[k], math.hypot(pts[k, 0] - reference[0], pts[k, 1] - reference[1]), tracks[k].id))
+    return [tracks[k] for k in keep]
+
+
+def select_next_vine(
+    tracks: Sequence[VineTrack],
+    row: RowLine,
+    reference: tuple[float, float],
+    handled: Collection[int],
+    lateral_tolerance: float = 0.4,
+    behind_tolerance: float = 0.25,
+) -> VineTrack | None:
+    """The next vine to visit, or None when no unhandled confirmed vine lies ahead."""
+    ahead = candidates_ahead(tracks, row, reference, handled, lateral_tolerance, behind_tolerance)
+    return ahead[0] if ahead else None
+
+
+def look_ahead_pose(row: RowLine, pose: Pose2D, distance: float) -> Pose2D:
+    """The pose ``distance`` metres further down the row from ``pose``, at the same offset from the line."""
+    if not distance > 0:
+        raise ValueError(f"the look-ahead distance must be positive, got {distance!r}")
+    ux, uy = row.direction
+    return Pose2D(pose.x + distance * ux, pose.y + distance * uy, row.heading)
