@@ -12,8 +12,8 @@ on a branch, and the mission wants the trunk where it meets the ground. The meth
 ``bottom_center``
     the mask's bottom centre (the trunk base), depth the median over its lowest rows.
 
-Each returns a :class:`TrunkPixel` that also carries the mask's width (median pixels
-per row where the depth was taken), so the pipeline can move from the visible
+Each returns a :class:`TrunkPixel` that also carries the mask's width in pixels where
+the depth was taken (the centre row's for ``center``, else the median over the rows), so the pipeline can move from the visible
 surface to the trunk axis. When a band has no valid depth the reliable depth at its
 pixel is used instead. ``benchmarks/perception_trunk_point.py`` measures which is
 best on simulated frames; docs/perception.md records the numbers.
@@ -67,7 +67,8 @@ def center(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: f
     """The paper's point: the mask centroid at its reliable depth."""
     rows, cols = np.nonzero(mask)
     u, v = float(cols.mean()), float(rows.mean())
-    return TrunkPixel(u, v, reliable(int(round(u)), int(round(v))), _median_width(rows))
+    row = int(round(v))
+    return TrunkPixel(u, v, reliable(int(round(u)), row), float(np.count_nonzero(mask[row])))
 
 
 def lower_band(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:

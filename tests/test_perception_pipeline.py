@@ -1,0 +1,141 @@
+"""Colour segmentation and the trunk detector on exactly ray-cast synthetic frames."""
+
+import math
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent / "fixtures" / "perception"))
+from scenes import Scene, render  # noqa: E402
+
+from vinum_bt.errors import VinumError
+from vinum_bt.perception.config import load_perception_config
+from vinum_bt.perception.pipeline import BackgroundDetector, TrunkDetector, make_detector, make_segmenter
+from vinum_bt.perception.segmenter import Instance
+
+TRUNKS = [(1.2, 0.35, 0.04, 1.2), (1.6, -0.3, 0.05, 1.1), (1.9, 0.1, 0.045, 1.3)]
+BALLS = [(1.1, 0.45, 0.08), (1.4, -0.6, 0.1), (2.0, -0.15, 0.09)]
+
+
+def _nearest_error(detections, truths):
+    return [min(math.hypot(d.x - t[0], d.y - t[1]) for d in detections) for t in truths]
+
+
+def test_bark_segmenter_finds_each_trunk_once():
+    frame = render(Scene(trunks=TRUNKS))
+    instances = make_segmenter("bark").segment(frame.rgb)
+    assert len(instances) == len(TRUNKS)
+    for inst in instances:
+        ids = set(np.unique(frame.segmentation[inst.mask])) - {0}
+        assert len(ids) == 1  # one instance never spans two trunks
+        assert inst.label == "trunk"
+
+
+def test_red_balls_segmenter_finds_every_ball_and_no_trunk():
+    frame = render(Scene(trunks=TRUNKS, balls=BALLS))
+    detections = make_detector("red_balls", "center").detect(frame)
+    assert len(detections) == len(BALLS)
+    assert max(_nearest_error(detections, BALLS)) < 0.01
+
+
+@pytest.mark.parametrize("method", ["center", "lower_band", "bottom_center"])
+def test_trunk_points_within_2cm_at_1_to_2m(method):
+    frame = render(Scene(trunks=TRUNKS))
+    detections = make_detector("bark", method).detect(frame)
+    assert len(detections) == len(TRUNKS)
+    assert max(_nearest_error(detections, TRUNKS)) < 0.02
+    assert all(1.0 < d.range_m < 2.2 and d.source == "bark" and d.stamp == 1.0 for d in detections)
+
+
+def test_axis_correction_moves_points_from_the_surface_to_the_axis():
+    frame = render(Scene(trunks=[(1.5, 0.0, 0.06, 1.2)]))
+    config = load_perception_config()
+    segmenter = make_segmenter("bark", config)
+    surface = TrunkDetector(segmenter, config.trunk_point.__class__(method="center", axis_correction=False)).detect(frame)[0]
+    axis = TrunkDetector(segmenter, config.trunk_point.__class__(method="center", axis_correction=True)).detect(frame)[0]
+    assert surface.x == pytest.approx(1.5 - 0.06, abs=0.01)
+    assert axis.x == pytest.approx(1.5, abs=0.01)
+
+
+def test_mask_without_valid_depth_is_dropped():
+    frame = render(Scene(trunks=TRUNKS))
+    frame.depth[:] = np.nan
+    assert make_detector("bark").detect(frame) == []
+
+
+def test_unknown_names_are_user_errors_with_hints():
+    with pytest.raises(VinumError, match="did you mean 'bark'"):
+        make_detector("barc")
+    with pytest.raises(VinumError, match="unknown trunk-point method"):
+        make_detector("bark", "middle")
+    with pytest.raises(VinumError, match="unknown setting 'min_areaa'"):
+        make_detector("bark", min_areaa=3)
+    with pytest.raises(VinumError, match="needs a checkpoint"):
+        make_detector("maskrcnn")
+
+
+def test_bad_config_file_reports_every_problem_with_positions(tmp_path):
+    path = tmp_path / "perception.yaml"
+    path.write_text(
+        "trunk_point: {method: lowerband}\n"
+        "segmenters:\n"
+        "  bark:\n"
+        "    kind: colour\n"
+        "    ranges:\n"
+        "      - {low: [200, 0, 0], high: [20, 255, 255]}\n"
+        "    open_px: three\n"
+    )
+    with pytest.raises(VinumError) as info:
+        load_perception_config(path)
+    text = str(info.value)
+    assert "did you mean 'lower_band'" in text
+    assert f"{path}:6:" in text and "HSV bound" in text
+    assert f"{path}:7:14" in text and "'open_px' must be a int" in text
+
+
+class _GatedSegmenter:
+    """A segmenter that blocks until the test opens the gate (stands in for a slow network)."""
+
+    name = "gated"
+    slow = True
+
+    def __init__(self):
+        self.gate = threading.Event()
+
+    def segment(self, rgb):
+        self.gate.wait(10)
+        mask = np.zeros(rgb.shape[:2], bool)
+        mask[200:300, 300:310] = True
+        return [Instance(mask, (300.0, 200.0, 310.0, 300.0), 0.9, "trunk")]
+
+
+def test_background_detector_never_blocks_and_delivers_once():
+    frame = render(Scene(trunks=TRUNKS))
+    segmenter = _GatedSegmenter()
+    background = BackgroundDetector(TrunkDetector(segmenter))
+    assert background.detector.slow
+    assert background.submit(frame) is True
+    assert background.submit(frame) is False  # busy: refused, not queued
+    assert background.poll() is None  # not ready yet, and poll returned at once
+    segmenter.gate.set()
+    background.wait(10)
+    result = background.poll()
+    assert result is not None and len(result) == 1 and result[0].score == pytest.approx(0.9)
+    assert background.poll() is None  # each result once
+
+
+def test_background_detector_hands_worker_errors_to_poll():
+    class Broken:
+        name, slow = "broken", True
+
+        def segment(self, rgb):
+            raise RuntimeError("boom")
+
+    background = BackgroundDetector(TrunkDetector(Broken()))
+    background.submit(render(Scene(width=64, height=48, fx=50.0)))
+    background.wait(10)
+    with pytest.raises(RuntimeError, match="boom"):
+        background.poll()
