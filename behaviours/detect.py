@@ -1,0 +1,102 @@
+"""Seeing trunks: the robot's newest RGB-D frame -> map-frame trunk detections.
+
+:class:`TrunkSensing` is the shared, non-blocking way to get detections (used by
+``DetectTrunks`` and ``InitialSearch``): the detector is built once per run and
+configuration (:func:`vinum_bt.perception.pipeline.make_detector`) and cached in the
+mission context's services, a fast (colour) detector runs on the tick, and a slow one
+(Mask R-CNN on a CPU) runs in a :class:`~vinum_bt.perception.pipeline.BackgroundDetector`:
+the frame is submitted on one tick and the result collected on a later one, so a tick
+never waits for a forward pass. Each frame is processed at most once (by its stamp).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from py_trees.common import Status
+from py_trees.ports import PortInformation
+
+from behaviours.base import MissionLeaf
+from vinum_bt.perception.pipeline import BackgroundDetector, TrunkDetector, make_detector
+from vinum_bt.runner.context import MissionContext
+from vinum_bt.types import TrunkDetection
+
+__all__ = ["TrunkSensing", "sensing_from_ports", "DetectTrunks", "DETECTOR_PORTS"]
+
+DETECTOR_PORTS = {
+    "segmenter": PortInformation(str, description="segmenter: bark (simulated bark colour), red_balls (the lab), maskrcnn", default_value="bark"),
+    "trunk_point": PortInformation(str, description="pixel taken per mask: center (the paper), lower_band, bottom_center", default_value="lower_band"),
+    "detector_options": PortInformation(dict, description="segmenter settings overriding config/perception.yaml (e.g. checkpoint, score_threshold)", default_value={}),
+}
+
+
+class TrunkSensing:
+    """Non-blocking detections from ``context.robot``'s newest frame with one configured detector."""
+
+    def __init__(self, context: MissionContext, segmenter: str, trunk_point: str, options: dict[str, Any]) -> None:
+        self.context = context
+        key = (segmenter, trunk_point, repr(sorted(options.items())))
+        cache: dict[tuple[str, str, str], TrunkDetector | BackgroundDetector] = context.services.setdefault("detectors", {})
+        if key not in cache:
+            detector = make_detector(segmenter, trunk_point, **options)
+            cache[key] = BackgroundDetector(detector) if detector.slow else detector
+        self.detector = cache[key]
+        self._last_stamp = -math.inf
+
+    def poll(self) -> list[TrunkDetection] | None:
+        """Detections from a frame not seen before, or None while there is none yet."""
+        frame = self.context.robot.frame()
+        if isinstance(self.detector, BackgroundDetector):
+            result = self.detector.poll()
+            if result is not None:
+                return result
+            if frame is not None and frame.stamp > self._last_stamp and self.detector.submit(frame):
+                self._last_stamp = frame.stamp
+            return None
+        if frame is None or frame.stamp <= self._last_stamp:
+            return None
+        self._last_stamp = frame.stamp
+        return self.detector.detect(frame)
+
+
+def sensing_from_ports(leaf: MissionLeaf) -> TrunkSensing:
+    """The :class:`TrunkSensing` configured by a leaf's :data:`DETECTOR_PORTS`."""
+    return TrunkSensing(leaf.context, leaf.get_input("segmenter"), leaf.get_input("trunk_point"), dict(leaf.get_input("detector_options")))
+
+
+class DetectTrunks(MissionLeaf):
+    """Detect trunks in the next new camera frame (RUNNING until one is processed)."""
+
+    INPUT_PORTS = {
+        **DETECTOR_PORTS,
+        "timeout": PortInformation(float, description="mission seconds to wait for a frame and its detections before FAILURE", default_value=10.0),
+    }
+    OUTPUT_PORTS = {
+        "detections": PortInformation(list[TrunkDetection], description="trunks seen in the frame, map frame, best score first"),
+    }
+
+    def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
+        super().__init__(name, context, **kwargs)
+        self._sensing: TrunkSensing | None = None
+        self._started = 0.0
+
+    def initialise(self) -> None:
+        if self._sensing is None:
+            self._sensing = sensing_from_ports(self)
+        self._started = self.context.now()
+
+    def update(self) -> Status:
+        assert self._sensing is not None
+        detections = self._sensing.poll()
+        if detections is None:
+            waited = self.context.now() - self._started
+            if waited >= float(self.get_input("timeout")):
+                self.feedback_message = f"no detections after {waited:.1f} s"
+                return Status.FAILURE
+            self.feedback_message = "waiting for a frame"
+            return Status.RUNNING
+        self._set_output("detections", detections)
+        self.context.show("detections", detections)
+        self.feedback_message = f"{len(detections)} trunk(s)"
+        return Status.SUCCESS

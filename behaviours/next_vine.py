@@ -1,0 +1,75 @@
+"""Choosing where to go next: the next vine ahead, or a look-ahead when none is left.
+
+``SelectNextVine`` wraps :func:`vinum_bt.geometry.next_vine.select_next_vine`: the
+nearest unhandled confirmed vine ahead of the arm base along the row. When there is
+none it clears its ``vine`` output and fails, which the tree reads as "look ahead":
+``LookAhead`` gives a goal ``distance`` metres further down the row, where the robot
+detects again before the row is declared complete.
+"""
+
+from __future__ import annotations
+
+from py_trees.common import Status
+from py_trees.ports import PortInformation
+
+from behaviours.base import MissionLeaf
+from vinum_bt.geometry.approach import arm_base_of
+from vinum_bt.geometry.next_vine import look_ahead_pose, select_next_vine
+from vinum_bt.geometry.vine_book import VineBook
+from vinum_bt.types import Pose2D, RowLine, VineTrack
+
+__all__ = ["SelectNextVine", "LookAhead"]
+
+
+class SelectNextVine(MissionLeaf):
+    """Pick the nearest unhandled vine ahead on the row; FAILURE (and no vine) when none is left."""
+
+    INPUT_PORTS = {
+        "tracks": PortInformation(list[VineTrack], description="the confirmed vines"),
+        "row": PortInformation(RowLine, description="the working row line"),
+        "book": PortInformation(VineBook, description="the row's vine book: handled vines are never chosen"),
+        "lateral_tolerance": PortInformation(float, description="vines further than this from the row line (metres) belong to another row", default_value=0.4),
+        "behind_tolerance": PortInformation(float, description="a vine up to this far (metres) behind the arm base still counts as ahead", default_value=0.25),
+    }
+    OUTPUT_PORTS = {
+        "vine": PortInformation(VineTrack, description="the vine to visit next"),
+    }
+
+    def update(self) -> Status:
+        robot = self.context.robot
+        book: VineBook = self.get_input("book")
+        vine = select_next_vine(
+            self.get_input("tracks"),
+            self.get_input("row"),
+            arm_base_of(robot.base_pose(), robot.profile.arm_mount),
+            book.handled_ids(),
+            float(self.get_input("lateral_tolerance")),
+            float(self.get_input("behind_tolerance")),
+        )
+        if vine is None:
+            self.reset_port("vine")
+            self.feedback_message = "no vine left ahead"
+            return Status.FAILURE
+        self._set_output("vine", vine)
+        self.context.show("current_vine", vine)
+        self.feedback_message = f"vine {vine.id} at ({vine.x:.2f}, {vine.y:.2f})"
+        return Status.SUCCESS
+
+
+class LookAhead(MissionLeaf):
+    """A goal ``distance`` metres further down the row from where the robot stands."""
+
+    INPUT_PORTS = {
+        "row": PortInformation(RowLine, description="the working row line"),
+        "distance": PortInformation(float, description="how far (metres) to walk down the row before concluding it is done", default_value=2.0),
+    }
+    OUTPUT_PORTS = {
+        "goal": PortInformation(Pose2D, description="the look-ahead pose, heading down the row"),
+    }
+
+    def update(self) -> Status:
+        goal = look_ahead_pose(self.get_input("row"), self.context.robot.base_pose(), float(self.get_input("distance")))
+        self._set_output("goal", goal)
+        self.context.show("goal", goal)
+        self.feedback_message = f"look ahead to ({goal.x:.2f}, {goal.y:.2f})"
+        return Status.SUCCESS

@@ -1,0 +1,79 @@
+"""Fitting the row line through the confirmed vines, and updating it as more are confirmed.
+
+``FitRow`` calls :func:`vinum_bt.geometry.rowfit.fit_row`. Wire its ``previous`` input
+and its ``row`` output to the same key: the first fit (no previous row) runs the chosen
+method - the paper's determinant test and A/B/C rule, or RANSAC + total least squares
+for both sides of the row - and every later fit updates that row from the trunks near
+it, keeping the direction of travel. Viewers get the whole fit (both sides and the
+centre line) under ``row``; a ``row_fitted`` event reports each fit.
+"""
+
+from __future__ import annotations
+
+from py_trees.common import Status
+from py_trees.ports import PortInformation
+
+from behaviours.base import MissionLeaf
+from vinum_bt.errors import VinumError
+from vinum_bt.geometry.rowfit import ROW_METHODS, fit_row
+from vinum_bt.types import RowLine, VineTrack
+
+__all__ = ["FitRow"]
+
+
+class FitRow(MissionLeaf):
+    """Fit (or update) the working row line; FAILURE when no line holds enough vines."""
+
+    INPUT_PORTS = {
+        "tracks": PortInformation(list[VineTrack], description="the confirmed vines"),
+        "previous": PortInformation(RowLine, required=False, description="the row fitted so far (wire to the same key as row); absent on the first fit"),
+        "method": PortInformation(str, description="initial fit: determinant (the paper's eq. 2 + A/B/C rule) or ransac (robust, both sides)", default_value="determinant"),
+        "epsilon": PortInformation(float, description="determinant test: |det| <= epsilon (m^2) counts a trunk as collinear", default_value=0.1),
+        "min_points": PortInformation(int, description="vines a line must hold to count as a row", default_value=3),
+        "ransac_threshold": PortInformation(float, description="RANSAC: inlier distance from the line (metres)", default_value=0.15),
+        "ransac_iterations": PortInformation(int, description="RANSAC: hypotheses drawn per line", default_value=200),
+        "band": PortInformation(float, description="update: vines within this distance (metres) of the previous line refine it", default_value=0.4),
+        "seed": PortInformation(int, description="RANSAC random seed (fits are deterministic for a seed)", default_value=0),
+    }
+    OUTPUT_PORTS = {
+        "row": PortInformation(RowLine, description="the working row line: first trunk, direction of travel, side, inlier ids"),
+    }
+
+    def update(self) -> Status:
+        method = self.get_input("method")
+        if method not in ROW_METHODS:
+            raise VinumError(f"{self.name}: unknown row-fit method '{method}'", hint=f"use one of: {', '.join(ROW_METHODS)}")
+        previous = self.get_input("previous") if self.blackboard_client.exists("previous") else None
+        tracks = self.get_input("tracks")
+        fit = fit_row(
+            tracks,
+            self.context.robot.base_pose(),
+            method=method,
+            epsilon=float(self.get_input("epsilon")),
+            min_points=int(self.get_input("min_points")),
+            ransac_threshold=float(self.get_input("ransac_threshold")),
+            ransac_iterations=int(self.get_input("ransac_iterations")),
+            seed=int(self.get_input("seed")),
+            previous=previous,
+            band=float(self.get_input("band")),
+        )
+        if fit is None:
+            self.feedback_message = f"no row line through {len(tracks)} vine(s)"
+            return Status.FAILURE
+        row = fit.working
+        self._set_output("row", row)
+        self.context.show("row", fit)
+        self.emit(
+            "row_fitted",
+            method=row.method,
+            point=row.point,
+            direction=row.direction,
+            heading=fit.heading,
+            side=row.side,
+            inliers=list(row.inlier_ids),
+            residual=row.residual,
+            sides=len(fit.lines),
+            updated=previous is not None,
+        )
+        self.feedback_message = f"{row.method}: {len(row.inlier_ids)} vines, residual {row.residual:.3f} m"
+        return Status.SUCCESS

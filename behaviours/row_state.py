@@ -1,0 +1,44 @@
+"""Starting a row: the mutable mission state the other leaves share.
+
+Two objects live on the blackboard for the whole row and are wired by ``{key}`` in the
+tree file: the clustering filter (:class:`~vinum_bt.geometry.clustering.ClusterFilter`,
+holding every track) and the vine book (:class:`~vinum_bt.geometry.vine_book.VineBook`,
+holding what was done to each vine). ``StartRow`` creates both, so the filter's radius
+``r`` and ``min_hits`` are tree params rather than literals in a leaf.
+"""
+
+from __future__ import annotations
+
+from py_trees.common import Status
+from py_trees.ports import PortInformation
+
+from behaviours.base import MissionLeaf
+from vinum_bt.errors import VinumError
+from vinum_bt.geometry.clustering import ClusterFilter
+from vinum_bt.geometry.vine_book import VineBook
+
+__all__ = ["StartRow"]
+
+
+class StartRow(MissionLeaf):
+    """Create a fresh clustering filter and vine book for a new row."""
+
+    INPUT_PORTS = {
+        "radius": PortInformation(float, description="clustering window r (metres): a detection this close to a track merges into it", default_value=0.3),
+        "min_hits": PortInformation(int, description="a track is a confirmed vine once its hit count exceeds this (the paper: 2)", default_value=2),
+    }
+    OUTPUT_PORTS = {
+        "filter": PortInformation(ClusterFilter, description="the row's clustering filter (shared with InitialSearch and FilterDetections)"),
+        "book": PortInformation(VineBook, description="the row's vine book (shared with SelectNextVine, MarkVine, RowComplete)"),
+    }
+
+    def update(self) -> Status:
+        radius, min_hits = float(self.get_input("radius")), int(self.get_input("min_hits"))
+        try:
+            cluster = ClusterFilter(radius, min_hits)
+        except ValueError as exc:
+            raise VinumError(f"{self.name}: {exc}", hint="set the tree params for the clustering radius and min_hits") from None
+        self._set_output("filter", cluster)
+        self._set_output("book", VineBook())
+        self.feedback_message = f"r={radius:g} m, confirmed when hits > {min_hits}"
+        return Status.SUCCESS
