@@ -1,0 +1,42 @@
+# IIT's HyQReal with a Kinova Gen3 arm and a ZED stereo camera (the paper's field robot).
+# Units: metres, seconds, radians. See docs/simulator.md for what every number means.
+name: hyqreal
+description: HyQReal (1.3 m, 140 kg) with a front arm mount and a ZED camera
+approach:
+  offset_d: 0.9            # the paper's d: trunk -> desired arm-base point, along the row normal
+  arm_mount: [0.55, 0.0]   # arm base in base_link (x forward, y left)
+  arm_side: left
+body:
+  kind: box                # a proxy box of HyQReal's size
+  size: [1.3, 0.6, 0.4]    # length, width, height
+  mass: 140.0
+  base_height: 0.7
+  colour: [0.25, 0.25, 0.28]
+camera:
+  model: ZED
+  resolution: [672, 376]   # ZED VGA mode
+  intrinsics: {fx: 350.0, fy: 350.0, cx: 336.0, cy: 188.0}
+  distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
+  mount:
+    xyz: [0.7, 0.0, 0.15]  # in base_link
+    rpy: [0.0, 0.2, 0.35]  # pitched down, turned towards the arm side
+  depth_range: [0.3, 20.0]
+  noise:
+    sigma_at_1m: 0.004     # depth std = sigma_at_1m * z^2 (stereo, 12 cm baseline)
+    dropout: 0.01
+  fps: 15
+motion:
+  max_speed: 0.5
+  max_lateral_speed: 0.25
+  max_turn_rate: 0.5
+  goal_tolerance: 0.10     # the locomotion controller stops within 10 cm of the goal
+  yaw_tolerance: 0.08
+  gain: 1.2
+errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simulator.md
+  scale_sigma: 0.06
+  heading_bias_per_metre: 0.03
+  drift_per_metre: 0.04
+  heading_noise_per_metre: 0.02
+pruning:
+  duration: 6.0
+  failure_probability: 0.0

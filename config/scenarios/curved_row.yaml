@@ -1,0 +1,22 @@
+# A simulated vineyard scenario (format: docs/simulator.md). Colours are 0-255 RGB.
+name: curved_row
+description: A row of 10 vines bending left at 0.08 rad per metre.
+targets: trunk
+rows:
+  count: 1
+  vines: 10
+  vine_spacing: 0.8
+  jitter: 0.02
+  origin: [0.0, 0.0]
+  heading: 0.0
+  curvature: 0.08
+trunk:
+  diameter: 0.08
+  height: 1.0
+  colour: [110, 75, 40]    # bark brown
+  colour_jitter: 8         # per-vine variation of each channel
+posts: {every: 5, height: 1.6, width: 0.08, colour: [128, 128, 128]}
+wire: {enabled: true, height: 0.9, diameter: 0.006, colour: [90, 90, 95]}
+ground: {colour: [96, 104, 72]}
+sky: {colour: [178, 200, 222]}
+start: [-1.5, -1.0, 0.0]   # x, y, yaw in map

@@ -1,0 +1,281 @@
+"""Ground-truth scoring of a simulated mission: the paper's arrival error, per vine.
+
+At every ``prune()`` call (the moment the arm would start working) the simulator
+hands :meth:`Scoring.arrive` the robot's *true* pose. The arm base is then truly at
+``true_pose ∘ arm_mount``; where it should be, for an object ``o``, is
+``o + d * n`` with ``n`` the true row normal at ``o`` on the robot's side and ``d``
+the profile's approach offset (the paper's measure: arm base to the desired point
+beside the trunk). The arrival is matched to the object whose desired point is
+nearest: a true vine (or lab ball) is scored with that distance and the heading error
+against the row; a clutter stake, or nothing within ``match_radius``, counts as a
+false vine approached. At the end :meth:`Scoring.report` lists vines skipped (never
+pruned) and visited twice.
+
+:class:`ScoreReport` prints as a table (:meth:`ScoreReport.table`), serialises with
+:meth:`ScoreReport.to_dict` and writes ``score.json`` and a top-down ``score.png``
+(:meth:`ScoreReport.write`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vinum_bt.robot.sim.layout import Layout, Placed
+from vinum_bt.types import Pose2D, RowLine, VineTrack, wrap_angle
+
+__all__ = ["Arrival", "Scoring", "ScoreReport"]
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """One scored arrival (a prune() call).
+
+    ``vine_id`` is the true vine's id (-1 for a false vine); ``requested_id`` the id the
+    mission asked to prune; ``error_m`` the arm-base distance to where it should be;
+    ``heading_error_rad`` the base's yaw against the row direction.
+    """
+
+    stamp: float
+    requested_id: int
+    vine_id: int
+    kind: str
+    error_m: float
+    heading_error_rad: float
+    true_pose: Pose2D
+    believed_pose: Pose2D
+    arm_base: tuple[float, float]
+    desired: tuple[float, float]
+
+    @property
+    def false_vine(self) -> bool:
+        return self.vine_id < 0
+
+    def to_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["false_vine"] = self.false_vine
+        return data
+
+
+@dataclass
+class ScoreReport:
+    """The end-of-run score: arrival errors, coverage, and the data of the top-down plot."""
+
+    scenario: str
+    profile: str
+    arrivals: list[Arrival]
+    total_vines: int
+    skipped: list[int]
+    visited_twice: list[int]
+    duration: float
+    vines: list[tuple[float, float]] = field(default_factory=list)
+    clutter: list[tuple[float, float]] = field(default_factory=list)
+    goals: list[tuple[float, float, float]] = field(default_factory=list)
+    true_path: list[tuple[float, float]] = field(default_factory=list)
+    believed_path: list[tuple[float, float]] = field(default_factory=list)
+
+    @property
+    def errors_m(self) -> list[float]:
+        """Arrival errors at true vines (first visit of each), metres."""
+        seen: set[int] = set()
+        out = []
+        for a in self.arrivals:
+            if not a.false_vine and a.vine_id not in seen:
+                seen.add(a.vine_id)
+                out.append(a.error_m)
+        return out
+
+    @property
+    def visited(self) -> int:
+        return self.total_vines - len(self.skipped)
+
+    @property
+    def false_vines(self) -> int:
+        return sum(1 for a in self.arrivals if a.false_vine)
+
+    def stats(self) -> dict[str, float]:
+        """Mean, std and max arrival error in metres (NaN with no arrival)."""
+        e = np.asarray(self.errors_m, float)
+        if e.size == 0:
+            return {"mean_m": math.nan, "std_m": math.nan, "max_m": math.nan}
+        return {"mean_m": float(e.mean()), "std_m": float(e.std()), "max_m": float(e.max())}
+
+    def to_dict(self) -> dict[str, Any]:
+        heading = [abs(a.heading_error_rad) for a in self.arrivals if not a.false_vine]
+        return {
+            "scenario": self.scenario,
+            "profile": self.profile,
+            **self.stats(),
+            "mean_heading_error_rad": float(np.mean(heading)) if heading else None,
+            "visited": self.visited,
+            "total_vines": self.total_vines,
+            "skipped": list(self.skipped),
+            "visited_twice": list(self.visited_twice),
+            "false_vines": self.false_vines,
+            "duration_s": self.duration,
+            "arrivals": [a.to_dict() for a in self.arrivals],
+        }
+
+    def table(self) -> str:
+        """A plain-text table of the score, for the terminal."""
+        s = self.stats()
+
+        def cm(v: float) -> str:
+            return "-" if math.isnan(v) else f"{100 * v:.1f} cm"
+
+        rows = [
+            ("scenario / profile", f"{self.scenario} / {self.profile}"),
+            ("arrival error mean", cm(s["mean_m"])),
+            ("arrival error std", cm(s["std_m"])),
+            ("arrival error max", cm(s["max_m"])),
+            ("vines visited", f"{self.visited}/{self.total_vines}"),
+            ("skipped", ", ".join(map(str, self.skipped)) or "none"),
+            ("visited twice", ", ".join(map(str, self.visited_twice)) or "none"),
+            ("false vines approached", str(self.false_vines)),
+            ("duration", f"{self.duration:.1f} s (sim)"),
+        ]
+        width = max(len(k) for k, _ in rows)
+        return "\n".join(f"{k.ljust(width)}  {v}" for k, v in rows)
+
+    def write(self, outdir: str | Path, *, tracks: Iterable[VineTrack] = (), row: RowLine | None = None) -> tuple[Path, Path]:
+        """Write ``score.json`` and the top-down ``score.png`` into ``outdir``; returns both paths."""
+        out = Path(outdir)
+        out.mkdir(parents=True, exist_ok=True)
+        js = out / "score.json"
+        from vinum_bt.runner.events import jsonable
+
+        js.write_text(json.dumps(jsonable(self.to_dict()), indent=2))
+        png = out / "score.png"
+        self.plot(png, tracks=list(tracks), row=row)
+        return js, png
+
+    def plot(self, path: str | Path, *, tracks: Sequence[VineTrack] = (), row: RowLine | None = None) -> None:
+        """The top-down PNG: true vines, tracks, row line, goals, arrivals, true and believed paths."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(10, 5), dpi=110)
+        if self.vines:
+            v = np.asarray(self.vines)
+            ax.scatter(v[:, 0], v[:, 1], s=60, c="#6e4b28", marker="o", label="true vines", zorder=3)
+        if self.clutter:
+            c = np.asarray(self.clutter)
+            ax.scatter(c[:, 0], c[:, 1], s=40, c="#a07040", marker="x", label="clutter", zorder=3)
+        if tracks:
+            t = np.asarray([(tr.x, tr.y) for tr in tracks])
+            ax.scatter(t[:, 0], t[:, 1], s=90, facecolors="none", edgecolors="tab:blue", label="confirmed tracks", zorder=4)
+        if row is not None:
+            (px, py), (dx, dy) = row.point, row.direction
+            span = np.array([-20.0, 20.0])
+            ax.plot(px + span * dx, py + span * dy, "--", c="tab:blue", lw=1, label="fitted row")
+        for name, path_xy, style in (("true path", self.true_path, "-"), ("believed path", self.believed_path, ":")):
+            if path_xy:
+                p = np.asarray(path_xy)
+                ax.plot(p[:, 0], p[:, 1], style, c="k", lw=1, label=name)
+        if self.goals:
+            g = np.asarray(self.goals)
+            ax.scatter(g[:, 0], g[:, 1], s=30, c="tab:orange", marker="^", label="goals (believed map)", zorder=5)
+        if self.arrivals:
+            a = np.asarray([a.arm_base for a in self.arrivals])
+            d = np.asarray([a.desired for a in self.arrivals])
+            ax.scatter(d[:, 0], d[:, 1], s=25, c="tab:green", marker="+", label="desired arm base", zorder=5)
+            ax.scatter(a[:, 0], a[:, 1], s=25, c="tab:red", marker=".", label="achieved arm base", zorder=6)
+        s = self.stats()
+        title = f"{self.scenario} / {self.profile}: {self.visited}/{self.total_vines} vines"
+        if not math.isnan(s["mean_m"]):
+            title += f", error {100 * s['mean_m']:.1f} ± {100 * s['std_m']:.1f} cm"
+        ax.set_title(title)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.legend(loc="upper left", fontsize=7, ncol=3)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(path)
+        plt.close(fig)
+
+
+class Scoring:
+    """Collects arrivals against the true layout; callbacks see each scored arrival.
+
+    An arrival farther than ``match_radius`` from every object's desired point matched
+    nothing (a false vine); the simulator passes half the vine spacing.
+    """
+
+    def __init__(self, layout: Layout, offset_d: float, arm_mount: tuple[float, float], *, scenario: str = "", profile: str = "", match_radius: float = 0.4) -> None:
+        self.layout = layout
+        self.offset_d = offset_d
+        self.arm_mount = arm_mount
+        self.scenario = scenario
+        self.profile = profile
+        self.match_radius = match_radius
+        self.arrivals: list[Arrival] = []
+        self.goals: list[tuple[float, float, float]] = []
+        self.true_path: list[tuple[float, float]] = []
+        self.believed_path: list[tuple[float, float]] = []
+        self._callbacks: list[Callable[[Arrival], None]] = []
+
+    def on_arrival(self, callback: Callable[[Arrival], None]) -> Callable[[], None]:
+        """Call ``callback(arrival)`` on every scored arrival; returns an unsubscribe function."""
+        self._callbacks.append(callback)
+        return lambda: self._callbacks.remove(callback) if callback in self._callbacks else None
+
+    def _desired(self, obj: Placed, arm: tuple[float, float]) -> tuple[float, float]:
+        nx, ny = -obj.tangent[1], obj.tangent[0]
+        if (arm[0] - obj.x) * nx + (arm[1] - obj.y) * ny < 0:
+            nx, ny = -nx, -ny
+        return (obj.x + self.offset_d * nx, obj.y + self.offset_d * ny)
+
+    def arrive(self, stamp: float, requested_id: int, true_pose: Pose2D, believed_pose: Pose2D) -> Arrival:
+        """Score the robot standing at ``true_pose`` as the arm starts on ``requested_id``."""
+        arm = true_pose.transform_point(*self.arm_mount)
+        best: tuple[float, Placed, tuple[float, float]] | None = None
+        for obj in (*self.layout.targets, *self.layout.stakes):
+            desired = self._desired(obj, arm)
+            err = math.hypot(arm[0] - desired[0], arm[1] - desired[1])
+            if best is None or err < best[0]:
+                best = (err, obj, desired)
+        if best is None or best[0] > self.match_radius:
+            arrival = Arrival(stamp, requested_id, -1, "none", best[0] if best else math.nan, math.nan, true_pose, believed_pose, arm, best[2] if best else arm)
+        else:
+            err, obj, desired = best
+            tx, ty = obj.tangent
+            if math.cos(true_pose.yaw) * tx + math.sin(true_pose.yaw) * ty < 0:
+                tx, ty = -tx, -ty
+            heading = wrap_angle(true_pose.yaw - math.atan2(ty, tx))
+            vine_id = obj.id if obj.kind != "stake" else -1
+            arrival = Arrival(stamp, requested_id, vine_id, obj.kind, err, heading, true_pose, believed_pose, arm, (float(desired[0]), float(desired[1])))
+        self.arrivals.append(arrival)
+        for callback in list(self._callbacks):
+            callback(arrival)
+        return arrival
+
+    def report(self, duration: float) -> ScoreReport:
+        """The score so far."""
+        counts: dict[int, int] = {}
+        for a in self.arrivals:
+            if not a.false_vine:
+                counts[a.vine_id] = counts.get(a.vine_id, 0) + 1
+        ids = [t.id for t in self.layout.targets]
+        return ScoreReport(
+            scenario=self.scenario,
+            profile=self.profile,
+            arrivals=list(self.arrivals),
+            total_vines=len(ids),
+            skipped=[i for i in ids if i not in counts],
+            visited_twice=sorted(i for i, n in counts.items() if n > 1),
+            duration=duration,
+            vines=[t.xy for t in self.layout.targets],
+            clutter=[s.xy for s in self.layout.stakes],
+            goals=list(self.goals),
+            true_path=list(self.true_path),
+            believed_path=list(self.believed_path),
+        )
