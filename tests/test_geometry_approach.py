@@ -1,0 +1,114 @@
+"""Approach poses and the next-vine choice: distance d, parallel, arm side, never behind or handled."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+from vinum_bt.geometry.approach import approach_pose, arm_base_of
+from vinum_bt.geometry.next_vine import look_ahead_pose, select_next_vine
+from vinum_bt.geometry.vine_book import VineBook
+from vinum_bt.types import Pose2D, RowLine, VineStatus, VineTrack, wrap_angle
+
+finite = st.floats(-30.0, 30.0, allow_nan=False)
+heading = st.floats(-math.pi, math.pi, allow_nan=False)
+
+
+def _cross(a, b) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+def _line(theta: float, point=(0.0, 0.0)) -> RowLine:
+    return RowLine(point=point, direction=(math.cos(theta), math.sin(theta)))
+
+
+@given(
+    theta=heading,
+    trunk=st.tuples(finite, finite),
+    robot=st.tuples(finite, finite),
+    d=st.floats(0.2, 2.0),
+    mount=st.tuples(st.floats(-0.8, 0.8), st.floats(-0.4, 0.4)),
+    side=st.sampled_from(["left", "right"]),
+)
+def test_the_arm_base_lies_at_distance_d_beside_the_trunk_parallel_to_the_row(theta, trunk, robot, d, mount, side):
+    row = _line(theta, trunk)
+    u = np.array(row.direction)
+    lateral = _cross(u, np.array(robot) - np.array(trunk))
+    assume(abs(lateral) > 1e-3)  # the robot is on one side of the row
+    a = approach_pose(7, trunk, row, robot, d, mount, side)
+    arm = np.array(a.arm_base)
+    assert a.vine_id == 7
+    assert math.dist(arm, trunk) == pytest.approx(d, abs=1e-9)
+    assert float(np.dot(arm - np.array(trunk), u)) == pytest.approx(0.0, abs=1e-9)  # beside, not ahead
+    assert np.sign(_cross(u, arm - np.array(trunk))) == np.sign(lateral)  # robot's side
+    assert abs(math.sin(wrap_angle(a.goal.yaw - theta))) < 1e-9  # parallel to the row
+    assert arm_base_of(a.goal, mount) == pytest.approx(a.arm_base, abs=1e-9)  # the arm base, not the body
+    # the trunk is on the arm's side of the body
+    to_trunk = np.array(trunk) - np.array(a.arm_base)
+    left = np.array([-math.sin(a.goal.yaw), math.cos(a.goal.yaw)])
+    assert float(np.dot(to_trunk, left)) == pytest.approx(d if side == "left" else -d, abs=1e-9)
+
+
+def test_a_left_arm_on_the_right_of_the_row_faces_down_the_row():
+    row = _line(0.0, (0.0, 1.0))  # vines along +x at y = 1, robot below them
+    a = approach_pose(1, (2.0, 1.0), row, (0.0, 0.0), 0.6, (0.5, 0.1), "left")
+    assert a.goal.yaw == pytest.approx(0.0)
+    assert a.arm_base == pytest.approx((2.0, 0.4))
+    assert (a.goal.x, a.goal.y) == pytest.approx((1.5, 0.3))
+
+
+vine_sets = st.lists(st.tuples(st.floats(-10, 10), st.floats(-1.0, 1.0), st.booleans()), min_size=0, max_size=25)
+
+
+@given(
+    vines=vine_sets,
+    reference=st.tuples(st.floats(-10, 10), st.floats(-2, 2)),
+    handled_mask=st.lists(st.booleans(), min_size=25, max_size=25),
+    theta=heading,
+)
+def test_the_next_vine_is_never_behind_and_never_handled(vines, reference, handled_mask, theta):
+    c, s = math.cos(theta), math.sin(theta)
+
+    def rot(x, y):
+        return (c * x - s * y, s * x + c * y)
+
+    tracks = [VineTrack(i + 1, *rot(x, y), 3, 0.0, confirmed) for i, (x, y, confirmed) in enumerate(vines)]
+    handled = {t.id for t, h in zip(tracks, handled_mask) if h}
+    row = _line(theta)
+    ref = rot(*reference)
+    choice = select_next_vine(tracks, row, ref, handled, lateral_tolerance=0.6, behind_tolerance=0.25)
+    along_ref = reference[0]
+    eligible = [
+        (x, i + 1) for i, (x, y, ok) in enumerate(vines) if ok and (i + 1) not in handled and abs(y) <= 0.6 and x >= along_ref - 0.25
+    ]
+    if choice is None:
+        assert not eligible
+        return
+    assert choice.id not in handled and choice.confirmed
+    along = (choice.x * c + choice.y * s)
+    assert along >= along_ref - 0.25 - 1e-9
+    assert along <= min(x for x, _ in eligible) + 1e-9  # the nearest ahead
+
+
+def test_look_ahead_walks_down_the_row_at_the_same_offset():
+    row = _line(math.pi / 2)
+    goal = look_ahead_pose(row, Pose2D(0.6, 1.0, 0.3), 2.0)
+    assert (goal.x, goal.y, goal.yaw) == pytest.approx((0.6, 3.0, math.pi / 2))
+    with pytest.raises(ValueError):
+        look_ahead_pose(row, Pose2D(0, 0), 0.0)
+
+
+def test_the_vine_book_only_moves_forward_and_lists_handled_vines():
+    book = VineBook()
+    book.mark(1, 0.0, 0.0, VineStatus.REACHED, 1.0)
+    book.mark(1, 0.0, 0.0, VineStatus.PRUNED, 2.0)
+    book.mark(1, 0.0, 0.0, VineStatus.REACHED, 3.0)
+    book.mark(2, 0.8, 0.0, VineStatus.SKIPPED, 4.0, reason="unreachable")
+    assert book.get(1).status is VineStatus.PRUNED
+    assert book.get(2).reason == "unreachable"
+    assert book.handled_ids() == {1, 2}
+    assert book.count(VineStatus.PRUNED) == 1 and 3 not in book

@@ -1,0 +1,113 @@
+"""The clustering filter (Algorithm 1): rolling averages, confirmation, stable ids, order, hashing."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from vinum_bt.geometry.clustering import ClusterFilter
+from vinum_bt.geometry.paper_clustering import PaperClusterFilter
+
+coord = st.floats(-50.0, 50.0, allow_nan=False)
+offset = st.floats(-0.1, 0.1, allow_nan=False)
+
+
+@given(centre=st.tuples(coord, coord), offsets=st.lists(st.tuples(offset, offset), min_size=1, max_size=30))
+def test_rolling_average_is_the_mean_of_the_merged_detections(centre, offsets):
+    cluster = ClusterFilter(radius=0.5, min_hits=2)
+    xs = [centre[0] + dx for dx, _ in offsets]
+    ys = [centre[1] + dy for _, dy in offsets]
+    ids = {cluster.update(x, y).track_id for x, y in zip(xs, ys)}
+    assert ids == {1}
+    track = cluster.track(1)
+    assert track.hits == len(offsets)
+    assert track.x == pytest.approx(np.mean(xs), abs=1e-9)
+    assert track.y == pytest.approx(np.mean(ys), abs=1e-9)
+    rms = math.sqrt(np.mean((np.array(xs) - np.mean(xs)) ** 2 + (np.array(ys) - np.mean(ys)) ** 2))
+    assert track.spread == pytest.approx(rms, abs=1e-6)
+
+
+def test_a_track_is_confirmed_only_when_hits_exceed_min_hits():
+    cluster = ClusterFilter(radius=0.3, min_hits=2)
+    updates = [cluster.update(1.0, 1.0) for _ in range(3)]
+    assert [u.confirmed_now for u in updates] == [False, False, True]
+    assert [t.id for t in cluster.confirmed()] == [1]
+    cluster.update(5.0, 5.0)
+    cluster.update(5.0, 5.1)
+    assert [t.id for t in cluster.confirmed()] == [1]  # two hits are not enough
+
+
+def test_a_detection_merges_into_the_nearest_track_only():
+    cluster = ClusterFilter(radius=1.0, min_hits=0)
+    cluster.update(0.0, 0.0)
+    cluster.update(1.5, 0.0)  # new track: 1.5 > r
+    update = cluster.update(0.9, 0.0)  # within r of both, nearer to track 2
+    assert update.track_id == 2
+    assert cluster.track(1).hits == 1 and cluster.track(2).hits == 2
+
+
+def test_ids_are_stable_and_never_reused():
+    cluster = ClusterFilter(radius=0.3)
+    first = [cluster.update(float(i), 0.0).track_id for i in range(5)]
+    again = [cluster.update(float(i) + 0.05, 0.0).track_id for i in range(5)]
+    assert first == again == [1, 2, 3, 4, 5]
+
+
+def _scene(seed: int, n_trunks: int, per_trunk: int, noise: float, spacing: float):
+    rng = np.random.default_rng(seed)
+    trunks = [(i * spacing, (i % 2) * spacing * 0.5) for i in range(n_trunks)]
+    detections = [(x + rng.uniform(-noise, noise), y + rng.uniform(-noise, noise)) for x, y in trunks for _ in range(per_trunk)]
+    return trunks, detections
+
+
+@given(seed=st.integers(0, 10_000), shuffle_seed=st.integers(0, 10_000), per_trunk=st.integers(1, 6))
+def test_detection_order_changes_the_confirmed_set_by_no_more_than_the_tolerance(seed, shuffle_seed, per_trunk):
+    radius, noise = 0.3, 0.1  # noise < r / 2 and spacing > 4 r: the paper's regime
+    _, detections = _scene(seed, n_trunks=8, per_trunk=per_trunk, noise=noise, spacing=1.5)
+    shuffled = list(detections)
+    random.Random(shuffle_seed).shuffle(shuffled)
+    a, b = ClusterFilter(radius, 2), ClusterFilter(radius, 2)
+    for x, y in detections:
+        a.update(x, y)
+    for x, y in shuffled:
+        b.update(x, y)
+    pa = sorted((t.x, t.y) for t in a.confirmed())
+    pb = sorted((t.x, t.y) for t in b.confirmed())
+    assert len(pa) == len(pb)
+    for (xa, ya), (xb, yb) in zip(pa, pb):
+        assert math.hypot(xa - xb, ya - yb) <= 2 * noise
+
+
+def test_matches_the_papers_linear_scan_when_trunks_are_far_apart():
+    _, detections = _scene(3, n_trunks=10, per_trunk=4, noise=0.1, spacing=1.5)
+    hashed, paper = ClusterFilter(0.3, 2), PaperClusterFilter(0.3, 2)
+    cgt: list[tuple[float, float]] = []
+    for x, y in detections:
+        hashed.update(x, y)
+        cgt = paper.update(x, y)
+    ours = sorted((round(t.x, 9), round(t.y, 9)) for t in hashed.confirmed())
+    theirs = sorted((round(x, 9), round(y, 9)) for x, y in cgt)
+    assert ours == theirs
+
+
+def test_a_track_that_drifts_across_a_cell_border_is_still_found():
+    cluster = ClusterFilter(radius=0.3, min_hits=0)
+    cluster.update(0.29, 0.0)  # cell 0
+    for _ in range(20):
+        cluster.update(0.35, 0.0)  # mean drifts into cell 1
+    assert len(cluster) == 1
+    assert cluster.update(0.62, 0.0).track_id == 1  # > r from the old position, within r of the mean
+
+
+def test_bad_parameters_are_rejected():
+    with pytest.raises(ValueError, match="radius"):
+        ClusterFilter(radius=0.0)
+    with pytest.raises(ValueError, match="min_hits"):
+        ClusterFilter(radius=0.3, min_hits=-1)
+    with pytest.raises(ValueError, match="finite"):
+        ClusterFilter(radius=0.3).update(float("nan"), 0.0)
