@@ -1,0 +1,174 @@
+"""Write a loaded tree back out: as BT.CPP v4 XML (for Groot2 and py_trees' parser) or YAML.
+
+``vinum convert`` uses these. Both write the tree *as loaded*: params are already
+substituted and imported subtrees are inlined, so the output stands alone.
+
+:func:`to_xml` writes ``<root BTCPP_format="4">`` with the main tree, one
+``<BehaviorTree>`` per subtree template (its default ports as attributes) and a
+``<TreeNodesModel>`` declaring every leaf and decorator used with its ports, so Groot2
+shows them. The file loads with ``py_trees.parsers.behaviour_tree_xml`` and means the
+same tree, except for two vinum extensions py_trees' parser has no form for:
+``eternal_guard`` (written as ``<EternalGuard key= op= value=>``) and a parallel's
+``synchronise="false"``; vinum reads both back.
+
+:func:`to_yaml` writes the YAML form (literals typed by their ports where that loses
+nothing).
+"""
+
+from __future__ import annotations
+
+import enum
+import xml.etree.ElementTree as ET
+from typing import Any
+
+import yaml
+
+from vinum_bt.errors import VinumError
+from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, convert_literal, literal_text, type_name
+from vinum_bt.tree.nodes import key_name
+from vinum_bt.tree.params import yaml_scalar
+from vinum_bt.tree.spec import NodeSpec, TreeSpec
+from vinum_bt.tree.wiring import port_texts
+
+__all__ = ["to_xml", "to_yaml"]
+
+
+def _param_text(value: Any) -> str:
+    if isinstance(value, enum.Enum):
+        return value.name
+    return value if isinstance(value, str) else literal_text(value)
+
+
+def _xml_node(node: NodeSpec, parent: ET.Element) -> None:
+    attrs = {"name": node.name} if node.name else {}
+    if node.kind == "subtree":
+        ET.SubElement(parent, "SubTree", {"ID": node.subtree_id, **attrs, **port_texts(node.ports)})
+        return
+    if node.kind == "leaf":
+        ET.SubElement(parent, node.type, {**attrs, **port_texts(node.ports)})
+        return
+    if node.kind == "composite":
+        kind = COMPOSITES[node.type]
+        values = {p: node.args.get(p, info.default) for p, info in kind.params.items()}
+        if node.type == "parallel" and values["synchronise"]:
+            del values["synchronise"]
+        element = ET.SubElement(parent, kind.xml_tag, {**attrs, **{k: _param_text(v) for k, v in values.items()}})
+    else:
+        params = dict(node.args)
+        condition = params.pop("condition", None)
+        if condition is not None:
+            params.update(key=condition["key"], op=condition["op"])
+            if condition["op"] != "exists":
+                params["value"] = condition["value"]
+        texts = {k: _param_text(v) for k, v in params.items()}
+        element = ET.SubElement(parent, DECORATORS[node.type].xml_tag, {**attrs, **texts})
+    for child in node.children:
+        _xml_node(child, element)
+
+
+def _port_model(parent: ET.Element, direction: str, ports: dict[str, Any]) -> None:
+    for port, info in ports.items():
+        attrs = {"name": port, "type": type_name(info.data_type)}
+        if info.has_default:
+            try:
+                attrs["default"] = literal_text(info.default_value)
+            except ValueError:
+                pass  # a default with no text form (a dataclass) is not shown
+        ET.SubElement(parent, f"{direction}_port", attrs).text = info.description or None
+
+
+def _nodes_model(spec: TreeSpec, root: ET.Element) -> None:
+    model = ET.SubElement(root, "TreeNodesModel")
+    nodes = [spec.root, *(t.root for t in spec.subtrees.values())]
+    used = {(n.kind, n.type) for top in nodes for n in top.walk()}
+    for kind, node_type in sorted(used):
+        if kind == "leaf":
+            cls = spec.catalogue[node_type]
+            element = ET.SubElement(model, "Action", {"ID": node_type})
+            _port_model(element, "input", cls.input_ports())
+            _port_model(element, "output", cls.output_ports())
+        elif kind == "decorator":
+            decorator = DECORATORS[node_type]
+            element = ET.SubElement(model, "Decorator", {"ID": decorator.xml_tag})
+            names = ("key", "op", "value") if node_type == "eternal_guard" else decorator.params
+            for pname in names:
+                ET.SubElement(element, "input_port", {"name": pname})
+        elif node_type == "selector":
+            ET.SubElement(model, "Control", {"ID": "Selector"})
+
+
+def to_xml(spec: TreeSpec) -> str:
+    """The tree as a BT.CPP v4 XML document (text)."""
+    if spec.name in spec.subtrees:
+        raise VinumError(
+            f"the tree's name '{spec.name}' is also a subtree name; BT.CPP XML needs distinct IDs",
+            hint="rename the tree (`name:`) or the subtree",
+        )
+    root = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": spec.name})
+    _xml_node(spec.root, ET.SubElement(root, "BehaviorTree", {"ID": spec.name}))
+    for template in spec.subtrees.values():
+        _xml_node(template.root, ET.SubElement(root, "BehaviorTree", {"ID": template.id, **port_texts(template.ports)}))
+    _nodes_model(spec, root)
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _typed(value: Any, target: Any) -> Any:
+    """``value`` as YAML should show it: an XML string becomes a typed literal when nothing is lost."""
+    if not isinstance(value, str) or key_name(value):
+        return value
+    ok, converted = convert_literal(value, target) if target is not None else (True, yaml_scalar(value))
+    if ok and isinstance(converted, (bool, int, float, str, list)):
+        try:
+            if literal_text(converted) == value:
+                return converted
+        except ValueError:
+            pass
+    return value
+
+
+def _yaml_node(node: NodeSpec, spec: TreeSpec) -> dict[str, Any]:
+    body: dict[str, Any] = {"name": node.name} if node.name else {}
+    if node.kind == "subtree":
+        body["id"] = node.subtree_id
+        if node.ports:
+            body["ports"] = {k: _typed(v, None) for k, v in node.ports.items()}
+        return {"subtree": body}
+    if node.kind == "leaf":
+        cls = spec.catalogue[node.type]
+        if node.ports:
+            body["ports"] = {k: _typed(v, cls.get_port_type(k)) for k, v in node.ports.items()}
+        return {node.type: body}
+    for pname, value in node.args.items():
+        body[pname] = value.name if isinstance(value, enum.Enum) else value
+    if node.kind == "composite":
+        body["children"] = [_yaml_node(child, spec) for child in node.children]
+    else:
+        body["child"] = _yaml_node(node.children[0], spec)
+    return {node.type: body}
+
+
+def _plain(value: Any) -> Any:
+    """Plain dicts and lists (positioned ones are subclasses, which safe_dump refuses)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
+def to_yaml(spec: TreeSpec) -> str:
+    """The tree as a YAML tree file (text)."""
+    doc: dict[str, Any] = {"name": spec.name}
+    if spec.description:
+        doc["description"] = spec.description
+    if spec.subtrees:
+        doc["subtrees"] = {}
+        for template in spec.subtrees.values():
+            entry: dict[str, Any] = {}
+            if template.ports:
+                entry["ports"] = {k: _typed(v, None) for k, v in template.ports.items()}
+            entry["tree"] = _yaml_node(template.root, spec)
+            doc["subtrees"][template.id] = entry
+    doc["tree"] = _yaml_node(spec.root, spec)
+    return yaml.safe_dump(_plain(doc), sort_keys=False, default_flow_style=False, allow_unicode=True)
