@@ -1,0 +1,312 @@
+"""The web dashboard: one page, live over a WebSocket, for the operator's laptop or tablet.
+
+:class:`Dashboard` runs an asyncio :mod:`websockets` server on its own thread. It
+serves one self-contained page (``static/dashboard.html`` with its ``.js`` and
+``.css``; no build step, nothing fetched from the internet) and a WebSocket at
+``/ws`` that sends the page JSON *frames* made by
+:class:`~vinum_bt.viz.state.TrialState`: a ``hello`` (mode, frame count), the tree,
+then one self-contained frame per tick.
+
+The dashboard is an event-stream subscriber, and the tick thread never waits for it:
+
+* ``__call__`` turns the event into its dict and hands it to the server's event loop
+  (``call_soon_threadsafe``), nothing more;
+* the loop folds it, serialises the frame once, keeps it in a bounded history (so a
+  browser that connects late, or reconnects, can scrub back through the run) and
+  offers it to every client's own bounded queue; a full queue drops its oldest frame
+  (a slow or dead browser sees fewer frames, never an older picture), and each client
+  has its own sender task, so several clients never wait on each other.
+
+Binding beyond loopback needs a token (``token=...``): the page and the WebSocket then
+require ``?token=...`` (``url`` carries it). Without one, a non-loopback host is
+refused with a :class:`~vinum_bt.errors.VinumError`.
+
+*Replay*: ``Dashboard(mode="replay", history=None)``, fed a recorded log's events
+before or after ``start()``, serves the whole trial; the page plays, pauses and
+scrubs it in the browser (``vinum replay LOG``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hmac
+import ipaddress
+import json
+import socket
+import threading
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+from typing import Any
+from urllib.parse import parse_qs, urlsplit
+
+from websockets.asyncio.server import Server, ServerConnection, serve
+from websockets.datastructures import Headers
+from websockets.exceptions import ConnectionClosed
+from websockets.http11 import Request, Response
+
+from vinum_bt import __version__
+from vinum_bt.errors import VinumError
+from vinum_bt.runner.events import Event
+from vinum_bt.viz.state import TrialState
+
+__all__ = ["Dashboard", "is_loopback"]
+
+_ASSETS = {
+    "/": ("dashboard.html", "text/html; charset=utf-8"),
+    "/index.html": ("dashboard.html", "text/html; charset=utf-8"),
+    "/dashboard.js": ("dashboard.js", "text/javascript; charset=utf-8"),
+    "/dashboard.css": ("dashboard.css", "text/css; charset=utf-8"),
+}
+_PAGE_NEEDS_TOKEN = {"/", "/index.html"}  # the scripts and styles hold no trial data
+_CSP = "default-src 'self'; connect-src 'self' ws: wss:; img-src 'self' data:; style-src 'self'; script-src 'self'"
+
+
+def is_loopback(host: str) -> bool:
+    """True when ``host`` only accepts connections from this machine."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+@dataclass(eq=False)
+class _Client:
+    """One connected browser: its bounded queue of frames and what happened to them."""
+
+    queue: asyncio.Queue[str | None]  # None: the server is closing
+    sent: int = 0
+    dropped: int = 0
+
+    def offer(self, text: str | None) -> None:
+        if self.queue.full():
+            self.queue.get_nowait()
+            self.dropped += 1
+        self.queue.put_nowait(text)
+
+
+class Dashboard:
+    """Serve the live (or replayed) trial page; see the module docstring.
+
+    ``history`` is how many tick frames are kept for late clients and scrubbing
+    (``None``: all of them, for replay); ``queue_size`` bounds each client's queue.
+    """
+
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 8765,
+        token: str | None = None,
+        *,
+        mode: str = "live",
+        history: int | None = 3000,
+        queue_size: int = 64,
+    ) -> None:
+        if mode not in ("live", "replay"):
+            raise ValueError("mode must be 'live' or 'replay'")
+        if not is_loopback(host) and not token:
+            raise VinumError(
+                f"the dashboard would be open to the network on {host} without a token",
+                hint="pass --token SECRET (share the printed URL), or bind to 127.0.0.1",
+            )
+        if not 0 <= port < 65536:
+            raise VinumError(f"dashboard port {port} is out of range", hint="use a port between 1 and 65535 (0: any free port)")
+        self.host = host
+        self.port = port
+        self.token = token or None
+        self.mode = mode
+        self.queue_size = queue_size
+        self.state = TrialState()
+        self._tree_text: str | None = None
+        self._history: deque[str] = deque(maxlen=history)
+        self._clients: set[_Client] = set()
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._server: Server | None = None
+        self._thread: threading.Thread | None = None
+        self._ready = threading.Event()
+        self._failure: BaseException | None = None
+        self._done: asyncio.Event | None = None
+        self._assets = {path: resources.files("vinum_bt.viz").joinpath("static", name).read_bytes() for path, (name, _) in _ASSETS.items()}
+
+    # --- life cycle ----------------------------------------------------------------
+
+    @property
+    def url(self) -> str:
+        """The page's address (with the token when there is one)."""
+        host = self.host
+        if host in ("0.0.0.0", "::", ""):
+            host = socket.gethostname()
+        if ":" in host:
+            host = f"[{host}]"
+        query = f"?token={self.token}" if self.token else ""
+        return f"http://{host}:{self.port}/{query}"
+
+    def start(self) -> Dashboard:
+        """Bind and serve on a background thread; a bind failure is a VinumError."""
+        if self._thread is not None:
+            return self
+        self._thread = threading.Thread(target=self._serve_thread, name="vinum-dashboard", daemon=True)
+        self._thread.start()
+        self._ready.wait()
+        if self._failure is not None:
+            self._thread.join()
+            self._thread = None
+            error = self._failure
+            raise VinumError(
+                f"cannot serve the dashboard on {self.host}:{self.port}: {getattr(error, 'strerror', None) or error}",
+                hint="choose another port with --dashboard HOST:PORT, or stop what is using it",
+            ) from error
+        return self
+
+    def stop(self, drain_timeout: float = 1.0) -> None:
+        """Send what is queued (for at most ``drain_timeout`` s), close every client, stop."""
+        loop, thread = self._loop, self._thread
+        if loop is None or thread is None:
+            return
+        future = asyncio.run_coroutine_threadsafe(self._shutdown(drain_timeout), loop)
+        try:
+            future.result(timeout=drain_timeout + 5.0)
+        finally:
+            thread.join(timeout=5.0)
+            self._thread = None
+            self._loop = None
+
+    def _serve_thread(self) -> None:
+        loop = asyncio.new_event_loop()
+        try:
+            loop.run_until_complete(self._main(loop))
+        finally:
+            loop.close()
+
+    async def _main(self, loop: asyncio.AbstractEventLoop) -> None:
+        self._done = asyncio.Event()
+        try:
+            self._server = await serve(
+                self._handle,
+                self.host,
+                self.port,
+                process_request=self._http,
+                max_size=2**16,
+                ping_interval=20,
+                ping_timeout=20,
+            )
+        except OSError as exc:
+            self._failure = exc
+            self._ready.set()
+            return
+        if self.port == 0:
+            self.port = self._server.sockets[0].getsockname()[1]
+        self._loop = loop
+        self._ready.set()
+        await self._done.wait()
+
+    async def _shutdown(self, drain_timeout: float) -> None:
+        deadline = asyncio.get_running_loop().time() + drain_timeout
+        while any(not c.queue.empty() for c in self._clients) and asyncio.get_running_loop().time() < deadline:
+            await asyncio.sleep(0.02)
+        for client in self._clients:
+            client.offer(None)
+        assert self._server is not None
+        self._server.close()
+        await self._server.wait_closed()
+        assert self._done is not None
+        self._done.set()
+
+    # --- the event stream side (tick thread) ------------------------------------------
+
+    def __call__(self, event: Event) -> None:
+        """Take one event; returns at once (the server thread does the rest)."""
+        obj = event.to_dict()
+        loop = self._loop
+        if loop is None:
+            self._ingest(obj)  # not serving yet (or any more): fold on this thread
+            return
+        try:
+            loop.call_soon_threadsafe(self._ingest, obj)
+        except RuntimeError:  # the loop closed between the check and the call
+            pass
+
+    def _ingest(self, obj: dict[str, Any]) -> None:
+        frame = self.state.apply(obj)
+        if frame is None:
+            return
+        text = json.dumps(frame, separators=(",", ":"), allow_nan=False)
+        if frame["type"] == "tree":
+            self._tree_text = text
+            self._history.clear()
+        else:
+            self._history.append(text)
+        for client in self._clients:
+            client.offer(text)
+
+    def _on_loop(self, read: Callable[[], Any]) -> Any:
+        """Run ``read`` where the state lives: on the server thread while serving."""
+        loop = self._loop
+        if loop is None:
+            return read()
+
+        async def call() -> Any:
+            return read()
+
+        return asyncio.run_coroutine_threadsafe(call(), loop).result(timeout=10.0)
+
+    @property
+    def frames(self) -> list[dict[str, Any]]:
+        """The frames a browser connecting now would get (tree first), decoded."""
+        texts = self._on_loop(lambda: ([self._tree_text] if self._tree_text else []) + list(self._history))
+        return [json.loads(t) for t in texts]
+
+    def client_stats(self) -> list[dict[str, int]]:
+        """Per connected client: frames ``sent``, ``dropped`` and still ``queued``."""
+        return self._on_loop(lambda: [{"sent": c.sent, "dropped": c.dropped, "queued": c.queue.qsize()} for c in self._clients])
+
+    # --- HTTP and WebSocket (server thread) ------------------------------------------
+
+    def _token_ok(self, query: str) -> bool:
+        if self.token is None:
+            return True
+        given = parse_qs(query).get("token", [""])[0]
+        return hmac.compare_digest(given.encode(), self.token.encode())
+
+    def _http(self, connection: ServerConnection, request: Request) -> Response | None:
+        parts = urlsplit(request.path)
+        if parts.path == "/ws":
+            if not self._token_ok(parts.query):
+                return connection.respond(403, "missing or wrong token: open the URL printed by vinum, with ?token=...\n")
+            return None
+        if parts.path not in _ASSETS:
+            return connection.respond(404, "not found\n")
+        if parts.path in _PAGE_NEEDS_TOKEN and not self._token_ok(parts.query):
+            return connection.respond(403, "missing or wrong token: open the URL printed by vinum, with ?token=...\n")
+        body = self._assets[parts.path]
+        headers = Headers(
+            [
+                ("Content-Type", _ASSETS[parts.path][1]),
+                ("Content-Length", str(len(body))),
+                ("Cache-Control", "no-store"),
+                ("X-Content-Type-Options", "nosniff"),
+                ("Content-Security-Policy", _CSP),
+                ("Connection", "close"),
+            ]
+        )
+        return Response(200, "OK", headers, body)
+
+    async def _handle(self, connection: ServerConnection) -> None:
+        client = _Client(asyncio.Queue(maxsize=self.queue_size))
+        hello = json.dumps({"type": "hello", "mode": self.mode, "frames": len(self._history), "version": __version__})
+        backlog = [hello] + ([self._tree_text] if self._tree_text else []) + list(self._history)
+        self._clients.add(client)  # from here on new frames queue up behind the backlog
+        try:
+            for text in backlog:
+                await connection.send(text)
+                client.sent += 1
+            while (text := await client.queue.get()) is not None:
+                await connection.send(text)
+                client.sent += 1
+        except ConnectionClosed:
+            pass
+        finally:
+            self._clients.discard(client)
