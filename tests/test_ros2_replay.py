@@ -48,6 +48,7 @@ def test_replayed_frames_equal_the_recorded_ones(tmp_path, robot, storage, depth
     writer = RgbdBagWriter(bag, config, storage)
     recorded = _frames(5)
     for frame, base in recorded:
+        writer.write_pose(base, frame.stamp)
         writer.write_frame(frame, base)
     writer.close()
 
@@ -73,6 +74,7 @@ def test_replay_is_steppable_and_tasks_follow_the_recording(tmp_path):
     bag = tmp_path / "bag"
     writer = RgbdBagWriter(bag, config)
     for frame, base in _frames(10):
+        writer.write_pose(base, frame.stamp)
         writer.write_frame(frame, base)
     writer.close()
     replay = ReplayRobot(bag, _profile("hyqreal"), config)
@@ -104,6 +106,7 @@ def test_bags_without_the_camera_topics_are_user_errors(tmp_path):
     bag = tmp_path / "zed"
     writer = RgbdBagWriter(bag, load_ros2_config("hyqreal"))
     frame, base = _frames(1)[0]
+    writer.write_pose(base, frame.stamp)
     writer.write_frame(frame, base)
     writer.close()
     with pytest.raises(VinumError, match="no colour topic 'camera/color/image_raw'.*zed_node"):

@@ -511,12 +511,14 @@ def detection_markers(make: MessageFactory, detections: Iterable[TrunkDetection]
     ]
 
 
-def row_markers(make: MessageFactory, row: RowLine, frame_id: str, t: float, half_length: float = 20.0) -> list[Any]:
+def row_markers(
+    make: MessageFactory, row: RowLine, frame_id: str, t: float, half_length: float = 20.0, marker_id: int = 0
+) -> list[Any]:
     """The fitted row as a blue LINE_STRIP through ``row.point`` along ``row.direction``."""
     (px, py), (dx, dy) = row.point, row.direction
     ends = [_point(make, px - half_length * dx, py - half_length * dy), _point(make, px + half_length * dx, py + half_length * dy)]
     return [
-        _marker(make, t, frame_id, "row", 0, "LINE_STRIP", pose=_pose_msg(make, Pose2D(0.0, 0.0)),
+        _marker(make, t, frame_id, "row", marker_id, "LINE_STRIP", pose=_pose_msg(make, Pose2D(0.0, 0.0)),
                 scale=_vec(make, 0.05, 0.0, 0.0), color=_colour(make, _BLUE), points=ends)
     ]
 

@@ -18,7 +18,7 @@ written with ``rosbags``, so ``ros2 bag play`` plays them too.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -85,7 +85,11 @@ class RgbdBagWriter:
         self._write(c["odom_topic"], "nav_msgs/msg/Odometry", m.odometry_msg(self.make, base, t, c["frames.odom"], c["frames.base"]), t)
 
     def write_frame(self, frame: RGBDFrame, base: Pose2D) -> None:
-        """Record one frame, taken when the base (as the robot believed) was at ``base``."""
+        """Record one frame, taken when the base (as the robot believed) was at ``base``.
+
+        The base pose itself is recorded by :meth:`write_pose` (call it for ``frame.stamp``
+        too); ``base`` here only fixes the static ``base -> camera`` transform.
+        """
         c, make, t = self.config, self.make, frame.stamp
         camera = c["frames.camera"]
         if not self._static_done:
@@ -95,7 +99,6 @@ class RgbdBagWriter:
                 m.transform_stamped_msg(make, T_base_camera, c["frames.base"], camera, t),
             ], t)
             self._static_done = True
-        self.write_pose(base, t)
         height, width = frame.shape
         self._write(c["camera.colour_topic"], "sensor_msgs/msg/Image", m.rgb_to_image(make, frame.rgb, c["camera.colour_encoding"], t, camera), t)
         self._write(c["camera.depth_topic"], "sensor_msgs/msg/Image", m.depth_to_image(make, frame.depth, c["camera.depth_encoding"], t, camera), t)
@@ -119,12 +122,16 @@ def write_sim_bag(
     max_time: float = 600.0,
     storage: str = "mcap",
     progress: bool = True,
+    on_frame: Callable[[RGBDFrame], None] | None = None,
 ) -> Path:
     """Walk ``robot`` through ``waypoints`` in turn and record its camera, tf and odometry.
 
-    The robot must be :class:`Steppable` (the simulator). A frame is recorded every
-    ``frame_every`` steps of ``1 / rate_hz`` seconds, the pose at every step. Stops at
-    the last waypoint, or after ``max_time`` seconds. Returns the bag path.
+    The robot must be :class:`Steppable` (the simulator). The base pose is recorded at
+    every step of ``1 / rate_hz`` seconds, and every ``frame_every``-th new camera frame
+    with it (a frame is paired with the pose recorded at its own stamp). Stops at the
+    last waypoint, or after ``max_time`` seconds. ``on_frame`` sees every recorded frame
+    as the live robot gave it (a tap for comparing live and replayed runs). Returns the
+    bag path.
     """
     if not isinstance(robot, Steppable):
         raise VinumError("only a simulated (steppable) robot can be recorded to a bag this way", hint="use --robot sim")
@@ -133,20 +140,34 @@ def write_sim_bag(
     writer = RgbdBagWriter(path, config, storage)
     dt = 1.0 / rate_hz
     start = robot.clock.now()
+    poses: dict[int, Pose2D] = {}  # ns stamp -> believed base pose, to pair frames with their pose
+    last_stamp: float | None = None
+    new_frames = 0
+
+    def sample() -> None:
+        nonlocal last_stamp, new_frames
+        now = robot.clock.now()
+        poses[int(round(now * 1e9))] = robot.base_pose()
+        writer.write_pose(poses[int(round(now * 1e9))], now)
+        frame = robot.frame()
+        if frame is None or frame.stamp == last_stamp:
+            return
+        last_stamp = frame.stamp
+        new_frames += 1
+        base = poses.get(int(round(frame.stamp * 1e9)))
+        if base is not None and new_frames % frame_every == 0:
+            writer.write_frame(frame, base)
+            if on_frame is not None:
+                on_frame(frame)
+
     try:
+        sample()
         with tqdm(total=len(waypoints), desc="recording", unit="goal", disable=not progress) as bar:
             for goal in waypoints:
                 task = robot.navigate(goal)
-                step = 0
                 while not task.status().done and robot.clock.now() - start < max_time:
                     robot.advance(dt)
-                    step += 1
-                    base = robot.base_pose()
-                    frame = robot.frame() if step % frame_every == 0 else None
-                    if frame is not None:
-                        writer.write_frame(frame, base)
-                    else:
-                        writer.write_pose(base, robot.clock.now())
+                    sample()
                 bar.update(1)
     finally:
         writer.close()
