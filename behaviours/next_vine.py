@@ -30,6 +30,7 @@ class SelectNextVine(MissionLeaf):
         "book": PortInformation(VineBook, description="the row's vine book: handled vines are never chosen"),
         "lateral_tolerance": PortInformation(float, description="vines further than this from the row line (metres) belong to another row", default_value=0.4),
         "behind_tolerance": PortInformation(float, description="a vine up to this far (metres) behind the arm base still counts as ahead", default_value=0.25),
+        "same_vine_radius": PortInformation(float, description="a vine this close (metres) to a handled one is the same trunk seen twice", default_value=0.4),
     }
     OUTPUT_PORTS = {
         "vine": PortInformation(VineTrack, description="the vine to visit next"),
@@ -45,6 +46,7 @@ class SelectNextVine(MissionLeaf):
             book.handled_ids(),
             float(self.get_input("lateral_tolerance")),
             float(self.get_input("behind_tolerance")),
+            float(self.get_input("same_vine_radius")),
         )
         if vine is None:
             self.reset_port("vine")

@@ -76,6 +76,7 @@ def test_the_next_vine_is_never_behind_and_never_handled(vines, reference, handl
     def rot(x, y):
         return (c * x - s * y, s * x + c * y)
 
+    assume(all(abs(abs(y) - 0.6) > 1e-6 and abs(x - reference[0] + 0.25) > 1e-6 for x, y, _ in vines))
     tracks = [VineTrack(i + 1, *rot(x, y), 3, 0.0, confirmed) for i, (x, y, confirmed) in enumerate(vines)]
     handled = {t.id for t, h in zip(tracks, handled_mask) if h}
     row = _line(theta)

@@ -5,7 +5,10 @@ remaining one, until none is left. Taken literally, "closest" can send the robot
 to a vine it passed, or across the alley to the other row, so the choice is narrowed:
 
 * only confirmed vines within ``lateral_tolerance`` metres of the working row line;
-* never a handled one (reached, pruned, skipped or failed: the vine book's ids);
+* never a handled one (reached, pruned, skipped or failed: the vine book's ids), nor
+  one within ``same_vine_radius`` of a handled one: vines are planted a spacing apart,
+  so two tracks closer than that are one trunk seen twice (odometry drift, or a
+  partial view at the image edge repeated over a few still frames);
 * never one behind: its coordinate along the row must be at least the reference's
   minus ``behind_tolerance``. The reference is the **arm base** (the robot profile's
   arm mount on the current pose), which stands level with the vine just worked on;
@@ -39,19 +42,29 @@ def candidates_ahead(
     handled: Collection[int],
     lateral_tolerance: float,
     behind_tolerance: float,
+    same_vine_radius: float = 0.0,
 ) -> list[VineTrack]:
     """The vines still to visit, nearest ahead first (see the module docstring)."""
     if not tracks:
         return []
+    done = np.array([[t.x, t.y] for t in tracks if t.id in handled], dtype=float).reshape(-1, 2)
     point, direction = np.array(row.point), np.array(row.direction)
     pts = np.array([[t.x, t.y] for t in tracks], dtype=float)
     s = along(pts, point, direction)
     s_ref = float(along(np.array([reference]), point, direction)[0])
     lateral = perpendicular_distances(pts, point, direction)
+    if len(done):
+        gap = np.hypot(pts[:, None, 0] - done[None, :, 0], pts[:, None, 1] - done[None, :, 1]).min(axis=1)
+    else:
+        gap = np.full(len(pts), np.inf)
     keep = [
         k
         for k, t in enumerate(tracks)
-        if t.confirmed and t.id not in handled and lateral[k] <= lateral_tolerance and s[k] >= s_ref - behind_tolerance
+        if t.confirmed
+        and t.id not in handled
+        and gap[k] > same_vine_radius
+        and lateral[k] <= lateral_tolerance
+        and s[k] >= s_ref - behind_tolerance
     ]
     keep.sort(key=lambda k: (s[k], math.hypot(pts[k, 0] - reference[0], pts[k, 1] - reference[1]), tracks[k].id))
     return [tracks[k] for k in keep]
@@ -64,9 +77,10 @@ def select_next_vine(
     handled: Collection[int],
     lateral_tolerance: float = 0.4,
     behind_tolerance: float = 0.25,
+    same_vine_radius: float = 0.0,
 ) -> VineTrack | None:
     """The next vine to visit, or None when no unhandled confirmed vine lies ahead."""
-    ahead = candidates_ahead(tracks, row, reference, handled, lateral_tolerance, behind_tolerance)
+    ahead = candidates_ahead(tracks, row, reference, handled, lateral_tolerance, behind_tolerance, same_vine_radius)
     return ahead[0] if ahead else None
 
 

@@ -1,0 +1,36 @@
+# Visit one vine: compute the approach pose, walk there (with retries and a timeout on
+# the mission clock), record the arrival, pause for pruning and record the outcome.
+# Fails only when the vine cannot be reached; the caller then skips it (docs/mission.md).
+params:
+  offset_d: 0.0          # trunk -> arm base distance d (m); 0 uses the robot profile's
+  nav_timeout: 60.0      # mission seconds per navigation attempt
+  nav_attempts: 3        # navigation attempts per vine before it is skipped
+  prune_timeout: 120.0   # mission seconds for one pruning cycle
+  dwell: 0.0             # > 0: stand this long instead of running the arm (no prune action)
+subtrees:
+  approach_and_prune:
+    tree:
+      sequence:
+        name: ApproachAndPrune
+        memory: true
+        children:
+          - ComputeApproachPose:
+              name: ApproachPose
+              ports: {vine: "{vine}", row: "{row}", offset_d: "${offset_d}", approach: "{approach}", goal: "{goal}"}
+          - retry:
+              name: Reach
+              num_failures: ${nav_attempts}
+              child:
+                NavigateTo: {name: GoToVine, ports: {goal: "{goal}", timeout: "${nav_timeout}", vine: "{vine}"}}
+          - MarkVine: {name: MarkReached, ports: {vine: "{vine}", book: "{book}", status: reached}}
+          - selector:
+              name: PruneOrRecord
+              memory: true
+              children:
+                - sequence:
+                    name: Prune
+                    memory: true
+                    children:
+                      - PauseForPruning: {name: PauseForPruning, ports: {vine: "{vine}", timeout: "${prune_timeout}", dwell: "${dwell}"}}
+                      - MarkVine: {name: MarkPruned, ports: {vine: "{vine}", book: "{book}", status: pruned}}
+                - MarkVine: {name: MarkPruneFailed, ports: {vine: "{vine}", book: "{book}", status: failed, reason: pruning failed}}

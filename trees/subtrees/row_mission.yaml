@@ -1,0 +1,80 @@
+# The paper's mission for one row, as a reusable template (docs/mission.md):
+#   start row -> initial search -> row fit -> loop { next vine (or look ahead and
+#   re-detect) -> visit it, or skip it and record why -> re-detect and refit }
+#   -> row complete.
+# trees/vineyard_row.yaml and trees/lab_red_balls.yaml instantiate it.
+imports:
+  - sense_row.yaml
+  - approach_and_prune.yaml
+params:
+  cluster_radius: 0.3      # clustering window r (m)
+  min_hits: 2              # a track is a vine once hits > min_hits (the paper: 2)
+  min_vines: 3             # confirmed vines the initial search needs
+  search_timeout: 30.0     # mission seconds for the initial search
+  lateral_tolerance: 0.4   # vines further than this (m) from the row line are another row's
+  behind_tolerance: 0.25   # a vine this far (m) behind the arm base still counts as ahead
+  same_vine_radius: 0.4    # a vine this close (m) to a handled one is the same trunk seen twice
+  look_ahead: 2.0          # metres walked down the row before concluding it is done
+subtrees:
+  row_mission:
+    tree:
+      sequence:
+        name: RowMission
+        memory: true
+        children:
+          - StartRow: {name: StartRow, ports: {radius: "${cluster_radius}", min_hits: "${min_hits}", filter: "{filter}", book: "{book}"}}
+          - InitialSearch:
+              name: InitialSearch
+              ports: {segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", min_vines: "${min_vines}", timeout: "${search_timeout}", tracks: "{tracks}"}
+          - FitRow:
+              name: FitRow
+              ports:
+                tracks: "{tracks}"
+                previous: "{row}"
+                row: "{row}"
+                method: "${row_method}"
+                epsilon: "${epsilon}"
+                min_points: "${min_line_points}"
+                ransac_threshold: "${ransac_threshold}"
+                ransac_iterations: "${ransac_iterations}"
+                band: "${row_band}"
+          - selector:
+              name: Row
+              memory: true
+              children:
+                - repeat:
+                    name: EveryVine
+                    num_success: -1
+                    child:
+                      sequence:
+                        name: Vine
+                        memory: true
+                        children:
+                          - selector:
+                              name: FindVine
+                              memory: true
+                              children:
+                                - SelectNextVine:
+                                    name: SelectNextVine
+                                    ports: {tracks: "{tracks}", row: "{row}", book: "{book}", lateral_tolerance: "${lateral_tolerance}", behind_tolerance: "${behind_tolerance}", same_vine_radius: "${same_vine_radius}", vine: "{vine}"}
+                                - sequence:
+                                    name: LookAhead
+                                    memory: true
+                                    children:
+                                      - LookAhead: {name: LookAheadGoal, ports: {row: "{row}", distance: "${look_ahead}", goal: "{look_goal}"}}
+                                      - NavigateTo: {name: WalkAhead, ports: {goal: "{look_goal}", timeout: "${nav_timeout}"}}
+                                      - subtree: {id: sense_row, name: SenseAhead, ports: {filter: "{filter}", tracks: "{tracks}", row: "{row}"}}
+                                      - SelectNextVine:
+                                          name: SelectAfterLookAhead
+                                          ports: {tracks: "{tracks}", row: "{row}", book: "{book}", lateral_tolerance: "${lateral_tolerance}", behind_tolerance: "${behind_tolerance}", same_vine_radius: "${same_vine_radius}", vine: "{vine}"}
+                          - selector:
+                              name: VisitOrSkip
+                              memory: true
+                              children:
+                                - subtree: {id: approach_and_prune, name: Visit, ports: {vine: "{vine}", row: "{row}", book: "{book}"}}
+                                - MarkVine: {name: Skip, ports: {vine: "{vine}", book: "{book}", status: skipped, reason: unreachable}}
+                          - failure_is_success:
+                              name: KeepGoing
+                              child:
+                                subtree: {id: sense_row, name: Redetect, ports: {filter: "{filter}", tracks: "{tracks}", row: "{row}"}}
+                - RowComplete: {name: RowComplete, ports: {book: "{book}", tracks: "{tracks}"}}
