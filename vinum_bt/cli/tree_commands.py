@@ -19,7 +19,7 @@ from typing import Any
 
 from vinum_bt.errors import Position, VinumError
 from vinum_bt.tree import load_tree, parse_set, to_xml, to_yaml
-from vinum_bt.tree.kinds import literal_text, type_name
+from vinum_bt.tree.kinds import default_text, type_name
 from vinum_bt.tree.registry import catalogue, first_doc_line
 from vinum_bt.tree.render import outline, to_dot
 from vinum_bt.tree.schema import tree_schema
@@ -88,12 +88,7 @@ def _convert(args: argparse.Namespace) -> int:
 
 
 def _port_entry(info: Any) -> dict[str, Any]:
-    default = None
-    if info.has_default:
-        try:
-            default = literal_text(info.default_value)
-        except ValueError:
-            default = repr(info.default_value)
+    default = default_text(info.default_value) if info.has_default else None
     return {"type": type_name(info.data_type), "required": bool(info.required and not info.has_default),
             "default": default, "description": info.description}
 

@@ -24,7 +24,7 @@ from typing import Any
 import yaml
 
 from vinum_bt.errors import VinumError
-from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, convert_literal, literal_text, type_name
+from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, convert_literal, default_text, literal_text, type_name
 from vinum_bt.tree.nodes import key_name
 from vinum_bt.tree.params import yaml_scalar
 from vinum_bt.tree.spec import NodeSpec, TreeSpec
@@ -70,10 +70,7 @@ def _port_model(parent: ET.Element, direction: str, ports: dict[str, Any]) -> No
     for port, info in ports.items():
         attrs = {"name": port, "type": type_name(info.data_type)}
         if info.has_default:
-            try:
-                attrs["default"] = literal_text(info.default_value)
-            except ValueError:
-                pass  # a default with no text form (a dataclass) is not shown
+            attrs["default"] = default_text(info.default_value)
         ET.SubElement(parent, f"{direction}_port", attrs).text = info.description or None
 
 

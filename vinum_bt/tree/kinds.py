@@ -31,6 +31,7 @@ __all__ = [
     "DECORATORS",
     "CONDITION_OPS",
     "literal_text",
+    "default_text",
     "convert_literal",
     "type_name",
 ]
@@ -135,6 +136,14 @@ def literal_text(value: Any) -> str:
             raise LiteralError("list items cannot contain ',' or ';' (py_trees splits lists on them)")
         return ",".join(items)
     raise LiteralError(f"a {type(value).__name__} cannot be a literal; wire it with a {{key}}")
+
+
+def default_text(value: Any) -> str:
+    """A port default as people read it: its literal text, or its repr when it has none."""
+    try:
+        return literal_text(value)
+    except LiteralError:
+        return repr(value)
 
 
 def convert_literal(text: str, target: Any) -> tuple[bool, Any]:

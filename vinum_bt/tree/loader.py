@@ -45,6 +45,12 @@ def read_tree_file(path: Path) -> Any:
     return load_yaml_text(text, str(path))
 
 
+def _kind_of(value: Any) -> str:
+    if isinstance(value, list):
+        return "a list"
+    return f"the {type(value).__name__} {value!r}"
+
+
 class _Loader:
     def __init__(self, catalogue: dict[str, type]) -> None:
         self.report = Report()
@@ -66,7 +72,7 @@ class _Loader:
         if not isinstance(data, PosDict):
             self.report.error(
                 getattr(data, "pos", Position(source, 1, 1)),
-                f"a tree file must be a mapping (name, params, subtrees, tree ...), not a {type(data).__name__}",
+                f"a tree file must be a mapping (name, params, subtrees, tree ...), not {_kind_of(data)}",
             )
             return None
         for key in data:

@@ -118,7 +118,8 @@ class NodeParser:
                 self._condition(value, where, node)
                 continue
             if self.check_ref(value, where):
-                node.args[pname] = value  # wired to a subtree port: resolved when expanded
+                if key_name(value) is not None:
+                    node.args[pname] = value  # wired to a subtree port: resolved when expanded
                 continue
             if not self.check_literal(value, where, f"parameter '{pname}' of {what}"):
                 continue
@@ -241,8 +242,10 @@ class NodeParser:
         node = NodeSpec("leaf", node_type, pos, self._name(body))
         self._unknown_fields(body, {"name", "ports"}, node_type)
         self.ports_of(body, node, cls)
+        written = body.get("ports")
+        given = set(written) if isinstance(written, PosDict) else set()
         for port, info in cls.input_ports().items():
-            if info.required and not info.has_default and port not in node.ports:
+            if info.required and not info.has_default and port not in given:
                 self.report.error(pos, f"missing required port '{port}' of {node_type}", f"add `ports: {{{port}: ...}}`")
         return node
 
@@ -267,6 +270,8 @@ class NodeParser:
                 self.report.error(ports.key_pos_of(port), f"unknown port '{port}' of {node.type}", hint)
                 continue
             is_ref = self.check_ref(value, where)
+            if is_ref and key_name(value) is None:
+                continue  # malformed: reported
             if not is_ref:
                 if port in outputs:
                     self.report.error(where, f"output port '{port}' of {node.type} needs a {{key}} to write to, "

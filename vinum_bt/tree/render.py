@@ -11,7 +11,7 @@ from __future__ import annotations
 from py_trees.ports import CONST_PREFIX, decode_const_value
 from py_trees.ports_utils import strip_trailing_uuid4
 
-from vinum_bt.tree.kinds import literal_text
+from vinum_bt.tree.kinds import default_text
 from vinum_bt.tree.spec import NodePlan, TreeSpec
 
 __all__ = ["outline", "to_dot", "port_lines"]
@@ -39,7 +39,7 @@ def port_lines(plan: NodePlan) -> list[str]:
         arrow = "←" if port in cls.output_ports() else "→"
         key = plan.remappings.get(port)
         if key is None:
-            default = f"default {literal_text(info.default_value)}" if info.has_default else "not wired"
+            default = f"default {default_text(info.default_value)}" if info.has_default else "not wired"
             lines.append(f"{port} ({default})")
         elif CONST_PREFIX in key:
             lines.append(f"{port} = {decode_const_value(key)}")
