@@ -151,7 +151,7 @@ def _parse_line(path: Path, number: int, text: str) -> dict[str, Any]:
         cut = "" if text.endswith("\n") else " (the line is cut short: the run stopped while writing)"
         raise VinumError(
             f"not valid JSON: {exc.msg}{cut}",
-            where=Position(str(path), number, exc.colno),
+            where=Position(str(path), number, exc.pos + 1),
             hint="delete the damaged line to replay the rest",
         ) from None
     if not isinstance(obj, dict):

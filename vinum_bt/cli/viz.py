@@ -1,0 +1,111 @@
+"""``vinum replay`` and ``vinum report``: look at a recorded trial again.
+
+``vinum replay LOG`` serves the web dashboard on the trial log written by
+``vinum run --log LOG`` (play, pause, scrub and speed are on the page), or plays it
+in the terminal view with ``--view tui`` at ``--speed`` times real time.
+``vinum report LOG`` writes the HTML report of the trial (and its numbers as JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from pathlib import Path
+
+from vinum_bt.errors import VinumError
+
+__all__ = ["register"]
+
+
+def _speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 (as fast as possible) or more, got {text}")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``vinum replay`` and ``vinum report``."""
+    p = subparsers.add_parser("replay", help="replay a trial log in the dashboard or the terminal", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("log", type=Path, help="trial log (JSONL) written by `vinum run --log`")
+    p.add_argument("--view", choices=("dashboard", "tui"), default="dashboard", help="where to replay (default: dashboard)")
+    p.add_argument("--host", default="127.0.0.1", help="dashboard address (default 127.0.0.1; others need --token)")
+    p.add_argument("--port", type=int, default=8765, help="dashboard port (default 8765; 0: any free port)")
+    p.add_argument("--token", help="dashboard access token (required beyond loopback)")
+    p.add_argument("--speed", type=_speed, default=1.0, help="terminal replay speed, times real time (0: at once; default 1)")
+    p.set_defaults(func=replay_command)
+
+    r = subparsers.add_parser("report", help="write the HTML (and JSON) report of a trial log", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("log", type=Path, help="trial log (JSONL) written by `vinum run --log`")
+    r.add_argument("-o", "--out", type=Path, help="HTML file to write (default: the log's name with .html)")
+    r.add_argument("--json", type=Path, help="JSON file for the numbers (default: the HTML's name with .json)")
+    r.set_defaults(func=report_command)
+
+
+def replay_command(args: argparse.Namespace) -> int:
+    """Serve or play the recorded trial until it ends (tui) or Ctrl-C (dashboard)."""
+    from vinum_bt.runner.log import read_log
+
+    header, events = read_log(args.log)
+    if not events:
+        raise VinumError("the trial log holds no events", hint="the run stopped before its first tick; record again")
+    if args.view == "tui":
+        return _replay_tui(events, args.speed)
+    from vinum_bt.viz.dashboard import Dashboard
+
+    dashboard = Dashboard(args.host, args.port, args.token, mode="replay", history=None)
+    for event in events:
+        dashboard(event)
+    dashboard.start()
+    name = header.get("tree") or "trial"
+    print(f"replaying {name} ({len(events)} events) at {dashboard.url}  (Ctrl-C to stop)", file=sys.stderr)
+    stop = threading.Event()
+    try:
+        while not stop.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        dashboard.stop()
+    return 0
+
+
+def _replay_tui(events: list, speed: float) -> int:
+    from vinum_bt.viz.tui import TerminalView
+
+    view = TerminalView()
+    start_wall = time.monotonic()
+    first_t = next((e.t for e in events if e.kind == "tick"), 0.0)
+    try:
+        for event in events:
+            if speed > 0 and event.kind == "tick":
+                delay = (event.t - first_t) / speed - (time.monotonic() - start_wall)
+                if delay > 0:
+                    time.sleep(delay)
+            view(event)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        view.close()
+    return 0
+
+
+def report_command(args: argparse.Namespace) -> int:
+    """Write the report of a trial log; prints where it went."""
+    from vinum_bt.mission.report import write_report
+    from vinum_bt.runner.log import read_log
+
+    header, events = read_log(args.log)
+    out_html = args.out or args.log.with_suffix(".html")
+    out_json = args.json or out_html.with_suffix(".json")
+    extra = {k: v for k, v in header.items() if k not in ("kind", "format", "version")}
+    report = write_report(events, out_html, out_json, extra={"log": extra})
+    s = report["summary"]
+    print(f"{report['tree'] or 'trial'}: {report['status']} · {s['vines']} vines, {s['pruned']} pruned, {s['skipped']} skipped, {s['failed']} failed")
+    print(f"report: {out_html}\nnumbers: {out_json}")
+    return 0
