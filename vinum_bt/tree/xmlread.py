@@ -12,6 +12,8 @@ and every error names its place. The mapping is the one py_trees' XML parser app
 * ``<Sequence>``, ``<Fallback>``, ``<Parallel>``, every py_trees decorator tag, and
   ``<SubTree ID=... name=...>`` map to their YAML node types; any other tag is a leaf
   whose attributes (except ``name``) are its ports;
+* ``<EternalGuard key= op= value=>`` (vinum's form of eternal_guard) reads ``value``
+  as a YAML scalar, so ``value="false"`` is the boolean;
 * ``<TreeNodesModel>`` (Groot2's node declarations) is ignored.
 """
 
@@ -22,6 +24,7 @@ from xml.parsers import expat
 
 from vinum_bt.errors import Diagnostic, Position, VinumError
 from vinum_bt.tree.kinds import COMPOSITES, DECORATORS_BY_TAG
+from vinum_bt.tree.params import yaml_scalar
 from vinum_bt.yamlpos import PosDict, PosList
 
 __all__ = ["read_xml_tree"]
@@ -90,7 +93,11 @@ def _node(element: _Element) -> PosDict:
     elif lowered in DECORATORS_BY_TAG:
         node_type = DECORATORS_BY_TAG[lowered].name
         if lowered == "eternalguard":
-            condition = [(k, v, element.pos) for k, v in fields if k in ("key", "op", "value")]
+            condition = [
+                (k, yaml_scalar(v, str(element.pos)) if k == "value" else v, element.pos)
+                for k, v, _ in fields
+                if k in ("key", "op", "value")
+            ]
             fields = [f for f in fields if f[0] not in ("key", "op", "value")]
             fields.append(("condition", _mapping(element.pos, condition), element.pos))
         if len(children) == 1:
