@@ -76,23 +76,28 @@ def test_the_next_vine_is_never_behind_and_never_handled(vines, reference, handl
     def rot(x, y):
         return (c * x - s * y, s * x + c * y)
 
-    assume(all(abs(abs(y) - 0.6) > 1e-6 and abs(x - reference[0] + 0.25) > 1e-6 for x, y, _ in vines))
+    handled = {i + 1 for i, h in zip(range(len(vines)), handled_mask) if h}
+    done = [(x, y) for i, (x, y, _) in enumerate(vines) if i + 1 in handled]
+
+    def near_done(x, y):
+        return min((math.hypot(x - hx, y - hy) for hx, hy in done), default=math.inf)
+
+    # keep clear of the boundaries, where rotation round-off could tip a decision
+    assume(all(abs(abs(y) - 0.6) > 1e-6 and abs(x - reference[0] + 0.25) > 1e-6 and abs(near_done(x, y) - 0.3) > 1e-6 for x, y, _ in vines))
     tracks = [VineTrack(i + 1, *rot(x, y), 3, 0.0, confirmed) for i, (x, y, confirmed) in enumerate(vines)]
-    handled = {t.id for t, h in zip(tracks, handled_mask) if h}
-    row = _line(theta)
-    ref = rot(*reference)
-    choice = select_next_vine(tracks, row, ref, handled, lateral_tolerance=0.6, behind_tolerance=0.25)
-    along_ref = reference[0]
+    choice = select_next_vine(tracks, _line(theta), rot(*reference), handled, 0.6, 0.25, same_vine_radius=0.3)
     eligible = [
-        (x, i + 1) for i, (x, y, ok) in enumerate(vines) if ok and (i + 1) not in handled and abs(y) <= 0.6 and x >= along_ref - 0.25
+        x
+        for i, (x, y, ok) in enumerate(vines)
+        if ok and (i + 1) not in handled and abs(y) <= 0.6 and x >= reference[0] - 0.25 and near_done(x, y) > 0.3
     ]
     if choice is None:
         assert not eligible
         return
     assert choice.id not in handled and choice.confirmed
-    along = (choice.x * c + choice.y * s)
-    assert along >= along_ref - 0.25 - 1e-9
-    assert along <= min(x for x, _ in eligible) + 1e-9  # the nearest ahead
+    along = choice.x * c + choice.y * s
+    assert along >= reference[0] - 0.25 - 1e-9  # never behind the arm base
+    assert along <= min(eligible) + 1e-9  # the nearest ahead
 
 
 def test_look_ahead_walks_down_the_row_at_the_same_offset():

@@ -1,0 +1,92 @@
+"""The mission trees end to end on the simulator: every vine visited, bad vines skipped, not fatal."""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+import pytest
+
+from vinum_bt.robot.interface import ManualTask, TaskStatus
+from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.runner.context import MissionContext
+from vinum_bt.runner.loop import Runner
+from vinum_bt.tree import build_tree, load_tree
+from vinum_bt.types import Pose2D
+
+
+@pytest.fixture(autouse=True)
+def _fresh_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def _run(tree: str, robot, params: dict | None = None):
+    context = MissionContext(robot=robot)
+    events = []
+    context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+    root = build_tree(load_tree(tree, params=params or {}), context)
+    result = Runner(root, context, rate_hz=10.0, max_time=600.0).run()
+    return result, events
+
+
+@pytest.mark.parametrize(
+    ("tree", "scenario", "profile", "vines", "error_cm"),
+    [("vineyard_row", "default_row", "hyqreal", 8, 30.0), ("lab_red_balls", "lab_red_balls", "aliengo", 5, 8.0)],
+)
+def test_the_tree_visits_every_vine_and_ends_in_success(tree, scenario, profile, vines, error_cm):
+    robot = make_sim_robot(scenario, profile, seed=0)
+    result, events = _run(tree, robot)
+    assert result.reason == "success"
+    score = robot.score()
+    assert score.total_vines == vines and score.visited == vines
+    assert not score.visited_twice and not score.skipped and score.false_vines == 0
+    assert score.stats()["mean_m"] * 100 < error_cm
+    names = [e.name for e in events]
+    assert names[-1] == "row_complete"
+    assert names.count("pruned") == vines
+    assert "row_fitted" in names and "vine_confirmed" in names
+
+
+def test_the_robust_row_fit_runs_the_same_mission():
+    robot = make_sim_robot("default_row", "hyqreal", seed=0)
+    result, _ = _run("vineyard_row", robot, {"row_method": "ransac"})
+    assert result.reason == "success"
+    assert robot.score().visited == 8
+
+
+class _Unreachable:
+    """The simulator, except that every goal near one point fails (a blocked vine)."""
+
+    def __init__(self, robot, blocked: tuple[float, float]) -> None:
+        self._robot = robot
+        self.blocked = blocked
+        self.refused = 0
+
+    def __getattr__(self, name):
+        return getattr(self._robot, name)
+
+    def navigate(self, goal: Pose2D):
+        if math.hypot(goal.x - self.blocked[0], goal.y - self.blocked[1]) < 0.6:
+            self.refused += 1
+            task = ManualTask()
+            task.finish(TaskStatus.FAILED, code=1, message="path blocked")
+            return task
+        return self._robot.navigate(goal)
+
+    def advance(self, dt: float) -> None:
+        self._robot.advance(dt)
+
+
+def test_an_unreachable_vine_is_skipped_with_a_reason_and_the_row_goes_on():
+    sim = make_sim_robot("default_row", "hyqreal", seed=0)
+    trunk = sim.layout.targets[2].xy
+    # the base goal of the third vine: d = 0.9 to the right of it, minus the 0.55 m arm mount
+    robot = _Unreachable(sim, (trunk[0] - 0.55, trunk[1] - 0.9))
+    result, events = _run("vineyard_row", robot, {"nav_attempts": 2})
+    assert result.reason == "success"
+    assert robot.refused == 2  # both attempts, then skipped
+    skipped = [e for e in events if e.name == "skipped"]
+    assert len(skipped) == 1 and skipped[0].data["reason"] == "unreachable"
+    assert [e.name for e in events].count("pruned") == 7  # the rest of the row was still worked
