@@ -43,6 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``vinum`` with ``argv`` (default: the process arguments); returns the exit code."""
     args_list = list(sys.argv[1:] if argv is None else argv)
+    if "--ros-args" in args_list:  # ROS 2 arguments (ros2 run / launch) are rclpy's, read from sys.argv
+        args_list = args_list[: args_list.index("--ros-args")]
     parser = build_parser()
     if not args_list:
         args_list = ["run"]  # the main job: the default simulated mission
