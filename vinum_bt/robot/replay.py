@@ -35,7 +35,7 @@ from rosbags.highlevel import AnyReader
 
 from vinum_bt.errors import Position, VinumError
 from vinum_bt.robot.interface import ManualTask, PruneRequest, RGBDFrame, TaskStatus
-from vinum_bt.robot.profile import RobotProfile
+from vinum_bt.robot.profile import RobotProfile, load_profile
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config, load_ros2_config
 from vinum_bt.robot.ros2.sync import ApproximateSync
@@ -225,10 +225,13 @@ class ReplayRobot:
         self._reader.close()
 
 
-def make_replay_robot(bag: Path, profile: RobotProfile, ros2_config: str | Path | None = None) -> ReplayRobot:
+def make_replay_robot(bag: Path, profile: RobotProfile | str | Path, ros2_config: str | Path | None = None) -> ReplayRobot:
     """A :class:`ReplayRobot` over ``bag``, reading its topics from the profile's ROS 2 file.
 
-    ``ros2_config`` names or points to the interface file; default: ``config/ros2/<profile.name>.yaml``.
+    ``profile`` is a loaded profile or a built-in name/path; ``ros2_config`` names or
+    points to the interface file; default: ``config/ros2/<profile.name>.yaml``.
     """
+    if not isinstance(profile, RobotProfile):
+        profile = load_profile(profile)
     config = load_ros2_config(ros2_config if ros2_config is not None else profile.name)
     return ReplayRobot(bag, profile, config)
