@@ -35,3 +35,19 @@ def test_replayed_sim_bag_gives_the_live_vine_tracks(tmp_path, robot, storage):
     for a, b in zip(replayed.tracks, live.tracks):
         assert a.hits == b.hits
         assert abs(a.x - b.x) < 0.01 and abs(a.y - b.y) < 0.01
+
+
+def test_vinum_detect_prints_and_plots_the_vines_of_a_bag(tmp_path, capsys):
+    from vinum_bt.cli import main
+
+    sim = make_sim_robot("default_row", "hyqreal", seed=2, noise=False)
+    start = sim.base_pose()
+    bag = write_sim_bag(sim, tmp_path / "walk", [Pose2D(start.x + 3.0, start.y, start.yaw)], load_ros2_config("hyqreal"), progress=False)
+    sim.close()
+    plot = tmp_path / "vines.png"
+    assert main(["detect", "--bag", str(bag), "--profile", "hyqreal", "-o", str(plot)]) == 0
+    out = capsys.readouterr().out
+    assert "vines confirmed" in out and "vine   1" in out
+    assert plot.stat().st_size > 1000
+    assert main(["detect", "--bag", str(tmp_path / "nope"), "--profile", "hyqreal"]) == 2
+    assert "bag not found" in capsys.readouterr().err
