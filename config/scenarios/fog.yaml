@@ -1,6 +1,6 @@
 # A simulated vineyard scenario (format: docs/simulator.md). Colours are 0-255 RGB.
 name: fog
-description: The default row on a foggy morning (Piacenza): colours fade and depth drops out with distance.
+description: The default row on a foggy morning (as in Piacenza) - colours fade and depth drops out with distance.
 targets: trunk
 rows:
   count: 1

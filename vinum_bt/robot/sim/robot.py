@@ -129,7 +129,7 @@ class SimRobot:
 
     def prune(self, vine: PruneRequest) -> ManualTask:
         """Score the arrival now, then run the pruning cycle on simulated time."""
-        self.scoring.arrive(self.clock.now(), vine.vine_id, self.base.true, self.base.believed)
+        self.scoring.arrive(self.clock.now(), vine, self.base.true, self.base.believed)
         spec = self.profile.pruning
         task = ManualTask(on_cancel=self._cancel_prune)
         task.set_active(phase="pruning", vine_id=vine.vine_id)

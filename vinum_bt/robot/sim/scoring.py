@@ -5,10 +5,10 @@ hands :meth:`Scoring.arrive` the robot's *true* pose. The arm base is then truly
 ``true_pose ∘ arm_mount``; where it should be, for an object ``o``, is
 ``o + d * n`` with ``n`` the true row normal at ``o`` on the robot's side and ``d``
 the profile's approach offset (the paper's measure: arm base to the desired point
-beside the trunk). The arrival is matched to the object whose desired point is
-nearest: a true vine (or lab ball) is scored with that distance and the heading error
-against the row; a clutter stake, or nothing within ``match_radius``, counts as a
-false vine approached. At the end :meth:`Scoring.report` lists vines skipped (never
+beside the trunk). The arrival is matched to the object nearest to the trunk
+position the mission asked to prune: a true vine (or lab ball) is scored with that
+distance and the heading error against the row; a clutter stake, or nothing within
+``match_radius``, counts as a false vine approached. At the end :meth:`Scoring.report` lists vines skipped (never
 pruned) and visited twice.
 
 :class:`ScoreReport` prints as a table (:meth:`ScoreReport.table`), serialises with
@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from vinum_bt.robot.interface import PruneRequest
 from vinum_bt.robot.sim.layout import Layout, Placed
 from vinum_bt.types import Pose2D, RowLine, VineTrack, wrap_angle
 
@@ -206,8 +207,8 @@ class ScoreReport:
 class Scoring:
     """Collects arrivals against the true layout; callbacks see each scored arrival.
 
-    An arrival farther than ``match_radius`` from every object's desired point matched
-    nothing (a false vine); the simulator passes half the vine spacing.
+    A request farther than ``match_radius`` from every object matched nothing (a false
+    vine); the simulator passes half the vine spacing.
     """
 
     def __init__(self, layout: Layout, offset_d: float, arm_mount: tuple[float, float], *, scenario: str = "", profile: str = "", match_radius: float = 0.4) -> None:
@@ -234,25 +235,27 @@ class Scoring:
             nx, ny = -nx, -ny
         return (obj.x + self.offset_d * nx, obj.y + self.offset_d * ny)
 
-    def arrive(self, stamp: float, requested_id: int, true_pose: Pose2D, believed_pose: Pose2D) -> Arrival:
-        """Score the robot standing at ``true_pose`` as the arm starts on ``requested_id``."""
+    def arrive(self, stamp: float, request: PruneRequest, true_pose: Pose2D, believed_pose: Pose2D) -> Arrival:
+        """Score the robot standing at ``true_pose`` as the arm starts on ``request``.
+
+        The vine meant is the object nearest to the requested trunk position (a map
+        position, so off by the robot's drift and its detection error only); none
+        within ``match_radius`` means the mission approached a vine that is not there.
+        """
         arm = true_pose.transform_point(*self.arm_mount)
-        best: tuple[float, Placed, tuple[float, float]] | None = None
-        for obj in (*self.layout.targets, *self.layout.stakes):
-            desired = self._desired(obj, arm)
-            err = math.hypot(arm[0] - desired[0], arm[1] - desired[1])
-            if best is None or err < best[0]:
-                best = (err, obj, desired)
-        if best is None or best[0] > self.match_radius:
-            arrival = Arrival(stamp, requested_id, -1, "none", best[0] if best else math.nan, math.nan, true_pose, believed_pose, arm, best[2] if best else arm)
+        objects = (*self.layout.targets, *self.layout.stakes)
+        meant = min(objects, key=lambda o: math.hypot(o.x - request.x, o.y - request.y), default=None)
+        if meant is None or math.hypot(meant.x - request.x, meant.y - request.y) > self.match_radius:
+            arrival = Arrival(stamp, request.vine_id, -1, "none", math.nan, math.nan, true_pose, believed_pose, arm, (request.x, request.y))
         else:
-            err, obj, desired = best
-            tx, ty = obj.tangent
+            desired = self._desired(meant, arm)
+            err = math.hypot(arm[0] - desired[0], arm[1] - desired[1])
+            tx, ty = meant.tangent
             if math.cos(true_pose.yaw) * tx + math.sin(true_pose.yaw) * ty < 0:
                 tx, ty = -tx, -ty
             heading = wrap_angle(true_pose.yaw - math.atan2(ty, tx))
-            vine_id = obj.id if obj.kind != "stake" else -1
-            arrival = Arrival(stamp, requested_id, vine_id, obj.kind, err, heading, true_pose, believed_pose, arm, (float(desired[0]), float(desired[1])))
+            vine_id = meant.id if meant.kind != "stake" else -1
+            arrival = Arrival(stamp, request.vine_id, vine_id, meant.kind, err, heading, true_pose, believed_pose, arm, (float(desired[0]), float(desired[1])))
         self.arrivals.append(arrival)
         for callback in list(self._callbacks):
             callback(arrival)
