@@ -78,6 +78,7 @@ class _Client:
     """One connected browser: its bounded queue of frames and what happened to them."""
 
     queue: asyncio.Queue[str | None]  # None: the server is closing
+    connection: ServerConnection
     sent: int = 0
     dropped: int = 0
 
@@ -192,6 +193,7 @@ class Dashboard:
                 max_size=2**16,
                 ping_interval=20,
                 ping_timeout=20,
+                close_timeout=1.0,
             )
         except OSError as exc:
             self._failure = exc
@@ -211,7 +213,12 @@ class Dashboard:
             client.offer(None)
         assert self._server is not None
         self._server.close()
-        await self._server.wait_closed()
+        try:
+            await asyncio.wait_for(self._server.wait_closed(), timeout=2.0)
+        except TimeoutError:  # a stalled client cannot even take the close frame
+            for client in list(self._clients):
+                client.connection.transport.abort()
+            await self._server.wait_closed()
         assert self._done is not None
         self._done.set()
 
@@ -295,7 +302,7 @@ class Dashboard:
         return Response(200, "OK", headers, body)
 
     async def _handle(self, connection: ServerConnection) -> None:
-        client = _Client(asyncio.Queue(maxsize=self.queue_size))
+        client = _Client(asyncio.Queue(maxsize=self.queue_size), connection)
         hello = json.dumps({"type": "hello", "mode": self.mode, "frames": len(self._history), "version": __version__})
         backlog = [hello] + ([self._tree_text] if self._tree_text else []) + list(self._history)
         self._clients.add(client)  # from here on new frames queue up behind the backlog
