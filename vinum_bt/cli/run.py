@@ -100,11 +100,7 @@ def _live_view(mode: str) -> Any:
         return None
     from vinum_bt.viz.tui import TerminalView
 
-    if mode == "auto":
-        return TerminalView()
-    if mode == "plain":
-        return TerminalView(plain=True)
-    return TerminalView(plain=False)
+    return TerminalView(plain={"auto": None, "plain": True, "tui": False}[mode])
 
 
 def run_command(args: argparse.Namespace) -> int:
