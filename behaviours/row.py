@@ -5,7 +5,8 @@ and its ``row`` output to the same key: the first fit (no previous row) runs the
 method - the paper's determinant test and A/B/C rule, or RANSAC + total least squares
 for both sides of the row - and every later fit updates that row from the trunks near
 it, keeping the direction of travel. Viewers get the whole fit (both sides and the
-centre line) under ``row``; a ``row_fitted`` event reports each fit.
+centre line) under ``row_sides`` and the working line under ``row``; a ``row_fitted``
+event reports each fit.
 """
 
 from __future__ import annotations
@@ -62,7 +63,8 @@ class FitRow(MissionLeaf):
             return Status.FAILURE
         row = fit.working
         self._set_output("row", row)
-        self.context.show("row", fit)
+        self.context.show("row", row)
+        self.context.show("row_sides", fit)
         self.emit(
             "row_fitted",
             method=row.method,
