@@ -1,0 +1,90 @@
+"""The end-of-run report and the `vinum report` / `vinum replay` commands."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from fixtures.viz.trial import run_trial
+from vinum_bt.cli import main
+from vinum_bt.mission.report import build_report, write_report
+from vinum_bt.runner.log import JsonlRecorder
+
+
+@pytest.fixture(scope="module")
+def trial(tmp_path_factory):
+    log = tmp_path_factory.mktemp("report") / "trial.jsonl"
+    recorder = JsonlRecorder(log, {"robot": "test"})
+    result, events = run_trial(recorder)
+    recorder.close()
+    return log, result, events
+
+
+def test_numbers_per_vine_and_in_summary(trial) -> None:
+    _, result, events = trial
+    report = build_report(events, extra={"result": {"ticks": result.ticks}})
+    assert report["tree"] == "test_row" and report["status"] == "SUCCESS" and report["ticks"] == result.ticks
+    assert abs(report["duration_s"] - result.duration) < 1e-9
+    s = report["summary"]
+    assert (s["vines"], s["pruned"], s["skipped"], s["failed"], s["pending"]) == (4, 3, 1, 0, 0)
+    assert s["arrival_error_n"] == 4 and abs(s["arrival_error_mean_m"] - 0.02236) < 1e-4 and s["arrival_error_std_m"] < 1e-9
+    assert [(v["id"], v["status"]) for v in report["vines"]] == [(0, "pruned"), (1, "pruned"), (2, "skipped"), (3, "pruned")]
+    assert report["vines"][2]["reason"] == "out of reach"
+    assert all(1.0 < v["time_s"] < 3.0 for v in report["vines"])
+    stages = {st["stage"]: st["seconds"] for st in report["stages"]}
+    assert report["stages"][0]["stage"] == "Approach" and abs(sum(st["share"] for st in report["stages"]) - 1.0) < 1e-9
+    assert abs(stages["Prune"] - 3 * 0.7) < 0.25  # three pruning cycles of ~0.6-0.7 s
+    assert report["event_counts"]["pruned"] == 3 and report["extra"] == {"result": {"ticks": result.ticks}}
+
+
+def test_html_is_self_contained_with_table_plot_and_stages(trial, tmp_path: Path) -> None:
+    _, _, events = trial
+    numbers = write_report(events, tmp_path / "r.html", tmp_path / "r.json", extra={"score": {"mean_m": 0.02}})
+    page = (tmp_path / "r.html").read_text()
+    assert "<script" not in page and "http://" not in page and "https://" not in page
+    png = re.search(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    assert png and base64.b64decode(png.group(1))[:8] == b"\x89PNG\r\n\x1a\n"
+    assert page.count("<tr><td>#") == 4 and "out of reach" in page and "2.2 ± 0.0 cm" in page
+    assert "Time per mission stage" in page and ">Approach<" in page and "mean_m" in page
+    saved = json.loads((tmp_path / "r.json").read_text())
+    assert saved["summary"] == numbers["summary"] and saved["vines"] == numbers["vines"] and "plot" not in saved
+
+
+def test_a_run_with_no_mission_values_still_reports(tmp_path: Path) -> None:
+    _, events = run_trial(max_ticks=1)
+    report = write_report(events[:2], tmp_path / "r.html")
+    assert report["summary"]["vines"] == 0 and "no vines were confirmed" in (tmp_path / "r.html").read_text()
+
+
+def test_vinum_report_writes_html_and_json_from_a_log(trial, tmp_path: Path, capsys) -> None:
+    log, _, _ = trial
+    out = tmp_path / "out" / "trial.html"
+    assert main(["report", str(log), "-o", str(out)]) == 0
+    assert "4 vines, 3 pruned, 1 skipped, 0 failed" in capsys.readouterr().out
+    assert out.is_file() and json.loads(out.with_suffix(".json").read_text())["extra"]["log"]["robot"] == "test"
+
+
+def test_bad_logs_and_options_are_user_errors(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"kind":"header","format":"vinum-log","version":1}\n{oops\n')
+    assert main(["report", str(bad)]) == 2
+    assert f"{bad}:2:2: error: not valid JSON" in capsys.readouterr().err
+    assert main(["replay", str(tmp_path / "absent.jsonl")]) == 2
+    assert "cannot read the trial log" in capsys.readouterr().err
+
+
+def test_replay_refuses_the_network_without_a_token(trial, capsys) -> None:
+    log, _, _ = trial
+    assert main(["replay", str(log), "--host", "0.0.0.0"]) == 2
+    assert "without a token" in capsys.readouterr().err
+
+
+def test_replay_in_the_terminal_plays_the_whole_trial(trial, capsys) -> None:
+    log, result, _ = trial
+    assert main(["replay", str(log), "--view", "tui", "--speed", "0"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1].endswith(f"tree SUCCESS after {result.ticks} ticks")
