@@ -31,10 +31,11 @@ segmenters:
 
   maskrcnn:                 # torchvision Mask R-CNN; a checkpoint from `vinum detector train`
     kind: maskrcnn
-    variant: mobilenet_v3   # mobilenet_v3 (light) | resnet50_fpn_v2 (the paper's class of model)
+    # variant: mobilenet_v3 # optional check: mobilenet_v3 (light) | resnet50_fpn_v2; the checkpoint knows its own
+    checkpoint: ""          # a file from `vinum detector train` (or make_detector("maskrcnn", checkpoint=...))
     device: auto            # auto (cuda when available) | cpu | cuda | cuda:N
-    min_size: 480           # shorter image side the network sees
-    max_size: 640
+    min_size: 0             # shorter image side the network sees (0: the size it was trained at)
+    max_size: 0             # longer-side cap (0: the checkpoint's)
     score_threshold: 0.5
     mask_threshold: 0.5
     detections_per_img: 20

@@ -38,14 +38,17 @@ class MaskRCNNConfig:
     """How a Mask R-CNN segmenter is built and run.
 
     ``checkpoint`` is a file written by ``vinum detector train`` (required to run);
+    the checkpoint knows its variant, so ``variant`` (empty: take the checkpoint's) is a
+    check that it holds the model a config expects; ``min_size`` / ``max_size`` 0 mean
+    the sizes the checkpoint was trained at;
     ``label`` is the class the trunk detector keeps (others, like ``ball``, are dropped
     there but still drawn by ``vinum detector predict``).
     """
 
-    variant: str = "mobilenet_v3"
+    variant: str = ""
     device: str = "auto"
-    min_size: int = 480
-    max_size: int = 640
+    min_size: int = 0
+    max_size: int = 0
     score_threshold: float = 0.5
     mask_threshold: float = 0.5
     detections_per_img: int = 20
@@ -118,12 +121,12 @@ def override(config: Any, values: dict[str, Any], where: Position, problems: lis
 
 def _check_values(config: Any, where: Position, problems: list[Diagnostic]) -> None:
     if isinstance(config, MaskRCNNConfig):
-        if config.variant not in VARIANTS:
+        if config.variant and config.variant not in VARIANTS:
             problems.append(Diagnostic(where, f"unknown Mask R-CNN variant '{config.variant}'", closest(config.variant, VARIANTS) or f"use one of {', '.join(VARIANTS)}"))
         if not (0.0 <= config.score_threshold <= 1.0 and 0.0 <= config.mask_threshold <= 1.0):
             problems.append(Diagnostic(where, "score_threshold and mask_threshold must be in [0, 1]"))
-        if config.min_size < 32 or config.max_size < config.min_size or config.detections_per_img < 1:
-            problems.append(Diagnostic(where, "need min_size >= 32, max_size >= min_size and detections_per_img >= 1"))
+        if config.min_size and (config.min_size < 32 or (config.max_size and config.max_size < config.min_size)) or config.detections_per_img < 1:
+            problems.append(Diagnostic(where, "need min_size >= 32 (or 0), max_size >= min_size (or 0) and detections_per_img >= 1"))
     elif isinstance(config, ColourConfig):
         if config.open_px < 0 or config.close_px < 0 or config.min_area_px < 1:
             problems.append(Diagnostic(where, "need open_px >= 0, close_px >= 0 and min_area_px >= 1"))

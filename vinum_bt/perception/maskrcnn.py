@@ -114,15 +114,15 @@ def model_from_checkpoint(data: dict[str, Any], **sizes: Any) -> MaskRCNN:
 class MaskRCNNSegmenter:
     """A :class:`~vinum_bt.perception.segmenter.Segmenter` running a trained Mask R-CNN.
 
-    The checkpoint's variant wins over ``config.variant`` (a mismatch is an error, so
-    a config never silently runs something else). ``slow`` is True on a CPU.
+    The checkpoint decides the variant; a ``config.variant`` that differs is an error,
+    so a config never silently runs something else. ``slow`` is True on a CPU.
     """
 
     def __init__(self, config: MaskRCNNConfig, name: str = "maskrcnn") -> None:
         if not config.checkpoint:
             raise VinumError("the Mask R-CNN segmenter needs a checkpoint", hint="pass checkpoint=PATH (CLI: --checkpoint PATH); train one with `vinum detector train`")
         data = load_checkpoint(config.checkpoint)
-        if data["variant"] != config.variant:
+        if config.variant and data["variant"] != config.variant:
             raise VinumError(
                 f"checkpoint {config.checkpoint} holds a {data['variant']} model, the config asks for {config.variant}",
                 hint=f"set variant: {data['variant']} (CLI: --variant {data['variant']})",
@@ -132,13 +132,8 @@ class MaskRCNNSegmenter:
         self.categories: list[str] = list(data["categories"])
         self.device = resolve_device(config.device)
         self.slow = self.device.type == "cpu"
-        self.model = model_from_checkpoint(
-            data,
-            min_size=config.min_size,
-            max_size=config.max_size,
-            score_threshold=config.score_threshold,
-            detections_per_img=config.detections_per_img,
-        )
+        sizes = {k: v for k, v in (("min_size", config.min_size), ("max_size", config.max_size)) if v}
+        self.model = model_from_checkpoint(data, score_threshold=config.score_threshold, detections_per_img=config.detections_per_img, **sizes)
         self.model.eval().to(self.device)
 
     def segment(self, rgb: np.ndarray) -> list[Instance]:

@@ -1,0 +1,185 @@
+"""Training a Mask R-CNN trunk segmenter on COCO instance data, resumable.
+
+:func:`train` builds the chosen variant from scratch (nothing is downloaded) or
+resumes a checkpoint, then runs AdamW over shuffled mini-batches with random
+horizontal flips, showing a progress bar with the running loss. It writes the
+checkpoint every ``checkpoint_every`` iterations and at the end of every epoch
+(atomically, so an interrupted run resumes from the last good file), and a loss
+curve next to it (``CKPT.loss.png``, plus ``CKPT.loss.csv``).
+
+A resumed run continues the same schedule: the epoch and iteration counters, the
+optimiser state and the shuffling seed come back from the checkpoint, and
+``epochs`` is the total to reach, not a number to add.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from vinum_bt.errors import VinumError
+from vinum_bt.perception.coco import TRAIN_SPLITS, CocoInstances, CocoSample
+from vinum_bt.perception.maskrcnn import build_model, load_checkpoint, model_from_checkpoint, resolve_device, save_checkpoint
+
+__all__ = ["TrainSettings", "TrainResult", "train", "to_target", "plot_losses"]
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """What a training run does.
+
+    ``rois_per_image`` is how many proposals per image the box and mask heads learn
+    from (torchvision's default 512; fewer is much faster on a CPU);
+    ``max_iterations`` (0: none) stops the call early, for smoke runs.
+    """
+
+    variant: str = "mobilenet_v3"
+    epochs: int = 20
+    batch_size: int = 2
+    lr: float = 3e-4
+    weight_decay: float = 1e-4
+    min_size: int = 480
+    max_size: int = 640
+    device: str = "auto"
+    checkpoint_every: int = 200
+    rois_per_image: int = 512
+    flip: bool = True
+    seed: int = 0
+    max_iterations: int = 0
+
+
+@dataclass
+class TrainResult:
+    """The checkpoint written and the loss of every iteration run in this call."""
+
+    checkpoint: Path
+    losses: list[float] = field(default_factory=list)
+    epoch: int = 0
+    iteration: int = 0
+
+
+def to_target(sample: CocoSample, device: torch.device, flip: bool = False) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """A sample as torchvision's (image CHW float in [0, 1], target dict), flipped left-right if asked."""
+    rgb, boxes, masks = sample.rgb, sample.boxes.copy(), sample.masks
+    if flip:
+        w = rgb.shape[1]
+        rgb, masks = rgb[:, ::-1], masks[:, :, ::-1]
+        boxes[:, [0, 2]] = w - boxes[:, [2, 0]]
+    image = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float().div_(255.0).to(device)
+    target = {
+        "boxes": torch.from_numpy(boxes).to(device),
+        "labels": torch.from_numpy(sample.labels).to(device),
+        "masks": torch.from_numpy(np.ascontiguousarray(masks)).to(device),
+    }
+    return image, target
+
+
+def plot_losses(losses: list[float], path: Path) -> None:
+    """Save the loss curve (raw and a moving average) as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(losses, lw=0.6, alpha=0.5, label="loss")
+    window = max(1, len(losses) // 20)
+    if len(losses) >= window > 1:
+        ax.plot(np.arange(window - 1, len(losses)), np.convolve(losses, np.ones(window) / window, mode="valid"), label=f"mean of {window}")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("total Mask R-CNN loss")
+    ax.set_yscale("log")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _write_history(out: Path, history: list[float]) -> None:
+    with open(out.with_name(out.name + ".loss.csv"), "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["iteration", "loss"])
+        writer.writerows(enumerate(history, start=1))
+    plot_losses(history, out.with_name(out.name + ".loss.png"))
+
+
+def train(coco: str | Path, out: str | Path, settings: TrainSettings = TrainSettings(), resume: str | Path | None = None, progress: bool = True, on_iteration: Callable[[int, float], None] | None = None) -> TrainResult:
+    """Train (or resume) a Mask R-CNN on the COCO dataset at ``coco``, writing ``out``."""
+    out = Path(out)
+    dataset = CocoInstances(coco, TRAIN_SPLITS)
+    if len(dataset) == 0:
+        raise VinumError(f"{dataset.annotation_file}: the dataset has no images")
+    device = resolve_device(settings.device)
+    torch.manual_seed(settings.seed)
+    epoch, iteration, history = 0, 0, []
+    state: dict = {}
+    if resume is not None:
+        state = load_checkpoint(resume)
+        if state["categories"] != dataset.categories:
+            raise VinumError(f"checkpoint {resume} was trained on classes {state['categories']}, this dataset has {dataset.categories}", hint="resume on the dataset the checkpoint was trained on")
+        model = model_from_checkpoint(state)
+        variant = state["variant"]
+        epoch, iteration, history = int(state.get("epoch", 0)), int(state.get("iteration", 0)), list(state.get("history", []))
+    else:
+        variant = settings.variant
+        model = build_model(variant, len(dataset.categories) + 1, settings.min_size, settings.max_size)
+    model.roi_heads.fg_bg_sampler.batch_size_per_image = settings.rois_per_image
+    model.to(device).train()
+    optimiser = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=settings.lr, weight_decay=settings.weight_decay)
+    if "optimizer" in state:
+        optimiser.load_state_dict(state["optimizer"])
+    batches_per_epoch = math.ceil(len(dataset) / settings.batch_size)
+    result = TrainResult(checkpoint=out)
+
+    def save() -> None:
+        save_checkpoint(out, model, variant, dataset.categories, optimizer=optimiser.state_dict(), epoch=epoch, iteration=iteration, history=history, seed=settings.seed)
+        _write_history(out, history)
+
+    # A resumed run skips the batches of its epoch already done, with the same shuffle.
+    start_batch = iteration - epoch * batches_per_epoch
+    total = (settings.epochs - epoch) * batches_per_epoch - start_batch
+    if settings.max_iterations:
+        total = min(total, settings.max_iterations)
+    bar = tqdm(total=max(total, 0), disable=not progress, unit="it", desc=f"train {variant}")
+    done = 0
+    while epoch < settings.epochs and done < total:
+        order = np.random.default_rng(settings.seed + epoch).permutation(len(dataset))
+        rng = np.random.default_rng(settings.seed * 7919 + epoch)
+        for b in range(start_batch, batches_per_epoch):
+            if done >= total:
+                break
+            batch = [to_target(dataset[int(i)], device, settings.flip and bool(rng.random() < 0.5)) for i in order[b * settings.batch_size : (b + 1) * settings.batch_size]]
+            images, targets = zip(*batch)
+            losses = model(list(images), list(targets))
+            loss = sum(losses.values())
+            if not torch.isfinite(loss):
+                raise VinumError(f"training diverged at iteration {iteration + 1} (loss {loss.item()})", hint="lower --lr, or resume from the last checkpoint")
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            iteration += 1
+            done += 1
+            value = float(loss.item())
+            history.append(value)
+            result.losses.append(value)
+            bar.update(1)
+            bar.set_postfix(epoch=epoch + 1, loss=f"{value:.3f}")
+            if on_iteration is not None:
+                on_iteration(iteration, value)
+            if settings.checkpoint_every and iteration % settings.checkpoint_every == 0:
+                save()
+        else:  # the epoch ran to its end
+            epoch += 1
+            start_batch = 0
+            save()
+    bar.close()
+    save()
+    result.epoch, result.iteration = epoch, iteration
+    return result
