@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, is_dataclass
+from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any
 
 __all__ = [
@@ -50,7 +50,7 @@ def jsonable(value: Any) -> Any:
     if hasattr(value, "value") and hasattr(type(value), "__members__"):  # enum
         return value.value
     if is_dataclass(value) and not isinstance(value, type):
-        return {k: jsonable(v) for k, v in asdict(value).items()}
+        return {f.name: jsonable(getattr(value, f.name)) for f in fields(value)}  # no deep copy, unlike asdict
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple, set, frozenset)):
