@@ -26,7 +26,7 @@ def recorded(tmp_path_factory):
 def test_header_names_the_tree_its_source_version_and_start(recorded) -> None:
     path, _, _ = recorded
     header = json.loads(path.read_text().splitlines()[0])
-    assert header["kind"] == "header" and header["format"] == "vinum-log" and header["version"] == 1
+    assert header["kind"] == "header" and header["format"] == "vinum-log" and header["format_version"] == 1
     assert header["tree"] == "test_row" and header["source"] == "tests/fixtures/viz/trial.py"
     assert header["vinum_bt"] == __version__ and header["started"][:2] == "20"
     assert header["robot"] == "test" and header["seed"] == 3
@@ -54,7 +54,7 @@ def _write(tmp_path: Path, *lines: str, newline: bool = True) -> Path:
     return path
 
 
-HEADER = '{"kind":"header","format":"vinum-log","version":1,"tree":"t"}'
+HEADER = '{"kind":"header","format":"vinum-log","format_version":1,"tree":"t"}'
 
 
 @pytest.mark.parametrize(
@@ -65,7 +65,7 @@ HEADER = '{"kind":"header","format":"vinum-log","version":1,"tree":"t"}'
         ((HEADER, '{"kind":"tick","seq":1}'), ":2:", "missing field"),
         ((HEADER, "[1, 2]"), ":2:", "JSON object"),
         (('{"kind":"tick","seq":1,"t":0,"status":"RUNNING","nodes":[]}',), ":1:", "not a vinum trial log"),
-        (('{"kind":"header","format":"vinum-log","version":99}',), ":1:", "newer"),
+        (('{"kind":"header","format":"vinum-log","format_version":99}',), ":1:", "not one this vinum_bt reads"),
     ],
 )
 def test_damaged_logs_name_the_file_and_line(tmp_path: Path, lines, where, words) -> None:

@@ -70,7 +70,7 @@ def test_vinum_report_writes_html_and_json_from_a_log(trial, tmp_path: Path, cap
 
 def test_bad_logs_and_options_are_user_errors(tmp_path: Path, capsys) -> None:
     bad = tmp_path / "bad.jsonl"
-    bad.write_text('{"kind":"header","format":"vinum-log","version":1}\n{oops\n')
+    bad.write_text('{"kind":"header","format":"vinum-log","format_version":1}\n{oops\n')
     assert main(["report", str(bad)]) == 2
     assert f"{bad}:2:2: error: not valid JSON" in capsys.readouterr().err
     assert main(["replay", str(tmp_path / "absent.jsonl")]) == 2

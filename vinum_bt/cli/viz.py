@@ -103,7 +103,7 @@ def report_command(args: argparse.Namespace) -> int:
     header, events = read_log(args.log)
     out_html = args.out or args.log.with_suffix(".html")
     out_json = args.json or out_html.with_suffix(".json")
-    extra = {k: v for k, v in header.items() if k not in ("kind", "format", "version")}
+    extra = {k: v for k, v in header.items() if k not in ("kind", "format", "format_version")}
     report = write_report(events, out_html, out_json, extra={"log": extra})
     s = report["summary"]
     print(f"{report['tree'] or 'trial'}: {report['status']} · {s['vines']} vines, {s['pruned']} pruned, {s['skipped']} skipped, {s['failed']} failed")

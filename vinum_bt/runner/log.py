@@ -2,9 +2,9 @@
 
 A trial log is a text file of JSON objects, one per line (docs/log-format.md):
 
-* line 1 is the **header**, ``{"kind": "header", "format": "vinum-log", "version": 1,
-  "tree": ..., "source": ..., "vinum_bt": ..., "started": ...}`` plus whatever the
-  caller adds (robot, scenario, command line);
+* line 1 is the **header**, ``{"kind": "header", "format": "vinum-log",
+  "format_version": 1, "tree": ..., "source": ..., "vinum_bt": ..., "started": ...}``
+  plus whatever the caller adds (robot, scenario, params);
 * every later line is one event exactly as :meth:`~vinum_bt.runner.events.TreeEvent.to_dict`
   (and the ``TickEvent`` / ``MissionEvent`` equivalents) wrote it, in publish order.
 
@@ -46,12 +46,12 @@ class JsonlRecorder:
     def __init__(self, path: str | Path, header: dict[str, Any] | None = None) -> None:
         self.path = Path(path)
         self._header: dict[str, Any] = {
-            "kind": "header",
-            "format": LOG_FORMAT,
-            "version": LOG_VERSION,
             "vinum_bt": __version__,
             "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             **(header or {}),
+            "kind": "header",  # these three always identify the file, whatever the caller gave
+            "format": LOG_FORMAT,
+            "format_version": LOG_VERSION,
         }
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -120,12 +120,13 @@ def iter_log(path: str | Path) -> tuple[dict[str, Any], Iterator[Event]]:
     if header.get("kind") != "header" or header.get("format") != LOG_FORMAT:
         handle.close()
         raise _bad(path, 1, "not a vinum trial log (no vinum-log header on line 1)", "give a file written by --log")
-    if not isinstance(header.get("version"), int) or header["version"] > LOG_VERSION:
+    version = header.get("format_version")
+    if not isinstance(version, int) or version > LOG_VERSION:
         handle.close()
         raise _bad(
             path,
             1,
-            f"trial log format version {header.get('version')!r} is newer than this vinum_bt reads ({LOG_VERSION})",
+            f"trial log format version {version!r} is not one this vinum_bt reads (up to {LOG_VERSION})",
             "upgrade vinum_bt to replay this log",
         )
 

@@ -38,6 +38,7 @@ __all__ = [
     "describe_event",
     "goal_pose",
     "running_leaves",
+    "short_name",
 ]
 
 # A vine counts as visited once it reached one of these statuses (VineStatus values).
@@ -64,8 +65,12 @@ def _number(value: Any) -> float | None:
 
 
 def vine_id_of(data: dict[str, Any]) -> int | None:
-    """The vine an event's data names (``vine_id``, ``vine`` or ``id``), or None."""
-    for key in ("vine_id", "vine", "id"):
+    """The vine an event's data names, or None.
+
+    ``requested_id`` (the mission's id of the vine the simulator scored) comes first,
+    then ``vine_id``, ``vine`` and ``id``; a value may itself be a vine (``{"id": ...}``).
+    """
+    for key in ("requested_id", "vine_id", "vine", "id"):
         value = data.get(key)
         if isinstance(value, dict):
             value = value.get("id", value.get("vine_id"))
@@ -108,6 +113,11 @@ def describe_event(event: dict[str, Any]) -> str:
     return f"{text} {' '.join(parts)}" if parts else text
 
 
+def short_name(name: str) -> str:
+    """A node's name without its subtree namespace (``Row.EveryVine.Vine`` -> ``Vine``)."""
+    return name.rsplit(".", 1)[-1] or name
+
+
 def running_leaves(nodes: dict[str, dict[str, Any]], statuses: dict[str, str]) -> list[str]:
     """Ids of the RUNNING nodes none of whose children is RUNNING (the running path's tips)."""
     tips = []
@@ -136,6 +146,8 @@ class TrialState:
         self.nodes: dict[str, dict[str, Any]] = {}
         self.statuses: dict[str, str] = {}
         self.feedback: dict[str, str] = {}
+        self.labels: dict[str, str] = {}
+        self.paths: dict[str, str] = {}
         self.seq = 0
         self.t = 0.0
         self.t0: float | None = None
@@ -175,7 +187,14 @@ class TrialState:
         self.nodes = {n["id"]: n for n in obj.get("nodes", [])}
         self.statuses = {node_id: "INVALID" for node_id in self.nodes}
         self.feedback = {node_id: "" for node_id in self.nodes}
-        return {"type": "tree", **{k: v for k, v in obj.items() if k != "kind"}}
+        self.labels = {node_id: short_name(n["name"]) for node_id, n in self.nodes.items()}
+        self.paths = {}
+        for node_id, node in self.nodes.items():  # depth-first: parents come first
+            parent = node.get("parent")
+            self.paths[node_id] = f"{self.paths[parent]}/{self.labels[node_id]}" if parent in self.paths else self.labels[node_id]
+        frame = {"type": "tree", **{k: v for k, v in obj.items() if k != "kind"}}
+        frame["labels"], frame["paths"] = self.labels, self.paths
+        return frame
 
     def _mission_event(self, obj: dict[str, Any]) -> None:
         event = {
@@ -216,8 +235,8 @@ class TrialState:
             dt = t - self.t
             if self._stage is not None:
                 self.stage_time[self._stage] = self.stage_time.get(self._stage, 0.0) + dt
-            current = self.mission.get("current_vine")
-            if isinstance(current, int) and not isinstance(current, bool):
+            current = self._current_vine()
+            if current is not None:
                 self.vine_time[current] = self.vine_time.get(current, 0.0) + dt
         self.seq = int(obj.get("seq", self.seq + 1))
         self.t = t
@@ -235,7 +254,7 @@ class TrialState:
             if not self.path or point != self.path[-1]:
                 self.path.append(point)
         tips = running_leaves(self.nodes, self.statuses)
-        self._stage = " + ".join(self.nodes[i]["name"] for i in tips) if tips else None
+        self._stage = " + ".join(self.labels[i] for i in tips) if tips else None
         self.vines = self._merge_vines()
         self.summary = self._summarise(tips)
         frame = {
@@ -281,6 +300,13 @@ class TrialState:
                 entry["time_s"] = self.vine_time[vine_id]
         return [merged[k] for k in sorted(merged)]
 
+    def _current_vine(self) -> int | None:
+        """The id of the shown ``current_vine`` (an id, or a vine/track object)."""
+        current = self.mission.get("current_vine")
+        if isinstance(current, dict):
+            return vine_id_of(current)
+        return current if isinstance(current, int) and not isinstance(current, bool) else None
+
     def _row_progress(self) -> tuple[float | None, float | None]:
         """(metres along the row from the first vine, row length) or Nones."""
         row, pose = self.mission.get("row"), self.mission.get("pose")
@@ -309,10 +335,10 @@ class TrialState:
         heading = None
         if isinstance(row, dict) and isinstance(row.get("direction"), list) and len(row["direction"]) == 2:
             heading = math.degrees(math.atan2(row["direction"][1], row["direction"][0]))
-        current = self.mission.get("current_vine")
+        current = self._current_vine()
         return {
             "elapsed_s": self.t - (self.t0 if self.t0 is not None else self.t),
-            "current_vine": current if isinstance(current, int) and not isinstance(current, bool) else None,
+            "current_vine": current,
             "row_heading_deg": heading,
             "confirmed": confirmed,
             "visited": visited,
@@ -323,5 +349,5 @@ class TrialState:
             "row_length_m": length,
             "distance_m": self.distance_m,
             "detections": len(self.mission.get("detections") or []),
-            "active": [self.nodes[i]["path"] for i in tips],
+            "active": [self.paths[i] for i in tips],
         }

@@ -146,7 +146,7 @@ class TerminalView:
             if status != "INVALID":
                 feedback = state.feedback.get(node_id) or ""
                 tail = f" — {feedback}" if feedback else ""
-                self.console.print(f"[{state.t:8.2f}] {status:<7} {info['path']}{tail}", markup=False, highlight=False)
+                self.console.print(f"[{state.t:8.2f}] {status:<7} {state.paths[node_id]}{tail}", markup=False, highlight=False)
         if state.status in ("SUCCESS", "FAILURE"):
             self.console.print(f"[{state.t:8.2f}] tree {state.status} after {state.seq} ticks", markup=False, highlight=False)
 
@@ -180,8 +180,8 @@ class TerminalView:
         running = status == "RUNNING"
         label = Text()
         label.append(f"{symbol} ", style=style)
-        label.append(info["name"], style=f"bold {style}" if running else ("grey62" if status == "INVALID" else style))
-        if info.get("type") and info["type"] != info["name"]:
+        label.append(self.state.labels[node_id], style=f"bold {style}" if running else ("grey62" if status == "INVALID" else style))
+        if info.get("type") and info["type"] != self.state.labels[node_id]:
             label.append(f"  {info['type']}", style="grey50 italic")
         feedback = self.state.feedback.get(node_id) or ""
         if feedback and status != "INVALID":

@@ -48,7 +48,7 @@
       document.body.dataset.mode = S.mode;
     } else if (frame.type === "tree") {
       S.tree = frame;
-      S.nodes = new Map(frame.nodes.map((n) => [n.id, n]));
+      S.nodes = new Map(frame.nodes.map((n) => [n.id, { ...n, label: frame.labels[n.id], shortPath: frame.paths[n.id] }]));
       S.rootId = (frame.nodes.find((n) => n.parent === null) || {}).id || null;
       S.layoutDirty = true;
       $("tree-name").textContent = frame.tree_name;
@@ -118,11 +118,11 @@
         const x1 = q.x + BOX_W, y1 = q.y + BOX_H / 2, x2 = p.x, y2 = p.y + BOX_H / 2, mx = (x1 + x2) / 2;
         S.edgeEls.set(id, el("path", { class: "edge", d: `M${x1},${y1} C${mx},${y1} ${mx},${y2} ${x2},${y2}` }, edges));
       }
-      const g = el("g", { class: "node invalid", transform: `translate(${p.x},${p.y})`, "data-id": id, "data-name": node.name }, boxes);
-      el("title", {}, g, `${node.path}\n${node.type}`);
+      const g = el("g", { class: "node invalid", transform: `translate(${p.x},${p.y})`, "data-id": id, "data-name": node.label }, boxes);
+      el("title", {}, g, `${node.name}\n${node.type}`);
       el("rect", { class: "box", width: BOX_W, height: BOX_H }, g);
       const sym = el("text", { class: "sym", x: 10, y: 25 }, g, SYMBOL.INVALID);
-      el("text", { class: "name", x: 28, y: 17 }, g, clip(node.name, 18));
+      el("text", { class: "name", x: 28, y: 17 }, g, clip(node.label, 18));
       const sub = el("text", { class: "type", x: 28, y: 31 }, g, clip(node.type, 24));
       const kids = (node.children || []).filter((c) => S.nodes.has(c));
       if (kids.length) {
@@ -198,13 +198,14 @@
       ? ports.map(([k, v]) => `<tr><th>${escapeHtml(k)}</th><td><code>${escapeHtml(v)}</code></td></tr>`).join("")
       : `<tr><td colspan="2" class="muted">no ports</td></tr>`;
     const html = `
-      <h3>${escapeHtml(SYMBOL[st.status] || "")} ${escapeHtml(node.name)}</h3>
+      <h3>${escapeHtml(SYMBOL[st.status] || "")} ${escapeHtml(node.label)}</h3>
       <table>
         <tr><th>type</th><td>${escapeHtml(node.type)}</td></tr>
         <tr><th>status</th><td class="status">${escapeHtml(st.status)}</td></tr>
         <tr><th>feedback</th><td>${escapeHtml(st.feedback || "–")}</td></tr>
         <tr><th>last feedback</th><td>${last ? `${escapeHtml(last.fb)} <span class="muted">(t ${fmt(last.t)} s)</span>` : "–"}</td></tr>
-        <tr><th>path</th><td>${escapeHtml(node.path)}</td></tr>
+        <tr><th>path</th><td>${escapeHtml(node.shortPath)}</td></tr>
+        <tr><th>name</th><td>${escapeHtml(node.name)}</td></tr>
         <tr><th>id</th><td><code>${escapeHtml(node.id)}</code></td></tr>
       </table>
       <h3 class="sub">ports</h3>
