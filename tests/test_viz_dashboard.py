@@ -212,6 +212,7 @@ def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
         assert _node(page, "Prune", 3).get_attribute("data-status") == "SUCCESS"
         # a click shows the node's details
         _node(page, "Prune", 2).click()
+        page.wait_for_function("document.getElementById('details-body').textContent.includes('Vine2/Prune')")  # drawn on the next frame
         details = page.locator("#details-body").inner_text()
         assert "Prune" in details and "SUCCESS" in details and "skipped: out of reach" in details and "Mission/Row/Vine2/Prune" in details
         # folding a subtree hides its nodes
