@@ -29,14 +29,14 @@ motion:
   max_speed: 0.4
   max_lateral_speed: 0.2
   max_turn_rate: 0.8
-  goal_tolerance: 0.02
+  goal_tolerance: 0.025    # the controller stops within 2.5 cm of the goal
   yaw_tolerance: 0.05
   gain: 1.5
 errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simulator.md
-  scale_sigma: 0.01
-  heading_bias_per_metre: 0.005
-  drift_per_metre: 0.01
-  heading_noise_per_metre: 0.005
+  scale_sigma: 0.005            # stride-length bias, drawn once per run
+  heading_bias_per_metre: 0.003  # yaw bias (rad per metre walked), drawn once per run
+  drift_per_metre: 0.01          # position random walk (m per sqrt(m) walked)
+  heading_noise_per_metre: 0.003 # yaw random walk (rad per sqrt(m) walked)
 pruning:
   duration: 2.0            # a dwell: Aliengo has no arm
   failure_probability: 0.0

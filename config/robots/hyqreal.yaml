@@ -29,14 +29,14 @@ motion:
   max_speed: 0.5
   max_lateral_speed: 0.25
   max_turn_rate: 0.5
-  goal_tolerance: 0.10     # the locomotion controller stops within 10 cm of the goal
+  goal_tolerance: 0.15     # the locomotion controller stops within 15 cm of the goal
   yaw_tolerance: 0.08
   gain: 1.2
 errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simulator.md
-  scale_sigma: 0.06
-  heading_bias_per_metre: 0.03
-  drift_per_metre: 0.04
-  heading_noise_per_metre: 0.02
+  scale_sigma: 0.06            # stride-length bias, drawn once per run
+  heading_bias_per_metre: 0.015  # yaw bias (rad per metre walked), drawn once per run
+  drift_per_metre: 0.03        # position random walk (m per sqrt(m) walked)
+  heading_noise_per_metre: 0.01  # yaw random walk (rad per sqrt(m) walked)
 pruning:
   duration: 6.0
   failure_probability: 0.0

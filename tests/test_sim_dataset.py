@@ -1,0 +1,76 @@
+"""Dataset export: a COCO file pycocotools loads, with masks equal to the segmentation buffer."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pycocotools.coco import COCO
+
+from vinum_bt.cli import main
+from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.robot.sim.dataset import export_dataset
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_export_writes_coco_that_pycocotools_loads(tmp_path: Path) -> None:
+    with make_sim_robot(REPO / "config/scenarios/default_row.yaml", REPO / "config/robots/aliengo.yaml", seed=1) as robot:
+        path = export_dataset(robot, tmp_path, 3, seed=1, progress=False)
+    with contextlib.redirect_stdout(io.StringIO()):
+        coco = COCO(str(path))
+    assert {c["name"] for c in coco.loadCats(coco.getCatIds())} == {"trunk", "ball"}
+    assert len(coco.getImgIds()) == 3
+    trunks = coco.getAnnIds(catIds=coco.getCatIds(catNms=["trunk"]))
+    assert len(trunks) >= 3
+    for ann in coco.loadAnns(trunks):
+        img = coco.loadImgs(ann["image_id"])[0]
+        rgb = cv2.imread(str(tmp_path / img["file_name"]))
+        assert rgb.shape[:2] == (img["height"], img["width"])
+        mask = coco.annToMask(ann)
+        assert mask.sum() == ann["area"] >= 30
+        x, y, w, h = ann["bbox"]
+        ys, xs = np.nonzero(mask)
+        assert xs.min() == x and ys.min() == y and xs.max() + 1 == x + w and ys.max() + 1 == y + h
+
+
+def test_masks_are_the_segmentation_buffer(tmp_path: Path) -> None:
+    with make_sim_robot(REPO / "config/scenarios/lab_red_balls.yaml", REPO / "config/robots/aliengo.yaml", seed=0) as robot:
+        path = export_dataset(robot, tmp_path, 2, seed=5, progress=False)
+    with contextlib.redirect_stdout(io.StringIO()):
+        coco = COCO(str(path))
+    balls = coco.loadAnns(coco.getAnnIds(catIds=coco.getCatIds(catNms=["ball"])))
+    assert balls, "the lab scenario's balls must be annotated"
+    for ann in balls:
+        img = cv2.imread(str(tmp_path / coco.loadImgs(ann["image_id"])[0]["file_name"]))[:, :, ::-1]
+        mask = coco.annToMask(ann).astype(bool)
+        # inside the mask the image is ball-red, so the mask follows the object
+        r, g, b = (img[mask].astype(float).mean(0))
+        assert r > 120 and g < 80 and b < 80
+
+
+def test_cli_export_dataset(tmp_path: Path) -> None:
+    out = tmp_path / "ds"
+    with contextlib.redirect_stderr(io.StringIO()):
+        code = main(["sim", "export-dataset", "--scenario", str(REPO / "config/scenarios/false_positives.yaml"), "--images", "2", str(out)])
+    assert code == 0
+    assert (out / "annotations.json").is_file() and len(list((out / "images").glob("*.png"))) == 2
+
+
+def test_cli_show_writes_plots(tmp_path: Path) -> None:
+    top, frame = tmp_path / "top.png", tmp_path / "frame.png"
+    assert main(["sim", "show", "--scenario", str(REPO / "config/scenarios/two_rows.yaml"), "-o", str(top), "--frame", str(frame)]) == 0
+    assert top.stat().st_size > 10_000
+    img = cv2.imread(str(frame))
+    assert img.shape[1] == 2 * 672  # colour | depth side by side at the ZED's resolution
+
+
+def test_cli_bad_scenario_is_a_positioned_error(capsys) -> None:
+    bad = Path(__file__).parent / "fixtures" / "sim" / "bad_scenario.yaml"
+    assert main(["sim", "show", "--scenario", str(bad), "-o", "unused.png"]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}:4:10: error: rows.count must be >= 1" in err and "Traceback" not in err
