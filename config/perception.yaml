@@ -8,6 +8,7 @@ trunk_point:
   method: lower_band        # center (the paper's) | lower_band | bottom_center
   band: 0.3                 # lower_band: the lowest fraction of the mask's height
   axis_correction: true     # move from the visible surface to the trunk axis (half the mask width)
+  edge_margin_px: 1         # drop masks this close to the left/right edge (a cut-off trunk's centre is off)
 
 segmenters:
   bark:                     # the simulator's trunk bark, about RGB(110, 75, 40) -> HSV(15, 162, 110)

@@ -58,11 +58,13 @@ class MaskRCNNConfig:
 
 @dataclass(frozen=True)
 class TrunkPointConfig:
-    """Which trunk-point method runs, its band fraction, and whether to correct to the axis."""
+    """Which trunk-point method runs, its band fraction, whether to correct to the axis,
+    and how close to the left/right image edge a mask may come before it is dropped."""
 
     method: str = "lower_band"
     band: float = 0.3
     axis_correction: bool = True
+    edge_margin_px: int = 1
 
 
 @dataclass(frozen=True)
@@ -135,6 +137,8 @@ def _check_values(config: Any, where: Position, problems: list[Diagnostic]) -> N
             problems.append(Diagnostic(where, f"unknown trunk-point method '{config.method}'", closest(config.method, METHODS) or f"use one of {', '.join(METHODS)}"))
         if not 0.0 < config.band <= 1.0:
             problems.append(Diagnostic(where, f"band must be in (0, 1], got {config.band}"))
+        if config.edge_margin_px < 0:
+            problems.append(Diagnostic(where, f"edge_margin_px must be >= 0, got {config.edge_margin_px}"))
 
 
 def _triple(value: Any, where: Position, problems: list[Diagnostic]) -> tuple[int, int, int] | None:

@@ -8,7 +8,7 @@ share one code path:
 ``mobilenet_v3``
     a light Mask R-CNN on a MobileNetV3-Large FPN backbone (torchvision has the
     Faster R-CNN of it; the mask head is added here), with extra tall anchors for
-    thin trunks; usable on a CPU.
+    thin trunks and 300 proposals per image at test time; usable on a CPU.
 
 Nothing is ever downloaded: models are built with ``weights=None`` and
 ``weights_backbone=None`` and get their weights from a checkpoint written by
@@ -52,7 +52,9 @@ def build_model(variant: str, num_classes: int, min_size: int = 480, max_size: i
     if variant == "mobilenet_v3":
         backbone = mobilenet_backbone(backbone_name="mobilenet_v3_large", weights=None, fpn=True, trainable_layers=6, norm_layer=nn.BatchNorm2d)
         anchors = AnchorGenerator(sizes=((32, 64, 128, 256, 512),) * 3, aspect_ratios=((0.5, 1.0, 2.0, 4.0),) * 3)
-        return MaskRCNN(backbone, rpn_anchor_generator=anchors, **common)
+        # A row view holds a few trunks: 300 proposals after NMS (not 1000) keep the box
+        # head, the costliest part of a CPU forward pass, a third of the work.
+        return MaskRCNN(backbone, rpn_anchor_generator=anchors, rpn_pre_nms_top_n_test=600, rpn_post_nms_top_n_test=300, **common)
     raise VinumError(f"unknown Mask R-CNN variant '{variant}'", hint=f"use one of {', '.join(VARIANTS)}")
 
 

@@ -31,7 +31,7 @@ from vinum_bt.perception.colour import ColourConfig, ColourSegmenter
 from vinum_bt.perception.config import MaskRCNNConfig, PerceptionConfig, TrunkPointConfig, load_perception_config, override
 from vinum_bt.perception.deproject import camera_to_map, deproject
 from vinum_bt.perception.depth import ReliableDepth
-from vinum_bt.perception.segmenter import Segmenter
+from vinum_bt.perception.segmenter import Instance, Segmenter
 from vinum_bt.perception.trunk_point import trunk_pixel
 from vinum_bt.robot.interface import RGBDFrame
 from vinum_bt.types import TrunkDetection
@@ -58,8 +58,23 @@ class TrunkDetector:
         return bool(self.segmenter.slow)
 
     def detect(self, frame: RGBDFrame) -> list[TrunkDetection]:
-        """The trunks seen in ``frame``, best score first; masks without valid depth are dropped."""
-        instances = [i for i in self.segmenter.segment(frame.rgb) if not self.labels or i.label in self.labels]
+        """The trunks seen in ``frame``, best score first."""
+        return self.locate(frame, self.segmenter.segment(frame.rgb))
+
+    def locate(self, frame: RGBDFrame, instances: list[Instance]) -> list[TrunkDetection]:
+        """Map-frame detections of ``instances`` segmented in ``frame``, best score first.
+
+        Instances of other labels, masks cut by the left or right image edge (within
+        ``edge_margin_px``: the centre of a cut-off trunk is not its centre) and masks
+        without valid depth are dropped.
+        """
+        width = frame.shape[1]
+        margin = self.trunk_point.edge_margin_px
+        instances = [
+            i
+            for i in instances
+            if (not self.labels or i.label in self.labels) and i.box[0] >= margin and i.box[2] <= width - margin
+        ]
         if not instances:
             return []
         reliable = ReliableDepth(frame.depth)
