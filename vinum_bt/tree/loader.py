@@ -179,8 +179,7 @@ def _resolve_params(
 ) -> dict[str, Any]:
     resolved = dict(loader.defaults)
     if config is not None:
-        values, _ = load_config_params(config)
-        resolved.update(values)
+        resolved.update(load_config_params(config))
     for name in params or {}:
         if name not in resolved:
             hint = closest(name, resolved) or "the tree declares no such param under params:"

@@ -46,20 +46,20 @@ def parse_set(items: list[str]) -> dict:
     return result
 
 
-def load_config_params(path: str | Path) -> tuple[dict[str, Any], dict[str, Position]]:
-    """The param values of a config file, and where each one is written."""
+def load_config_params(path: str | Path) -> dict[str, Any]:
+    """The param values of a config file (a mapping, optionally under ``params:``)."""
     data = load_yaml(path)
     if isinstance(data, PosDict) and set(data) == {"params"} and isinstance(data["params"], PosDict):
         data = data["params"]
     if data is None:
-        return {}, {}
+        return {}
     if not isinstance(data, PosDict):
         where = getattr(data, "pos", Position(str(path)))
         raise VinumError([Diagnostic(where, "a config file must be a mapping of param names to values")])
     bad = [Diagnostic(data.key_pos_of(k), f"param name {k!r} is not a valid name") for k in data if not isinstance(k, str)]
     if bad:
         raise VinumError(bad)
-    return dict(data), {k: data.pos_of(k) for k in data}
+    return dict(data)
 
 
 def _substitute_text(text: str, params: dict[str, Any], where: Position, report: Callable[[Diagnostic], None]) -> Any:
