@@ -5,7 +5,7 @@
 # Tune them with `vinum detector predict IMAGE --segmenter NAME -o overlay.png`.
 
 trunk_point:
-  method: lower_band        # center (the paper's) | lower_band | bottom_center
+  method: center            # center (the paper's; most accurate, docs/perception.md) | lower_band | bottom_center
   band: 0.3                 # lower_band: the lowest fraction of the mask's height
   axis_correction: true     # move from the visible surface to the trunk axis (half the mask width)
   edge_margin_px: 1         # drop masks this close to the left/right edge (a cut-off trunk's centre is off)

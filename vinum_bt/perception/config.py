@@ -61,7 +61,7 @@ class TrunkPointConfig:
     """Which trunk-point method runs, its band fraction, whether to correct to the axis,
     and how close to the left/right image edge a mask may come before it is dropped."""
 
-    method: str = "lower_band"
+    method: str = "center"
     band: float = 0.3
     axis_correction: bool = True
     edge_margin_px: int = 1

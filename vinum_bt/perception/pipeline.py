@@ -4,8 +4,9 @@
 (any :class:`~vinum_bt.perception.segmenter.Segmenter`), take one point per mask
 (:mod:`~vinum_bt.perception.trunk_point`, depth from the integral-image reliable
 depth of Algorithm 2), deproject it with the frame's intrinsics and distortion,
-optionally push it from the visible surface to the trunk axis (half the mask's metric
-width along the viewing ray), and express it in ``map`` with ``T_map_camera``.
+express it in ``map`` with ``T_map_camera``, and optionally push it from the visible
+surface to the trunk axis (half the mask's metric width, horizontally away from the
+camera: trunks stand upright).
 
 :func:`make_detector` builds one by segmenter name from ``config/perception.yaml``
 with single settings overridden by keyword. A slow segmenter (Mask R-CNN on a CPU)
@@ -85,10 +86,13 @@ class TrunkDetector:
             if not (math.isfinite(pixel.depth) and pixel.depth > 0.0):
                 continue
             point = deproject(np.array([[pixel.u, pixel.v]]), np.array([pixel.depth]), frame.K, frame.distortion)[0]
-            if self.trunk_point.axis_correction:
-                radius = 0.5 * pixel.width_px * pixel.depth / fx
-                point = point * (1.0 + radius / float(np.linalg.norm(point)))
             x, y, z = camera_to_map(point[None, :], frame.T_map_camera)[0]
+            if self.trunk_point.axis_correction:
+                # the axis of an upright trunk is one radius behind its visible surface,
+                # horizontally away from the camera
+                radius = 0.5 * pixel.width_px * pixel.depth / fx
+                away = np.array([x, y]) - np.asarray(frame.T_map_camera)[:2, 3]
+                x, y = np.array([x, y]) + radius * away / max(float(np.linalg.norm(away)), 1e-9)
             detections.append(
                 TrunkDetection(
                     stamp=float(frame.stamp),
@@ -97,7 +101,7 @@ class TrunkDetector:
                     z=float(z),
                     score=float(instance.score),
                     source=self.source,
-                    range_m=float(np.linalg.norm(point)),
+                    range_m=float(np.linalg.norm(np.array([x, y, z]) - np.asarray(frame.T_map_camera)[:3, 3])),
                 )
             )
         detections.sort(key=lambda d: -d.score)
@@ -183,7 +187,7 @@ def make_detector(segmenter: str, trunk_point: str | None = None, *, config: Per
     """A :class:`TrunkDetector` for the configured ``segmenter`` (``bark``, ``red_balls``, ``maskrcnn``).
 
     ``trunk_point`` picks the method (``center``, ``lower_band``, ``bottom_center``;
-    default: the config's, ``lower_band``); ``options`` override the segmenter's
+    default: the config's, ``center``); ``options`` override the segmenter's
     settings, e.g. ``checkpoint=``, ``variant=``, ``device=``, ``min_size=``,
     ``score_threshold=``, ``mask_threshold=``, ``detections_per_img=`` for Mask R-CNN.
     ``config`` is a perception config (or its path); default the built-in file.

@@ -7,16 +7,18 @@ on a branch, and the mission wants the trunk where it meets the ground. The meth
 ``center``
     the paper's choice: the mask centroid, depth by reliable depth (Algorithm 2);
 ``lower_band``
-    the centroid of the mask's lowest ``band`` fraction of rows, depth the median of
-    the valid depths under the mask there (robust to holes and stray background);
+    the centroid of the mask's lowest ``band`` fraction of rows, depth the lower
+    quartile of the valid depths under the mask there (robust to holes; the quartile,
+    not the median, because a round trunk's silhouette edges are farther than its front);
 ``bottom_center``
-    the mask's bottom centre (the trunk base), depth the median over its lowest rows.
+    the mask's bottom centre (the trunk base), depth the lower quartile over its lowest rows.
 
 Each returns a :class:`TrunkPixel` that also carries the mask's width in pixels where
 the depth was taken (the centre row's for ``center``, else the median over the rows), so the pipeline can move from the visible
 surface to the trunk axis. When a band has no valid depth the reliable depth at its
 pixel is used instead. ``benchmarks/perception_trunk_point.py`` measures which is
-best on simulated frames; docs/perception.md records the numbers.
+best on simulated frames; docs/perception.md records the numbers: with the axis
+correction the paper's ``center`` is the most accurate, so it is the default.
 """
 
 from __future__ import annotations
@@ -59,7 +61,7 @@ def _band_point(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, ro
     v = float(bottom) if v_at_bottom else float(rows.mean())
     values = depth[rows, cols]
     values = values[np.isfinite(values)]
-    z = float(np.median(values)) if values.size else reliable(int(round(u)), int(round(v)))
+    z = float(np.percentile(values, 25)) if values.size else reliable(int(round(u)), int(round(v)))
     return TrunkPixel(u, v, z, _median_width(rows))
 
 
@@ -72,14 +74,14 @@ def center(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: f
 
 
 def lower_band(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:
-    """The centroid of the lowest ``band`` of the mask's height, at the median depth there."""
+    """The centroid of the lowest ``band`` of the mask's height, at the lower-quartile depth there."""
     rows = np.flatnonzero(mask.any(axis=1))
     height = int(rows[-1] - rows[0] + 1)
     return _band_point(mask, depth, reliable, max(1, math.ceil(band * height)), v_at_bottom=False)
 
 
 def bottom_center(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:
-    """The mask's bottom centre (the trunk base), at the median depth of its lowest rows."""
+    """The mask's bottom centre (the trunk base), at the lower-quartile depth of its lowest rows."""
     return _band_point(mask, depth, reliable, BOTTOM_ROWS, v_at_bottom=True)
 
 
