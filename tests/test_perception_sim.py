@@ -46,7 +46,7 @@ def test_red_balls_finds_every_visible_ball_in_the_lab():
     with make_sim_robot("lab_red_balls", "aliengo", seed=0, noise=True) as robot:
         balls = [t for t in robot.layout.targets if t.kind == "ball"]
         detector = make_detector("red_balls")
-        visible_total = 0
+        seen = set()
         # looking across the row (the camera is mounted turned 0.3 rad left): balls lined
         # up along the view merge into one colour blob, so the views are side-on
         for x in (-0.8, 0.0, 0.8, 1.6, 2.4, 3.2):
@@ -65,5 +65,5 @@ def test_red_balls_finds_every_visible_ball_in_the_lab():
                 assert math.hypot(ball.x - det.x, ball.y - det.y) < 0.05  # never a false ball
                 found.add(ball.id)
             assert found == visible
-            visible_total += len(visible)
-        assert visible_total >= 2 * len(balls)  # each ball seen, most from several places
+            seen |= found
+        assert seen == {b.id for b in balls}  # every ball of the lab found somewhere
