@@ -1,0 +1,170 @@
+"""Closed-loop arrival: measure where the arm base truly stands beside the trunk, and correct it.
+
+The paper walks to the approach pose on odometry alone, so every error of the legged
+odometry (stride-length bias, heading drift, foot slip) and the locomotion
+controller's stopping band ends up in the arm-base error. A camera sees the real
+scene, so the *relative* position of a trunk seen now is exact up to depth noise,
+whatever the odometry believes. Closing the loop uses that:
+
+1. **Sighting** (before walking, :func:`take_sighting`): from where the robot stands,
+   a few frames of the target trunk at close range and of the other trunks and
+   stakes in view (the *landmarks*), all in the same, current map frame. The target
+   is the detection nearest to the vine's track (the track may be smeared by
+   drift); the local row direction is the total-least-squares line through the
+   target and the landmarks near the row.
+2. **Relocation** (after arriving, :func:`relocate`): the camera of a quadruped looks
+   ahead, so the target beside the arm base is out of view, but the landmarks ahead
+   are not. Matching them to the sighting's landmarks gives the rigid motion
+   (rotation + translation, :func:`rigid_fit`) between the map frame the robot
+   believed then and the one it believes now; applied to the sighted target, it
+   gives the target in the current frame, free of the odometry error of the walk.
+3. **Residual** (:func:`arm_residual`): the arm base (the profile's arm mount on the
+   believed pose) minus where it should be, ``target + d * n`` on the robot's side.
+4. **Correction** (:func:`step_goal`): a short goal that moves the base by minus the
+   residual, keeping the heading (a quadruped steps sideways). A locomotion
+   controller declares a goal reached once it is within its stopping band, so a
+   step shorter than the band would never be taken: the goal is placed ``band``
+   metres *past* the point wanted, along the motion, and the controller stops where
+   it enters its band - at the point wanted.
+
+Nothing here imports py_trees, rclpy or pybullet.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from vinum_bt.geometry.linefit import orient, perpendicular_distances, tls_line
+from vinum_bt.types import Pose2D, RowLine
+
+__all__ = ["Sighting", "take_sighting", "rigid_fit", "relocate", "arm_residual", "step_goal", "Relocation"]
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """The target trunk and the landmarks seen with it, in one map frame (see the module docstring).
+
+    ``target`` is the trunk (map metres); ``landmarks`` every other object seen in the
+    same frames; ``direction`` the local row direction (unit, the way of travel).
+    """
+
+    vine_id: int
+    target: tuple[float, float]
+    landmarks: tuple[tuple[float, float], ...]
+    direction: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Relocation:
+    """The sighted target carried into the current frame: where it is now and how it was found."""
+
+    target: tuple[float, float]
+    direction: tuple[float, float]
+    matched: int
+    rms_m: float
+
+
+def take_sighting(
+    vine_id: int,
+    points: Sequence[tuple[float, float]],
+    guess: tuple[float, float],
+    row: RowLine,
+    associate_radius: float,
+    band: float,
+) -> Sighting | None:
+    """The :class:`Sighting` of the point nearest ``guess`` (within ``associate_radius``), or None.
+
+    ``points`` are the objects seen from one standpoint (averaged over a few frames);
+    the row direction is refitted
+    through the target and the points within ``band`` of ``row`` when there are at
+    least two, else ``row``'s.
+    """
+    if not points:
+        return None
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    gap = np.hypot(pts[:, 0] - guess[0], pts[:, 1] - guess[1])
+    k = int(np.argmin(gap))
+    if gap[k] > associate_radius:
+        return None
+    direction = np.asarray(row.direction, dtype=float)
+    near = perpendicular_distances(pts, pts[k], direction) <= band
+    if int(near.sum()) >= 2:
+        _, fitted, _ = tls_line(pts[near])
+        direction = orient(fitted, direction)
+    others = tuple((float(p[0]), float(p[1])) for i, p in enumerate(pts) if i != k)
+    return Sighting(vine_id, (float(pts[k, 0]), float(pts[k, 1])), others, (float(direction[0]), float(direction[1])))
+
+
+def rigid_fit(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 2-D rotation ``R`` and translation ``t`` minimising ``sum |R p + t - q|^2`` (Kabsch).
+
+    One pair gives a pure translation; two or more give rotation and translation.
+    """
+    src, dst = np.asarray(source, float).reshape(-1, 2), np.asarray(target, float).reshape(-1, 2)
+    if len(src) != len(dst) or len(src) == 0:
+        raise ValueError("rigid_fit needs the same, non-zero number of source and target points")
+    cs, cd = src.mean(axis=0), dst.mean(axis=0)
+    if len(src) == 1:
+        return np.eye(2), cd - cs
+    h = (src - cs).T @ (dst - cd)
+    angle = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    c, s = math.cos(angle), math.sin(angle)
+    rot = np.array([[c, -s], [s, c]])
+    return rot, cd - rot @ cs
+
+
+def relocate(sighting: Sighting, points: Sequence[tuple[float, float]], match_radius: float) -> Relocation | None:
+    """Carry the sighted target into the frame of ``points`` (seen now) through the landmarks.
+
+    Each landmark is paired with the nearest point seen now within ``match_radius``
+    (each point used once, closest pairs first); None when no landmark is found.
+    """
+    if not sighting.landmarks or not points:
+        return None
+    old = np.asarray(sighting.landmarks, float).reshape(-1, 2)
+    new = np.asarray(points, float).reshape(-1, 2)
+    dist = np.hypot(old[:, None, 0] - new[None, :, 0], old[:, None, 1] - new[None, :, 1])
+    pairs: list[tuple[int, int]] = []
+    used_old: set[int] = set()
+    used_new: set[int] = set()
+    for flat in np.argsort(dist, axis=None):
+        i, j = divmod(int(flat), dist.shape[1])
+        if dist[i, j] > match_radius:
+            break
+        if i not in used_old and j not in used_new:
+            pairs.append((i, j))
+            used_old.add(i)
+            used_new.add(j)
+    if not pairs:
+        return None
+    src = old[[i for i, _ in pairs]]
+    dst = new[[j for _, j in pairs]]
+    rot, shift = rigid_fit(src, dst)
+    rms = float(np.sqrt(np.mean(np.sum((src @ rot.T + shift - dst) ** 2, axis=1))))
+    target = rot @ np.asarray(sighting.target, float) + shift
+    direction = rot @ np.asarray(sighting.direction, float)
+    return Relocation((float(target[0]), float(target[1])), (float(direction[0]), float(direction[1])), len(pairs), rms)
+
+
+def arm_residual(arm_base: tuple[float, float], trunk: tuple[float, float], direction: tuple[float, float], offset_d: float) -> tuple[float, float]:
+    """Arm base minus its ideal point ``trunk + d * n`` (``n`` the row normal on the arm's side), metres."""
+    nx, ny = -direction[1], direction[0]
+    if (arm_base[0] - trunk[0]) * nx + (arm_base[1] - trunk[1]) * ny < 0:
+        nx, ny = -nx, -ny
+    return (arm_base[0] - (trunk[0] + offset_d * nx), arm_base[1] - (trunk[1] + offset_d * ny))
+
+
+def step_goal(pose: Pose2D, move: tuple[float, float], stop_band: float, yaw: float | None = None) -> Pose2D:
+    """A goal that makes a controller with stopping band ``stop_band`` move the base by ``move``.
+
+    The goal lies ``stop_band`` metres past ``pose + move`` along the motion, so the
+    controller, which stops on entering its band, stops at ``pose + move``. ``yaw``
+    (default: the current heading) is the goal's heading.
+    """
+    length = math.hypot(move[0], move[1])
+    scale = (length + stop_band) / length if length > 1e-9 else 0.0
+    return Pose2D(pose.x + move[0] * scale, pose.y + move[1] * scale, pose.yaw if yaw is None else yaw)
