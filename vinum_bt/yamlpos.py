@@ -23,34 +23,45 @@ from vinum_bt.errors import Diagnostic, Position, VinumError
 
 __all__ = ["PosDict", "PosList", "load_yaml", "load_yaml_text", "position_of"]
 
-_Base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_Composer = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class PosDict(dict):
     """A dict that knows where it, its keys and its values are in the source file."""
 
     pos: Position
-    key_pos: dict[Any, Position]
-    value_pos: dict[Any, Position]
+    key_pos: dict[Any, Any]  # key -> Position or libyaml mark (see _position)
+    value_pos: dict[Any, Any]
 
     def pos_of(self, key: Any) -> Position:
         """Position of the value under ``key`` (or of the mapping when absent)."""
-        return self.value_pos.get(key, self.pos)
+        return _position(self.value_pos.get(key, self.pos), self.pos.path)
 
     def key_pos_of(self, key: Any) -> Position:
         """Position of ``key`` itself (or of the mapping when absent)."""
-        return self.key_pos.get(key, self.pos)
+        return _position(self.key_pos.get(key, self.pos), self.pos.path)
 
 
 class PosList(list):
     """A list that knows where it and each item are in the source file."""
 
     pos: Position
-    item_pos: list[Position]
+    item_pos: list[Any]  # Position or libyaml mark (see _position)
 
     def pos_of(self, index: int) -> Position:
         """Position of item ``index``."""
-        return self.item_pos[index] if 0 <= index < len(self.item_pos) else self.pos
+        return _position(self.item_pos[index], self.pos.path) if 0 <= index < len(self.item_pos) else self.pos
+
+
+def _position(where: Any, path: str) -> Position:
+    """A stored position: a Position already, or a libyaml mark kept as is until asked for.
+
+    Keeping the marks and making Positions only on demand halves the cost of loading
+    a large file: almost no position is ever asked for.
+    """
+    if isinstance(where, Position):
+        return where
+    return Position(path, where.line + 1, where.column + 1)
 
 
 def position_of(value: Any, fallback: Position) -> Position:
@@ -62,68 +73,88 @@ def _mark(path: str, node: yaml.Node) -> Position:
     return Position(path, node.start_mark.line + 1, node.start_mark.column + 1)
 
 
-class _Loader(_Base):  # type: ignore[misc, valid-type]
-    source_path = "<string>"
+_MERGE = "tag:yaml.org,2002:merge"
+_STR = "tag:yaml.org,2002:str"
+_MAP = "tag:yaml.org,2002:map"
+_SEQ = "tag:yaml.org,2002:seq"
 
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> PosDict:  # type: ignore[override]
-        if not isinstance(node, yaml.MappingNode):
-            raise yaml.constructor.ConstructorError(None, None, "expected a mapping", node.start_mark)
-        self.flatten_mapping(node)
-        result = PosDict()
-        result.pos = _mark(self.source_path, node)
-        result.key_pos = {}
-        result.value_pos = {}
+
+class _Builder:
+    """Turn a composed YAML node graph into PosDict/PosList/scalars in one pass.
+
+    libyaml parses and composes (in C); this pass replaces PyYAML's generic
+    constructor, which is several times slower, while keeping its safe semantics:
+    scalars go through the SafeConstructor's own functions for their resolved tags,
+    merge keys are flattened by PyYAML, and unknown tags are refused.
+    """
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.loader = yaml.SafeLoader("")
+        self.scalars = self.loader.yaml_constructors
+        self.done: dict[int, Any] = {}
+
+    def build(self, node: yaml.Node) -> Any:
+        key = id(node)
+        if key in self.done:  # an alias: the same object, as PyYAML gives
+            return self.done[key]
+        if isinstance(node, yaml.ScalarNode):
+            if node.tag == _STR:
+                return node.value
+            construct = self.scalars.get(node.tag)
+            if construct is None:
+                raise yaml.constructor.ConstructorError(None, None, f"unsupported tag {node.tag}", node.start_mark)
+            return construct(self.loader, node)
+        if isinstance(node, yaml.SequenceNode):
+            if node.tag != _SEQ:
+                raise yaml.constructor.ConstructorError(None, None, f"unsupported tag {node.tag}", node.start_mark)
+            result = PosList()
+            self.done[key] = result
+            result.pos = _mark(self.path, node)
+            result.item_pos = [child.start_mark for child in node.value]
+            result.extend(self.build(child) for child in node.value)
+            return result
+        if node.tag != _MAP:
+            raise yaml.constructor.ConstructorError(None, None, f"unsupported tag {node.tag}", node.start_mark)
+        if any(k.tag == _MERGE for k, _ in node.value):
+            self.loader.flatten_mapping(node)
+        mapping = PosDict()
+        self.done[key] = mapping
+        mapping.pos = _mark(self.path, node)
+        mapping.key_pos = {}
+        mapping.value_pos = {}
         for key_node, value_node in node.value:
-            key = self.construct_object(key_node, deep=True)
+            k = self.build(key_node)
             try:
-                hash(key)
+                hash(k)
             except TypeError:
                 raise yaml.constructor.ConstructorError(
                     "while constructing a mapping", node.start_mark, "found an unhashable key", key_node.start_mark
                 ) from None
-            if key in result:
+            if k in mapping:
                 raise yaml.constructor.ConstructorError(
-                    "while constructing a mapping", node.start_mark, f"found duplicate key '{key}'", key_node.start_mark
+                    "while constructing a mapping", node.start_mark, f"found duplicate key '{k}'", key_node.start_mark
                 )
-            result[key] = self.construct_object(value_node, deep=True)
-            result.key_pos[key] = _mark(self.source_path, key_node)
-            result.value_pos[key] = _mark(self.source_path, value_node)
-        return result
-
-    def construct_sequence(self, node: yaml.SequenceNode, deep: bool = False) -> PosList:  # type: ignore[override]
-        result = PosList(self.construct_object(child, deep=True) for child in node.value)
-        result.pos = _mark(self.source_path, node)
-        result.item_pos = [_mark(self.source_path, child) for child in node.value]
-        return result
-
-
-def _construct_map(loader: _Loader, node: yaml.MappingNode) -> PosDict:
-    return loader.construct_mapping(node)
-
-
-def _construct_seq(loader: _Loader, node: yaml.SequenceNode) -> PosList:
-    return loader.construct_sequence(node)
-
-
-_Loader.add_constructor("tag:yaml.org,2002:map", _construct_map)
-_Loader.add_constructor("tag:yaml.org,2002:seq", _construct_seq)
+            mapping[k] = self.build(value_node)
+            mapping.key_pos[k] = key_node.start_mark
+            mapping.value_pos[k] = value_node.start_mark
+        return mapping
 
 
 def load_yaml_text(text: str, path: str = "<string>") -> Any:
     """Parse YAML ``text`` safely; syntax errors become a positioned :class:`VinumError`."""
-    loader = _Loader(text)
-    loader.source_path = path
     try:
-        return loader.get_single_data()
+        node = yaml.compose(text, Loader=_Composer)
+        return None if node is None else _Builder(path).build(node)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = Position(path, mark.line + 1, mark.column + 1) if mark else Position(path)
         problem = exc.problem or exc.context or "invalid YAML"
+        if isinstance(exc, yaml.constructor.ConstructorError):
+            raise VinumError([Diagnostic(where, f"YAML error: {problem}", "only plain YAML data is allowed: no tags, unique keys")]) from None
         raise VinumError([Diagnostic(where, f"YAML syntax error: {problem}", "check indentation and quoting")]) from None
     except yaml.YAMLError as exc:
         raise VinumError([Diagnostic(Position(path), f"YAML error: {exc}")]) from None
-    finally:
-        loader.dispose()
 
 
 def load_yaml(path: str | Path) -> Any:
