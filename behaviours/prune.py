@@ -1,11 +1,20 @@
-"""Pausing at the vine for the pruning arm.
+"""Pausing at the vine for the pruning arm, with the start written ahead to the ledger.
 
 ``PauseForPruning`` starts ``context.robot.prune(PruneRequest)`` and waits (RUNNING) for
 the task: SUCCESS when the cycle is done, FAILURE when it fails, is cancelled or runs
-past ``timeout`` mission seconds (the task is then cancelled). For a robot without an
+past ``timeout`` working seconds (the task is then cancelled). For a robot without an
 arm (the paper's Aliengo lab trials "pause for an automated task") set ``dwell`` to a
 positive number of seconds: the leaf then simply stands for that long on the mission
 clock instead of asking for a pruning cycle. Stopping the leaf cancels the cycle.
+
+Write-ahead: when the run has a ledger, ``prune_started`` is committed *before*
+``robot.prune()`` is called, so a process killed mid-cycle leaves a visible unfinished
+cycle that the resumed row finishes (see :class:`vinum_bt.mission.ledger.RowLedger`).
+
+While the operator holds the mission the running cycle is cancelled (the arm stops)
+and the leaf stays RUNNING; on release the cycle starts again from the beginning,
+written ahead again. Working time (:class:`behaviours.operator.MissionTimer`) leaves
+out held time and clock jumps.
 """
 
 from __future__ import annotations
@@ -16,6 +25,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from behaviours.operator import MissionTimer, holding
 from vinum_bt.robot.interface import PruneRequest, Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import VineTrack
@@ -28,7 +38,7 @@ class PauseForPruning(MissionLeaf):
 
     INPUT_PORTS = {
         "vine": PortInformation(VineTrack, description="the vine to prune"),
-        "timeout": PortInformation(float, description="mission seconds before the pruning cycle is cancelled and the leaf fails", default_value=120.0),
+        "timeout": PortInformation(float, description="working seconds before the pruning cycle is cancelled and the leaf fails", default_value=120.0),
         "dwell": PortInformation(float, description="seconds to stand still instead of pruning (robots without an arm); 0 runs the arm", default_value=0.0),
     }
     OUTPUT_PORTS: dict[str, PortInformation] = {}
@@ -36,24 +46,47 @@ class PauseForPruning(MissionLeaf):
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name, context, **kwargs)
         self._task: Task | None = None
-        self._started: float | None = None
+        self._running = False
+        self._timer = MissionTimer(context)
 
     def initialise(self) -> None:
         self._task = None
-        self._started = None
+        self._running = False
+
+    def _start(self, vine: VineTrack, dwell: float) -> None:
+        self._timer.start()
+        self._running = True
+        if dwell <= 0:
+            ledger = self.context.services.get("ledger")
+            if ledger is not None:
+                ledger.prune_started(vine.id, vine.x, vine.y, self.context.now())
+            self._task = self.context.robot.prune(PruneRequest(vine.id, vine.x, vine.y))
+        self.emit("prune_started", vine_id=vine.id, dwell=dwell)
+        self.feedback_message = f"pruning vine {vine.id}" if dwell <= 0 else f"dwelling {dwell:g} s at vine {vine.id}"
+
+    def _fail(self, vine: VineTrack, reason: str) -> Status:
+        self.emit("fault", stage="prune", vine_id=vine.id, reason=reason)
+        self.feedback_message = reason
+        return Status.FAILURE
 
     def update(self) -> Status:
         vine: VineTrack = self.get_input("vine")
         dwell = float(self.get_input("dwell"))
-        now = self.context.now()
-        if self._started is None:
-            self._started = now
-            if dwell <= 0:
-                self._task = self.context.robot.prune(PruneRequest(vine.id, vine.x, vine.y))
-            self.emit("prune_started", vine_id=vine.id, dwell=dwell)
-            self.feedback_message = f"pruning vine {vine.id}" if dwell <= 0 else f"dwelling {dwell:g} s at vine {vine.id}"
+        if holding(self.context):
+            if self._running:
+                if self._task is not None and not self._task.status().done:
+                    self._task.cancel()
+                self.emit("held", vine_id=vine.id, stage="prune")
+            self._task, self._running = None, False
+            self.feedback_message = f"held by the operator at vine {vine.id}: the cycle restarts on release"
             return Status.RUNNING
-        elapsed = now - self._started
+        if not self._running:
+            self._start(vine, dwell)
+            return Status.RUNNING
+        jump = self._timer.advance()
+        if jump is not None:
+            self.emit("fault", stage="clock", vine_id=vine.id, reason=f"mission clock jumped by {jump:+.1f} s; not counted")
+        elapsed = self._timer.elapsed
         if self._task is None:
             if elapsed < dwell:
                 return Status.RUNNING
@@ -65,15 +98,10 @@ class PauseForPruning(MissionLeaf):
             self.feedback_message = f"vine {vine.id} pruned"
             return Status.SUCCESS
         if status.done:
-            reason = self._task.result().get("message", "") or status.value
-            self.emit("fault", stage="prune", vine_id=vine.id, reason=f"pruning {status.value}: {reason}")
-            self.feedback_message = f"pruning {status.value}: {reason}"
-            return Status.FAILURE
+            return self._fail(vine, f"pruning {status.value}: {self._task.result().get('message', '') or status.value}")
         if elapsed >= float(self.get_input("timeout")):
             self._task.cancel()
-            self.emit("fault", stage="prune", vine_id=vine.id, reason=f"pruning timed out after {elapsed:.1f} s")
-            self.feedback_message = f"pruning timed out after {elapsed:.1f} s"
-            return Status.FAILURE
+            return self._fail(vine, f"pruning timed out after {elapsed:.1f} s")
         phase = self._task.feedback().get("phase")
         self.feedback_message = f"pruning vine {vine.id}: {phase}" if phase else f"pruning vine {vine.id}"
         return Status.RUNNING
@@ -82,3 +110,4 @@ class PauseForPruning(MissionLeaf):
         if self._task is not None and not self._task.status().done:
             self._task.cancel()
         self._task = None
+        self._running = False

@@ -1,5 +1,7 @@
 # Visit one vine: compute the approach pose, walk there (with retries and a timeout on
 # the mission clock), record the arrival, pause for pruning and record the outcome.
+# Claims the vine in the ledger first (a vine done in an earlier run is refused), and
+# asks the operator before pruning when autonomy is supervised (docs/field.md).
 # Fails only when the vine cannot be reached; the caller then skips it (docs/mission.md).
 params:
   offset_d: 0.0          # trunk -> arm base distance d (m); 0 uses the robot profile's
@@ -7,6 +9,10 @@ params:
   nav_attempts: 3        # navigation attempts per vine before it is skipped
   prune_timeout: 120.0   # mission seconds for one pruning cycle
   dwell: 0.0             # > 0: stand this long instead of running the arm (no prune action)
+  prune_attempts: 2      # pruning cycles tried per vine before it is recorded failed
+  autonomy: full         # full: prune at once; supervised: wait for the operator's confirm/skip
+  confirm_timeout: 60.0  # working seconds to wait for the operator (0 waits forever)
+  confirm_policy: skip   # no answer in time: skip the vine, or proceed
 subtrees:
   approach_and_prune:
     tree:
@@ -14,6 +20,7 @@ subtrees:
         name: ApproachAndPrune
         memory: true
         children:
+          - ClaimVine: {name: ClaimVine, ports: {vine: "{vine}", book: "{book}"}}
           - ComputeApproachPose:
               name: ApproachPose
               ports: {vine: "{vine}", row: "{row}", offset_d: "${offset_d}", approach: "{approach}", goal: "{goal}"}
@@ -31,6 +38,11 @@ subtrees:
                     name: Prune
                     memory: true
                     children:
-                      - PauseForPruning: {name: PauseForPruning, ports: {vine: "{vine}", timeout: "${prune_timeout}", dwell: "${dwell}"}}
+                      - AwaitConfirmation: {name: Confirm, ports: {vine: "{vine}", book: "{book}", autonomy: "${autonomy}", timeout: "${confirm_timeout}", on_timeout: "${confirm_policy}"}}
+                      - retry:
+                          name: PruneTries
+                          num_failures: ${prune_attempts}
+                          child:
+                            PauseForPruning: {name: PauseForPruning, ports: {vine: "{vine}", timeout: "${prune_timeout}", dwell: "${dwell}"}}
                       - MarkVine: {name: MarkPruned, ports: {vine: "{vine}", book: "{book}", status: pruned}}
                 - MarkVine: {name: MarkPruneFailed, ports: {vine: "{vine}", book: "{book}", status: failed, reason: pruning failed}}

@@ -6,6 +6,12 @@ arm-base arrival error per vine, mean and std). Everything a run produces goes t
 ``--out`` (default ``runs/<tree>-<time>/``): the score table as JSON and a top-down
 PNG (simulator), the event log, the HTML report.
 
+Field use (docs/field.md): ``--ledger FILE`` records every vine in a crash-safe
+SQLite ledger; ``--resume FILE`` continues that row (vines done are never visited
+again). The operator pauses, e-stops and confirms from the terminal view (keys),
+the dashboard (buttons) or ROS 2; ``--set autonomy=supervised`` asks before each
+pruning.
+
 Exit codes: 0 when the tree ends in SUCCESS, 1 on FAILURE or timeout, 2 for bad
 input, 130 when interrupted (Ctrl-C / SIGTERM), after running behaviours have been
 terminated and their goals cancelled.
@@ -95,17 +101,18 @@ def _make_robot(args: argparse.Namespace) -> Any:
     return make_ros2_robot(args.profile, params_file=args.ros_params)
 
 
-def _live_view(mode: str) -> Any:
+def _live_view(mode: str, operator: Any) -> Any:
     if mode == "none":
         return None
     from vinum_bt.viz.tui import TerminalView
 
-    return TerminalView(plain={"auto": None, "plain": True, "tui": False}[mode])
+    return TerminalView(plain={"auto": None, "plain": True, "tui": False}[mode], operator=operator)
 
 
 def run_command(args: argparse.Namespace) -> int:
     """Load, build and run the tree; print the score; return the exit code."""
     from vinum_bt import __version__
+    from vinum_bt.mission.operator import Operator, OperatorJournal
     from vinum_bt.resources import tree_path
     from vinum_bt.runner.context import MissionContext
     from vinum_bt.runner.loop import Runner
@@ -121,6 +128,9 @@ def run_command(args: argparse.Namespace) -> int:
 
     robot = _make_robot(args)
     context = MissionContext(robot=robot)
+    operator = Operator()
+    context.services["operator"] = operator
+    context.events.subscribe(OperatorJournal(operator, context))
     closers: list[Callable[[], None]] = []
     events: list = []
     context.events.subscribe(events.append)
@@ -129,12 +139,18 @@ def run_command(args: argparse.Namespace) -> int:
         header.update(scenario=args.scenario, seed=args.seed)
         robot.on_arrival(lambda arrival: context.emit("scored", source="sim", **arrival.to_dict()))
     try:
+        if args.ledger and args.resume:
+            raise VinumError("--ledger and --resume are both given", hint="--ledger FILE starts a new ledger, --resume FILE continues one: pass one of them")
         if args.ledger or args.resume:
-            from vinum_bt.mission.ledger import Ledger
+            from vinum_bt.mission.ledger import Ledger, RowLedger
 
             ledger = Ledger.open(args.resume or args.ledger, tree=spec.name, profile=robot.profile.name, resume=args.resume is not None)
-            context.services["ledger"] = ledger
             closers.append(ledger.close)
+            row_ledger = RowLedger(ledger)
+            context.services["ledger"] = row_ledger
+            context.events.subscribe(row_ledger)
+        if hasattr(robot, "attach"):  # the ROS 2 adapter: operator services/topics, tree status
+            robot.attach(operator, context.events)
         root = build_tree(spec, context)
         if args.log:
             from vinum_bt.runner.log import JsonlRecorder
@@ -151,12 +167,12 @@ def run_command(args: argparse.Namespace) -> int:
         if args.dashboard is not None:
             from vinum_bt.viz.dashboard import Dashboard
 
-            dashboard = Dashboard(host=host, port=port, token=args.token)
+            dashboard = Dashboard(host=host, port=port, token=args.token, operator=operator)
             dashboard.start()
             context.events.subscribe(dashboard)
             closers.append(dashboard.stop)
             print(f"dashboard: {dashboard.url}", file=sys.stderr)
-        view = _live_view(args.view)
+        view = _live_view(args.view, operator)
         if view is not None:
             context.events.subscribe(view)
             closers.append(view.close)

@@ -36,7 +36,9 @@ from typing import Any
 from vinum_bt.errors import Position, VinumError
 from vinum_bt.types import VineRecord, VineStatus
 
-__all__ = ["Ledger"]
+__all__ = ["Ledger", "RowLedger", "FINAL"]
+
+FINAL = (VineStatus.PRUNED, VineStatus.SKIPPED, VineStatus.FAILED)  # outcomes a resumed row keeps
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -183,8 +185,8 @@ class Ledger:
         with self._transaction():
             self._db.execute(
                 "UPDATE vines SET status=?, reason=?, arrival_error_m=COALESCE(?, arrival_error_m),"
-                " heading_error_rad=COALESCE(?, heading_error_rad), prune_open=0, updated=? WHERE id=?",
-                (status.value, reason, arrival_error_m, heading_error_rad, t, vine_id),
+                " heading_error_rad=COALESCE(?, heading_error_rad), prune_open=0, updated=?, tree=?, profile=? WHERE id=?",
+                (status.value, reason, arrival_error_m, heading_error_rad, t, self.tree, self.profile, vine_id),
             )
             detail = {"status": status.value, "reason": reason}
             if arrival_error_m is not None:
@@ -261,3 +263,73 @@ def _record(row: tuple) -> VineRecord:
     return VineRecord(
         id=vid, x=x, y=y, status=VineStatus(status), reason=reason, arrival_error_m=err, heading_error_rad=herr, attempts=attempts, first_seen=first, updated=updated
     )
+
+
+class RowLedger:
+    """The link between one run's vine tracks and the ledger's vines (``services["ledger"]``).
+
+    The clustering filter numbers its tracks afresh in every run, the ledger keeps its own
+    ids, so this object maps each track id to a ledger id: a track is *claimed* the first
+    time the mission confirms or selects it, by :meth:`Ledger.associate` within
+    ``radius`` metres of a vine already recorded (a resumed row), else as a new vine.
+    It also remembers the newest arrival error of each track from the event stream
+    (``arrived``: the robot's own goal error, known on every robot; then ``scored``, sent
+    by the simulator when the arm starts: the true arm-base error) so the status
+    records carry the best error known at the time.
+
+    The resume rule: a vine whose ledger status is final (:data:`FINAL`: pruned, skipped
+    or failed, by the mission or by the operator) is never visited again; a vine left
+    pending or reached, even with a pruning cycle started and never finished (the
+    process was killed mid-cycle), is visited again and its cycle run to the end once,
+    so the journal holds at most one ``pruned`` entry per vine.
+    """
+
+    def __init__(self, ledger: Ledger, radius: float = 0.35) -> None:
+        if radius <= 0:
+            raise ValueError("the association radius must be positive")
+        self.ledger = ledger
+        self.radius = radius
+        self._ids: dict[int, int] = {}
+        self._errors: dict[int, tuple[float | None, float | None]] = {}
+
+    def claim(self, track_id: int, x: float, y: float, t: float) -> VineRecord:
+        """The ledger record of track ``track_id`` at ``(x, y)``: linked, re-associated or added."""
+        vine_id = self._ids.get(track_id)
+        if vine_id is not None:
+            record = self.ledger.get(vine_id)
+            if record is not None and record.status is VineStatus.PENDING:
+                self.ledger.update_position(vine_id, x, y, t)
+            return self.ledger.get(vine_id)  # type: ignore[return-value]
+        record = self.ledger.associate(x, y, self.radius) or self.ledger.add_vine(x, y, t)
+        self._ids[track_id] = record.id
+        return record
+
+    def ledger_id(self, track_id: int) -> int | None:
+        """The ledger id a track was claimed as, if it was."""
+        return self._ids.get(track_id)
+
+    def record(self, track_id: int, x: float, y: float, status: VineStatus, t: float, reason: str = "") -> VineRecord:
+        """Commit ``status`` for the track's vine, with the arrival error known for it."""
+        vine_id = self.claim(track_id, x, y, t).id
+        error, heading = self._errors.get(track_id, (None, None))
+        return self.ledger.record(vine_id, status, t, reason, arrival_error_m=error, heading_error_rad=heading)
+
+    def prune_started(self, track_id: int, x: float, y: float, t: float) -> None:
+        """Commit the start of a pruning cycle (before the arm is asked)."""
+        self.ledger.prune_started(self.claim(track_id, x, y, t).id, t)
+
+    def decision(self, track_id: int | None, who: str, decision: str, t: float, reason: str = "") -> None:
+        """Journal an operator decision (about a track's vine, or the mission when None)."""
+        self.ledger.decision(None if track_id is None else self._ids.get(track_id), who, decision, t, reason)
+
+    def __call__(self, event: Any) -> None:
+        """Event-stream subscriber: claim confirmed vines, remember arrival errors."""
+        if getattr(event, "kind", "") != "mission":
+            return
+        data = event.data
+        if event.name == "vine_confirmed":
+            self.claim(int(data["vine_id"]), float(data["x"]), float(data["y"]), event.t)
+        elif event.name == "arrived" and data.get("vine_id") is not None:
+            self._errors[int(data["vine_id"])] = (data.get("position_error"), data.get("heading_error"))
+        elif event.name == "scored" and data.get("requested_id") is not None:
+            self._errors[int(data["requested_id"])] = (data.get("error_m"), data.get("heading_error_rad"))

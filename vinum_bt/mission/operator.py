@@ -16,7 +16,11 @@ it on the tick thread.
   tree's timeout policy.
 
 Every decision is journalled in the ledger when one is open, and published as a
-mission event.
+mission event: a confirm or skip by :class:`behaviours.operator.AwaitConfirmation`
+before it acts on it; pause, resume, e-stop and clear by :class:`OperatorJournal`, an
+event-stream subscriber that takes the queued inputs (:meth:`Operator.drain`) on the
+tick thread after every tick, so the ledger and the event stream are only ever
+touched by that one thread.
 """
 
 from __future__ import annotations
@@ -24,10 +28,12 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
-__all__ = ["Operator", "Decision"]
+__all__ = ["Operator", "Decision", "OperatorJournal", "CONTROLS", "DECISIONS"]
 
 DECISIONS = ("confirm", "skip")
+CONTROLS = ("pause", "resume", "estop", "clear_estop")
 
 
 @dataclass(frozen=True)
@@ -50,6 +56,7 @@ class Operator:
         self._asked: int | None = None
         self._answers: dict[int, Decision] = {}
         self._listeners: list[Callable[[Decision], None]] = []
+        self._queue: list[Decision] = []
 
     def listen(self, callback: Callable[[Decision], None]) -> None:
         """Call ``callback`` (from the input's thread) with every decision."""
@@ -76,6 +83,7 @@ class Operator:
                 self._answers[target] = decision
             else:
                 raise ValueError(f"unknown operator input '{decision.what}' (use pause, resume, estop, clear_estop, confirm, skip)")
+            self._queue.append(decision)
         for listener in list(self._listeners):
             listener(decision)
 
@@ -123,6 +131,12 @@ class Operator:
         with self._lock:
             return self._asked
 
+    def drain(self) -> list[Decision]:
+        """Every input applied since the last call, oldest first."""
+        with self._lock:
+            taken, self._queue = self._queue, []
+            return taken
+
     def ask(self, vine_id: int) -> None:
         """Open a confirmation request for ``vine_id``."""
         with self._lock:
@@ -143,3 +157,27 @@ class Operator:
             if self._asked == vine_id:
                 self._asked = None
             self._answers.pop(vine_id, None)
+
+
+class OperatorJournal:
+    """Event-stream subscriber: after each tick, journal and announce the operator's inputs.
+
+    Pause, resume, e-stop and clear go into the ledger (when there is one, a
+    :class:`~vinum_bt.mission.ledger.RowLedger`) and out as ``operator`` mission events;
+    confirm and skip only as events (the leaf that acts on them journals them).
+    """
+
+    def __init__(self, operator: Operator, context: Any) -> None:
+        self.operator = operator
+        self.context = context
+
+    def __call__(self, event: Any) -> None:
+        if getattr(event, "kind", "") != "tick":
+            return
+        op = self.operator
+        self.context.show("operator", {"paused": op.paused, "estopped": op.estopped, "waiting_for": op.waiting_for})
+        for decision in self.operator.drain():
+            ledger = self.context.services.get("ledger")
+            if ledger is not None and decision.what in CONTROLS:
+                ledger.decision(None, decision.who, decision.what, self.context.now(), decision.reason)
+            self.context.emit("operator", source=decision.who, decision=decision.what, vine_id=decision.vine_id, reason=decision.reason)

@@ -21,6 +21,12 @@ Binding beyond loopback needs a token (``token=...``): the page and the WebSocke
 require ``?token=...`` (``url`` carries it). Without one, a non-loopback host is
 refused with a :class:`~vinum_bt.errors.VinumError`.
 
+*Operator controls*: given the run's :class:`~vinum_bt.mission.operator.Operator`
+(``operator=...``, live mode only), the page shows pause / resume / e-stop / clear and
+confirm / skip buttons; each sends ``{"type": "operator", "what": ..., "vine_id": ...}``
+over the WebSocket (token-protected like the rest), which is applied to the operator
+with ``who="dashboard"``; a refused input is answered ``{"type": "operator_error"}``.
+
 *Replay*: ``Dashboard(mode="replay", history=None)``, fed a recorded log's events
 before or after ``start()``, serves the whole trial; the page plays, pauses and
 scrubs it in the browser (``vinum replay LOG``).
@@ -105,6 +111,7 @@ class Dashboard:
         mode: str = "live",
         history: int | None = 3000,
         queue_size: int = 64,
+        operator: Any = None,
     ) -> None:
         if mode not in ("live", "replay"):
             raise ValueError("mode must be 'live' or 'replay'")
@@ -120,6 +127,7 @@ class Dashboard:
         self.token = token or None
         self.mode = mode
         self.queue_size = queue_size
+        self.operator = operator if mode == "live" else None
         self.state = TrialState()
         self._tree_text: str | None = None
         self._history: deque[str] = deque(maxlen=history)
@@ -303,9 +311,13 @@ class Dashboard:
 
     async def _handle(self, connection: ServerConnection) -> None:
         client = _Client(asyncio.Queue(maxsize=self.queue_size), connection)
-        hello = json.dumps({"type": "hello", "mode": self.mode, "frames": len(self._history), "version": __version__})
+        hello_data: dict[str, Any] = {"type": "hello", "mode": self.mode, "frames": len(self._history), "version": __version__}
+        if self.operator is not None:
+            hello_data["controls"] = True
+        hello = json.dumps(hello_data)
         backlog = [hello] + ([self._tree_text] if self._tree_text else []) + list(self._history)
         self._clients.add(client)  # from here on new frames queue up behind the backlog
+        reader = asyncio.create_task(self._read(connection))
         try:
             for text in backlog:
                 await connection.send(text)
@@ -316,4 +328,31 @@ class Dashboard:
         except ConnectionClosed:
             pass
         finally:
+            reader.cancel()
             self._clients.discard(client)
+
+    async def _read(self, connection: ServerConnection) -> None:
+        """Apply the operator inputs a page sends; answer refused ones."""
+        try:
+            async for message in connection:
+                reply = self.control(message)
+                if reply is not None:
+                    await connection.send(json.dumps({"type": "operator_error", "message": reply}))
+        except ConnectionClosed:
+            pass
+
+    def control(self, message: str | bytes) -> str | None:
+        """Apply one page message to the operator; returns why it was refused, or None."""
+        if self.operator is None:
+            return "this dashboard has no operator controls (replay, or no live run)"
+        try:
+            data = json.loads(message)
+            if not isinstance(data, dict) or data.get("type") != "operator":
+                return "expected {\"type\": \"operator\", \"what\": ...}"
+            from vinum_bt.mission.operator import Decision
+
+            vine = data.get("vine_id")
+            self.operator.apply(Decision(str(data.get("what")), vine if isinstance(vine, int) else None, "dashboard"))
+        except (ValueError, TypeError) as exc:
+            return str(exc)
+        return None

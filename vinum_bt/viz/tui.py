@@ -17,10 +17,19 @@ redraws when a new tick has arrived, at most ``max_fps`` times a second (so at m
 at the tick rate). When stdout is not a terminal (CI, ``| tee``, a log file) it
 prints plain lines instead: one per mission event, one per leaf status change, one
 when the root finishes.
+
+Operator keys (live view on a terminal, given the run's
+:class:`~vinum_bt.mission.operator.Operator`): ``p`` pause, ``r`` resume, ``e``
+e-stop, ``c`` clear the e-stop, ``y`` confirm and ``n`` skip the vine awaiting
+confirmation (:data:`KEYS`). A reader thread puts the terminal in cbreak mode while
+the view runs and restores it on close; the view's title line shows the operator
+state and the keys.
 """
 
 from __future__ import annotations
 
+import select
+import sys
 import threading
 from collections import deque
 from typing import Any
@@ -36,7 +45,23 @@ from rich.tree import Tree
 from vinum_bt.runner.events import Event
 from vinum_bt.viz.state import TrialState
 
-__all__ = ["TerminalView", "STATUS_STYLE"]
+__all__ = ["TerminalView", "STATUS_STYLE", "KEYS", "apply_key"]
+
+KEYS = {"p": "pause", "r": "resume", "e": "estop", "c": "clear_estop", "y": "confirm", "n": "skip"}
+
+
+def apply_key(operator: Any, key: str) -> str:
+    """Apply one operator key; returns what was done or why nothing was ('' for other keys)."""
+    what = KEYS.get(key.lower())
+    if what is None:
+        return ""
+    from vinum_bt.mission.operator import Decision
+
+    try:
+        operator.apply(Decision(what, who="terminal"))
+    except ValueError as exc:
+        return str(exc)
+    return what
 
 # status -> (symbol, style)
 STATUS_STYLE: dict[str, tuple[str, str]] = {
@@ -61,8 +86,11 @@ class TerminalView:
     ``max_fps`` caps redraws per second; ``events`` is how many mission events to show.
     """
 
-    def __init__(self, console: Console | None = None, *, plain: bool | None = None, max_fps: float = 10.0, events: int = 8) -> None:
+    def __init__(self, console: Console | None = None, *, plain: bool | None = None, max_fps: float = 10.0, events: int = 8, operator: Any = None) -> None:
         self.console = console or Console()
+        self.operator = operator
+        self._keys_stop = threading.Event()
+        self._key_note = ""
         self.plain = (not self.console.is_terminal) if plain is None else plain
         self.state = TrialState(recent=events)
         self._period = 1.0 / max_fps
@@ -98,6 +126,7 @@ class TerminalView:
             self._stopping.set()
             self._wake.set()
             self._thread.join()
+        self._keys_stop.set()
         if self._live is not None:
             self._drain()
             self._live.update(self.render(), refresh=True)
@@ -110,6 +139,22 @@ class TerminalView:
         self._live.start()
         self._thread = threading.Thread(target=self._draw_loop, name="vinum-tui", daemon=True)
         self._thread.start()
+        if self.operator is not None and sys.stdin.isatty():
+            threading.Thread(target=self._read_keys, name="vinum-keys", daemon=True).start()
+
+    def _read_keys(self) -> None:
+        import termios
+        import tty
+
+        fd = sys.stdin.fileno()
+        saved = termios.tcgetattr(fd)
+        try:
+            tty.setcbreak(fd)
+            while not self._keys_stop.is_set():
+                if select.select([fd], [], [], 0.2)[0]:
+                    self._key_note = apply_key(self.operator, sys.stdin.read(1)) or self._key_note
+        finally:
+            termios.tcsetattr(fd, termios.TCSADRAIN, saved)
 
     def _drain(self) -> None:
         while self._queue:
@@ -163,6 +208,11 @@ class TerminalView:
             (f"{symbol} {state.status}", style),
             (f"   tick {state.seq}   t {state.t:.1f} s", "grey70"),
         )
+        op = state.mission.get("operator")
+        if self.operator is not None and isinstance(op, dict):
+            mode = "E-STOPPED" if op.get("estopped") else "PAUSED" if op.get("paused") else "running"
+            ask = f"  prune vine {op['waiting_for']}? y/n" if op.get("waiting_for") is not None else ""
+            title.append(f"   [{mode}{ask}]  keys: p pause r resume e e-stop c clear y confirm n skip  {self._key_note}", style="bold magenta" if mode != "running" or ask else "grey50")
         side = Table.grid(padding=(0, 0))
         side.add_row(self._mission_table())
         side.add_row(self._progress())

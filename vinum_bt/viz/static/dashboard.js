@@ -30,6 +30,24 @@
     ws.onopen = () => setConnection(true);
     ws.onclose = () => { setConnection(false); setTimeout(connect, 1500); };
     ws.onmessage = (message) => receive(JSON.parse(message.data));
+    S.ws = ws;
+  }
+
+  // ---------------------------------------------------------------- operator controls
+  function sendOperator(what) {
+    if (!S.ws || S.ws.readyState !== 1) return;
+    const vine = S.operator && S.operator.waiting_for;
+    S.ws.send(JSON.stringify({ type: "operator", what, vine_id: (what === "confirm" || what === "skip") ? vine : null }));
+  }
+
+  function paintOperator(f) {
+    const op = (f && f.mission && f.mission.operator) || null;
+    S.operator = op;
+    if (!op) return;
+    $("op-state").textContent = op.estopped ? "E-STOPPED" : op.paused ? "paused" : "running";
+    const asking = op.waiting_for !== null && op.waiting_for !== undefined;
+    $("ask").hidden = !asking;
+    if (asking) $("ask-text").textContent = `prune vine ${op.waiting_for}?`;
   }
 
   function setConnection(up) {
@@ -46,6 +64,9 @@
       $("mode").textContent = S.mode;
       $("mode").className = "badge " + S.mode;
       document.body.dataset.mode = S.mode;
+      $("controls").hidden = !frame.controls;
+    } else if (frame.type === "operator_error") {
+      $("op-state").textContent = frame.message;
     } else if (frame.type === "tree") {
       S.tree = frame;
       S.nodes = new Map(frame.nodes.map((n) => [n.id, { ...n, label: frame.labels[n.id], shortPath: frame.paths[n.id] }]));
@@ -58,6 +79,7 @@
       S.frames.push(frame);
       growBounds(frame);
       if (S.follow || S.cursor < 0) S.cursor = S.frames.length - 1;
+      paintOperator(frame);
     }
     S.dirty = true;
   }
@@ -446,6 +468,7 @@
 
   function init() {
     $("play").addEventListener("click", togglePlay);
+    document.querySelectorAll("#controls [data-op]").forEach((b) => b.addEventListener("click", () => sendOperator(b.dataset.op)));
     $("scrub").addEventListener("input", (e) => { S.playing = false; setCursor(Number(e.target.value)); });
     $("live").addEventListener("click", () => { S.playing = false; S.follow = true; S.cursor = S.frames.length - 1; S.dirty = true; });
     document.addEventListener("keydown", (e) => {
