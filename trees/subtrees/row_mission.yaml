@@ -1,7 +1,7 @@
 # The paper's mission for one row, as a reusable template (docs/mission.md):
 #   start row -> initial search -> row fit -> loop { next vine (or look ahead and
 #   re-detect) -> visit it, or skip it and record why -> re-detect and refit }
-#   -> row complete.
+#   -> camera still seeing? -> row complete (else a clear camera fault, FAILURE).
 # trees/vineyard_row.yaml and trees/lab_red_balls.yaml instantiate it.
 imports:
   - sense_row.yaml
@@ -15,6 +15,7 @@ params:
   behind_tolerance: 0.25   # a vine this far (m) behind the arm base still counts as ahead
   same_vine_radius: 0.4    # a vine this close (m) to a handled one is the same trunk seen twice
   look_ahead: 2.0          # metres walked down the row before concluding it is done
+  camera_max_age: 5.0      # the row is declared done only with a frame this fresh (s) and depth
 subtrees:
   row_mission:
     tree:
@@ -77,4 +78,9 @@ subtrees:
                               name: KeepGoing
                               child:
                                 subtree: {id: sense_row, name: Redetect, ports: {filter: "{filter}", tracks: "{tracks}", row: "{row}"}}
-                - RowComplete: {name: RowComplete, ports: {book: "{book}", tracks: "{tracks}"}}
+                - sequence:
+                    name: EndRow
+                    memory: true
+                    children:
+                      - CameraHealthy: {name: CameraHealthy, ports: {max_age: "${camera_max_age}"}}
+                      - RowComplete: {name: RowComplete, ports: {book: "{book}", tracks: "{tracks}"}}
