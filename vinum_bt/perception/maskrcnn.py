@@ -147,6 +147,12 @@ class MaskRCNNSegmenter:
             out = self.model([image])[0]
         masks = (out["masks"][:, 0] > self.config.mask_threshold).cpu().numpy()
         boxes = out["boxes"].cpu().numpy()
+        # torchvision pastes each mask into a slightly enlarged box; keep the
+        # Instance contract (the mask lies inside its box)
+        inside = np.zeros_like(masks)
+        for i, (x0, y0, x1, y1) in enumerate(boxes):
+            inside[i, int(y0) : int(np.ceil(y1)), int(x0) : int(np.ceil(x1))] = True
+        masks &= inside
         scores = out["scores"].cpu().numpy()
         labels = out["labels"].cpu().numpy()
         return [

@@ -2,7 +2,7 @@
 
 An :class:`Instance` is one segmented object: a boolean mask the size of the image,
 its box ``(x0, y0, x1, y1)`` in pixels (x1, y1 exclusive, as COCO and torchvision
-use), a confidence ``score`` in [0, 1] and a class ``label`` (``"trunk"``, ``"ball"``).
+use; the mask lies inside it, so consumers may work on the box's crop), a confidence ``score`` in [0, 1] and a class ``label`` (``"trunk"``, ``"ball"``).
 A :class:`Segmenter` turns an RGB image into a list of them; the colour segmenter
 and Mask R-CNN both do, so the trunk detector, the ``vinum detector predict``
 overlay and the benchmarks do not care which one runs. ``slow`` tells the mission

@@ -33,6 +33,9 @@ from vinum_bt.perception.depth import ReliableDepth
 
 __all__ = ["TrunkPixel", "METHODS", "trunk_pixel", "BOTTOM_ROWS"]
 
+DepthAt = Callable[[int, int], float]
+"""The reliable depth at column ``u``, row ``v`` of the (cropped) image a method sees."""
+
 BOTTOM_ROWS = 4
 """How many of the mask's lowest rows ``bottom_center`` takes its depth from."""
 
@@ -52,7 +55,7 @@ def _median_width(rows: np.ndarray) -> float:
     return float(np.median(counts)) if counts.size else 0.0
 
 
-def _band_point(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, rows_from_bottom: int, v_at_bottom: bool) -> TrunkPixel:
+def _band_point(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, rows_from_bottom: int, v_at_bottom: bool) -> TrunkPixel:
     rows, cols = np.nonzero(mask)
     bottom = int(rows.max())
     keep = rows > bottom - rows_from_bottom
@@ -65,7 +68,7 @@ def _band_point(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, ro
     return TrunkPixel(u, v, z, _median_width(rows))
 
 
-def center(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:
+def center(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float) -> TrunkPixel:
     """The paper's point: the mask centroid at its reliable depth."""
     rows, cols = np.nonzero(mask)
     u, v = float(cols.mean()), float(rows.mean())
@@ -73,19 +76,19 @@ def center(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: f
     return TrunkPixel(u, v, reliable(int(round(u)), row), float(np.count_nonzero(mask[row])))
 
 
-def lower_band(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:
+def lower_band(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float) -> TrunkPixel:
     """The centroid of the lowest ``band`` of the mask's height, at the lower-quartile depth there."""
     rows = np.flatnonzero(mask.any(axis=1))
     height = int(rows[-1] - rows[0] + 1)
     return _band_point(mask, depth, reliable, max(1, math.ceil(band * height)), v_at_bottom=False)
 
 
-def bottom_center(mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float) -> TrunkPixel:
+def bottom_center(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float) -> TrunkPixel:
     """The mask's bottom centre (the trunk base), at the lower-quartile depth of its lowest rows."""
     return _band_point(mask, depth, reliable, BOTTOM_ROWS, v_at_bottom=True)
 
 
-METHODS: dict[str, Callable[[np.ndarray, np.ndarray, ReliableDepth, float], TrunkPixel]] = {
+METHODS: dict[str, Callable[[np.ndarray, np.ndarray, DepthAt, float], TrunkPixel]] = {
     "center": center,
     "lower_band": lower_band,
     "bottom_center": bottom_center,
@@ -93,8 +96,15 @@ METHODS: dict[str, Callable[[np.ndarray, np.ndarray, ReliableDepth, float], Trun
 """The trunk-point methods by name, as ``make_detector(trunk_point=...)`` accepts them."""
 
 
-def trunk_pixel(method: str, mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float = 0.3) -> TrunkPixel:
-    """Apply the trunk-point ``method`` to a non-empty boolean ``mask``."""
-    if not mask.any():
-        raise ValueError("trunk_pixel needs a non-empty mask")
-    return METHODS[method](mask, depth, reliable, band)
+def trunk_pixel(method: str, mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float = 0.3, box: tuple[float, float, float, float] | None = None) -> TrunkPixel:
+    """Apply the trunk-point ``method`` to a non-empty boolean ``mask`` (full image size).
+
+    ``box`` (x0, y0, x1, y1), when given, must contain the mask: the method then runs
+    on that crop only, which is what keeps a 640x480 frame's trunks under a millisecond.
+    """
+    x0, y0, x1, y1 = (0, 0, mask.shape[1], mask.shape[0]) if box is None else (int(box[0]), int(box[1]), int(math.ceil(box[2])), int(math.ceil(box[3])))
+    crop = mask[y0:y1, x0:x1]
+    if not crop.any():
+        raise ValueError("trunk_pixel needs a non-empty mask inside its box")
+    found = METHODS[method](crop, depth[y0:y1, x0:x1], lambda u, v: reliable(u + x0, v + y0), band)
+    return TrunkPixel(found.u + x0, found.v + y0, found.depth, found.width_px)

@@ -1,0 +1,115 @@
+"""Per-frame and per-query cost of the perception path (issue 5's benchmarks).
+
+* the colour path at 640x480 on one core: the bark segmenter alone and the whole
+  TrunkDetector.detect (segment + reliable depth + deprojection), target <= 5 ms;
+* reliable depth per query: the integral-image ReliableDepth against the paper's loop
+  (reference), on depth images with holes of growing size;
+* Mask R-CNN forward passes per 640x480 frame for both variants (randomly initialised:
+  the cost does not depend on the weights beyond how many detections pass the
+  threshold), on the CPU, and on CUDA when there is one.
+
+    .venv/bin/python benchmarks/perception_latency.py [--repeats 20] [--skip-maskrcnn]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "fixtures" / "perception"))
+from scenes import Scene, render  # noqa: E402
+
+from vinum_bt.perception.depth import ReliableDepth, reliable_depth_reference  # noqa: E402
+from vinum_bt.perception.pipeline import make_detector  # noqa: E402
+
+
+def timed(fn, repeats: int) -> float:
+    """Fastest wall time of ``fn()`` in milliseconds (after one warm-up call).
+
+    The minimum, not the median: on a shared machine other work only ever adds time.
+    """
+    fn()
+    samples = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        samples.append((time.perf_counter() - start) * 1000)
+    return min(samples)
+
+
+def colour_path(repeats: int) -> None:
+    cv2.setNumThreads(1)
+    frame = render(Scene(trunks=[(1.2, 0.35, 0.04, 1.2), (1.6, -0.3, 0.05, 1.1), (1.9, 0.1, 0.045, 1.3), (2.6, -0.1, 0.04, 1.2)]))
+    detector = make_detector("bark")
+    hsv = timed(lambda: cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2HSV), repeats)
+    segment = timed(lambda: detector.segmenter.segment(frame.rgb), repeats)
+    detect = timed(lambda: detector.detect(frame), repeats)
+    print("colour path, 640x480, one OpenCV thread (fastest of N, ms)")
+    print(f"  HSV conversion only      {hsv:7.2f}")
+    print(f"  bark segmenter           {segment:7.2f}")
+    print(f"  TrunkDetector.detect     {detect:7.2f}   (target <= 5 ms: {'met' if detect <= 5 else 'NOT met'})")
+
+
+def reliable_depth(repeats: int) -> None:
+    rng = np.random.default_rng(0)
+    print("reliable depth per query, 640x480 (fastest of N, microseconds)")
+    print(f"  {'hole around the point':24}{'paper loop':>12}{'integral':>12}{'speed-up':>10}")
+    for hole in (0, 10, 40, 120):
+        depth = rng.uniform(0.5, 6.0, (480, 640)).astype(np.float32)
+        depth[rng.random(depth.shape) < 0.05] = np.nan
+        if hole:
+            depth[240 - hole : 240 + hole, 320 - hole : 320 + hole] = np.nan
+        fast = ReliableDepth(depth)
+        assert abs(fast(320, 240) - reliable_depth_reference(depth, 320, 240)) < 1e-4
+        ref_us = timed(lambda: reliable_depth_reference(depth, 320, 240), repeats) * 1000
+        fast_us = timed(lambda: fast(320, 240), repeats) * 1000
+        print(f"  {f'{2 * hole} px square':24}{ref_us:12.1f}{fast_us:12.1f}{ref_us / fast_us:9.1f}x")
+    build = timed(lambda: ReliableDepth(depth), repeats)
+    print(f"  building the integral images once per frame: {build:.2f} ms")
+
+
+def maskrcnn(repeats: int) -> None:
+    import torch
+
+    from vinum_bt.perception.maskrcnn import build_model
+
+    image = render(Scene(trunks=[(1.2, 0.35, 0.04, 1.2), (1.6, -0.3, 0.05, 1.1)])).rgb
+    devices = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
+    print("Mask R-CNN forward pass per 640x480 frame, min_size 480 (fastest of N, ms)")
+    for threads in (1, 2):
+        torch.set_num_threads(threads)
+        for device in devices:
+            if device == "cuda" and threads > 1:
+                continue
+            for variant in ("mobilenet_v3", "resnet50_fpn_v2"):
+                model = build_model(variant, num_classes=3, min_size=480, max_size=640, score_threshold=0.5, detections_per_img=20).eval().to(device)
+                tensor = torch.from_numpy(image).permute(2, 0, 1).float().div(255).to(device)
+
+                def run() -> None:
+                    with torch.inference_mode():
+                        model([tensor])
+                    if device == "cuda":
+                        torch.cuda.synchronize()
+
+                label = f"{device}" + (f", {threads} thread(s)" if device == "cpu" else "")
+                print(f"  {variant:16} {label:22} {timed(run, max(3, repeats // 4)):8.1f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--skip-maskrcnn", action="store_true")
+    args = parser.parse_args()
+    colour_path(args.repeats)
+    reliable_depth(args.repeats)
+    if not args.skip_maskrcnn:
+        maskrcnn(args.repeats)
+
+
+if __name__ == "__main__":
+    main()
