@@ -173,6 +173,7 @@ class CorrectArrival(MissionLeaf):
         "tolerance": PortInformation(float, description="residual (metres) below which the arrival is accepted", default_value=0.03),
         "max_tries": PortInformation(int, description="corrective steps at most", default_value=3),
         "match_radius": PortInformation(float, description="a landmark seen now pairs with its sighting within this distance (metres)", default_value=0.3),
+        "filter": PortInformation(ClusterFilter, required=False, description="the row's clustering filter: moved by the measured drift so its tracks stay where the trunks are seen (optional)"),
     }
     OUTPUT_PORTS = {
         "residual": PortInformation(float, description="the final arm-base residual (metres; NaN when it could not be measured)"),
@@ -244,7 +245,10 @@ class CorrectArrival(MissionLeaf):
         if self._tries == 0:
             self._first = size
         if size <= float(self.get_input("tolerance")) or self._tries >= int(self.get_input("max_tries")):
-            return self._finish(vine, residual, landmarks=found.matched, landmark_rms_m=found.rms_m)
+            if self.blackboard_client.exists("filter"):
+                self.get_input("filter").transform(found.rotation, found.translation)
+            drift = math.hypot(*found.translation)
+            return self._finish(vine, residual, landmarks=found.matched, landmark_rms_m=found.rms_m, drift_m=drift)
         goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))
         self._task = robot.navigate(goal)
         self._tries += 1

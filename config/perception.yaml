@@ -20,6 +20,15 @@ segmenters:
     close_px: 7
     min_area_px: 150
 
+  bark_robust:              # bark in fog and low light too: fog fades saturation (HSV S ~45 at 2.5 m in the fog scenario)
+    kind: colour
+    label: trunk
+    ranges:
+      - {low: [8, 40, 25], high: [24, 230, 190]}
+    open_px: 3
+    close_px: 7
+    min_area_px: 150
+
   red_balls:                # the lab's red balls, about RGB(200, 30, 30): red wraps around hue 0
     kind: colour
     label: ball

@@ -29,4 +29,4 @@ subtrees:
                 NavigateTo: {name: GoToVine, ports: {goal: "{goal}", timeout: "${nav_timeout}", vine: "{vine}"}}
           - CorrectArrival:
               name: CorrectArrival
-              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", tolerance: "${residual_tolerance}", max_tries: "${correction_tries}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", residual: "{residual}"}
+              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", tolerance: "${residual_tolerance}", max_tries: "${correction_tries}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", residual: "{residual}"}

@@ -60,12 +60,20 @@ class Sighting:
 
 @dataclass(frozen=True)
 class Relocation:
-    """The sighted target carried into the current frame: where it is now and how it was found."""
+    """The sighted target carried into the current frame, and the frame motion that carried it.
+
+    ``rotation`` and ``translation`` map a point of the sighting's frame into the
+    current one (``p -> R p + t``): the odometry drift of the walk, which
+    :meth:`vinum_bt.geometry.clustering.ClusterFilter.transform` can apply to the map.
+    ``matched`` landmarks were paired, with ``rms_m`` left after the fit.
+    """
 
     target: tuple[float, float]
     direction: tuple[float, float]
     matched: int
     rms_m: float
+    rotation: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 0.0), (0.0, 1.0))
+    translation: tuple[float, float] = (0.0, 0.0)
 
 
 def take_sighting(
@@ -147,7 +155,14 @@ def relocate(sighting: Sighting, points: Sequence[tuple[float, float]], match_ra
     rms = float(np.sqrt(np.mean(np.sum((src @ rot.T + shift - dst) ** 2, axis=1))))
     target = rot @ np.asarray(sighting.target, float) + shift
     direction = rot @ np.asarray(sighting.direction, float)
-    return Relocation((float(target[0]), float(target[1])), (float(direction[0]), float(direction[1])), len(pairs), rms)
+    return Relocation(
+        (float(target[0]), float(target[1])),
+        (float(direction[0]), float(direction[1])),
+        len(pairs),
+        rms,
+        ((float(rot[0, 0]), float(rot[0, 1])), (float(rot[1, 0]), float(rot[1, 1]))),
+        (float(shift[0]), float(shift[1])),
+    )
 
 
 def arm_residual(arm_base: tuple[float, float], trunk: tuple[float, float], direction: tuple[float, float], offset_d: float) -> tuple[float, float]:

@@ -40,7 +40,7 @@ moves into another cell is re-filed.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from vinum_bt.types import TrunkDetection, VineTrack
@@ -137,6 +137,24 @@ class ClusterFilter:
             self._grid.setdefault(cell, []).append(track)
             track.cell = cell
         return FilterUpdate(track.id, created=False, confirmed_now=not was_confirmed and self._is_confirmed(track))
+
+    def transform(self, rotation: Sequence[Sequence[float]], translation: Sequence[float]) -> None:
+        """Move every track by the rigid motion ``p -> rotation @ p + translation``.
+
+        The closed-loop arrival measures how far the robot's map frame drifted over a
+        walk (:func:`vinum_bt.geometry.arrival.relocate`); moving the tracks by the same
+        motion keeps them where the camera will see their trunks next, so new
+        detections merge into the right track instead of starting a duplicate.
+        Hits, spreads and ids are kept.
+        """
+        (a, b), (c, d) = rotation
+        tx, ty = translation
+        for track in self._tracks.values():
+            track.x, track.y = a * track.x + b * track.y + tx, c * track.x + d * track.y + ty
+        self._grid = {}
+        for track in self._tracks.values():
+            track.cell = self._cell(track.x, track.y)
+            self._grid.setdefault(track.cell, []).append(track)
 
     def update_many(self, detections: Iterable[TrunkDetection]) -> list[FilterUpdate]:
         """Feed detections in order; returns one :class:`FilterUpdate` per detection."""
