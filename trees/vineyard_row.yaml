@@ -10,5 +10,6 @@ imports:
 params:
   segmenter: bark
   row_method: determinant
+  closed_loop: true       # closed-loop arrival (trees/subtrees/closed_loop.yaml); false: the paper's open loop
 tree:
   subtree: {id: row_mission, name: VineyardRow}

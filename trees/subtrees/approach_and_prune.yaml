@@ -3,6 +3,8 @@
 # Claims the vine in the ledger first (a vine done in an earlier run is refused), and
 # asks the operator before pruning when autonomy is supervised (docs/field.md).
 # Fails only when the vine cannot be reached; the caller then skips it (docs/mission.md).
+imports:
+  - closed_loop.yaml    # arrive: the walk to the vine, open or closed loop (param closed_loop)
 params:
   offset_d: 0.0          # trunk -> arm base distance d (m); 0 uses the robot profile's
   nav_timeout: 60.0      # mission seconds per navigation attempt
@@ -24,11 +26,7 @@ subtrees:
           - ComputeApproachPose:
               name: ApproachPose
               ports: {vine: "{vine}", row: "{row}", offset_d: "${offset_d}", approach: "{approach}", goal: "{goal}"}
-          - retry:
-              name: Reach
-              num_failures: ${nav_attempts}
-              child:
-                NavigateTo: {name: GoToVine, ports: {goal: "{goal}", timeout: "${nav_timeout}", vine: "{vine}"}}
+          - subtree: {id: arrive, name: Arrive, ports: {vine: "{vine}", row: "{row}", approach: "{approach}", goal: "{goal}", filter: "{filter}"}}
           - MarkVine: {name: MarkReached, ports: {vine: "{vine}", book: "{book}", status: reached}}
           - selector:
               name: PruneOrRecord

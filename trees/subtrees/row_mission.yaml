@@ -72,7 +72,7 @@ subtrees:
                               name: VisitOrSkip
                               memory: true
                               children:
-                                - subtree: {id: approach_and_prune, name: Visit, ports: {vine: "{vine}", row: "{row}", book: "{book}"}}
+                                - subtree: {id: approach_and_prune, name: Visit, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}"}}
                                 - MarkVine: {name: Skip, ports: {vine: "{vine}", book: "{book}", status: skipped, reason: unreachable}}
                           - failure_is_success:
                               name: KeepGoing
