@@ -37,4 +37,9 @@ def make_sim_robot(scenario: str | Path = "default_row", profile: str | Path = "
     unknown = sorted(set(overrides) - set(OVERRIDES))
     if unknown:
         raise VinumError(f"unknown simulator option(s): {', '.join(unknown)}", hint=f"known options: {', '.join(OVERRIDES)}")
-    return SimRobot(load_scenario(scenario), load_profile(profile), seed=seed, **overrides)
+    robot = SimRobot(load_scenario(scenario), load_profile(profile), seed=seed, **overrides)
+    if robot.scenario.faults:
+        from vinum_bt.robot.sim.faults import FaultyRobot
+
+        return FaultyRobot(robot, robot.scenario.faults)  # type: ignore[return-value]
+    return robot

@@ -21,6 +21,7 @@ from typing import Any
 from vinum_bt.errors import Diagnostic, Position, VinumError
 from vinum_bt.resources import config_path
 from vinum_bt.robot.profile import SectionReader
+from vinum_bt.robot.sim.faults import Fault, read_faults
 from vinum_bt.types import Pose2D
 from vinum_bt.yamlpos import PosDict, PosList, load_yaml
 
@@ -148,6 +149,7 @@ class Scenario:
     sky_colour: Colour = (178, 200, 222)
     start: Pose2D = Pose2D(-1.5, -1.0, 0.0)
     source: str = ""
+    faults: tuple[Fault, ...] = ()  # injected faults (vinum_bt/robot/sim/faults.py)
 
 
 def _colour(r: SectionReader, key: str, default: Colour) -> Colour:
@@ -318,6 +320,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         sky_colour=sky_colour,
         start=_read_start(top),
         source=str(path),
+        faults=read_faults(top.raw("faults"), problems, data.pos_of("faults") if "faults" in data else data.pos),
     )
     top.check_unknown()
     if problems:
