@@ -1,0 +1,108 @@
+"""Closed-loop arrival: its geometry, and the correction converging in the simulator with HyQReal."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import py_trees
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from vinum_bt.geometry.arrival import Sighting, arm_residual, relocate, rigid_fit, step_goal
+from vinum_bt.geometry.clustering import ClusterFilter
+from vinum_bt.robot.profile import ErrorSpec, MotionSpec
+from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.robot.sim.base import KinematicBase
+from vinum_bt.runner.context import MissionContext
+from vinum_bt.runner.loop import Runner
+from vinum_bt.tree import build_tree, load_tree
+from vinum_bt.types import Pose2D
+
+coord = st.floats(-5.0, 5.0, allow_nan=False)
+
+
+@given(st.floats(-0.5, 0.5), coord, coord, st.lists(st.tuples(coord, coord), min_size=2, max_size=6, unique=True))
+def test_rigid_fit_recovers_a_rigid_motion(angle, tx, ty, points):
+    src = np.array(points)
+    if np.ptp(src, axis=0).max() < 0.1:
+        return
+    rot = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+    got_rot, got_t = rigid_fit(src, src @ rot.T + [tx, ty])
+    assert np.allclose(got_rot, rot, atol=1e-6) and np.allclose(got_t, [tx, ty], atol=1e-6)
+
+
+def test_relocate_carries_the_target_through_the_landmarks():
+    sighting = Sighting(1, (0.0, 0.0), ((0.8, 0.0), (1.6, 0.05), (1.0, -1.0)), (1.0, 0.0))
+    drift = (0.07, -0.04)
+    seen_now = [(x + drift[0], y + drift[1]) for x, y in sighting.landmarks[:2]] + [(5.0, 5.0)]
+    found = relocate(sighting, seen_now, match_radius=0.3)
+    assert found is not None and found.matched == 2
+    assert math.hypot(found.target[0] - drift[0], found.target[1] - drift[1]) < 1e-9
+    assert relocate(sighting, [(9.0, 9.0)], match_radius=0.3) is None
+
+
+def test_the_residual_is_zero_at_the_ideal_arm_base_and_points_away_from_it():
+    assert arm_residual((2.0, -0.9), (2.0, 0.0), (1.0, 0.0), 0.9) == pytest.approx((0.0, 0.0))
+    assert arm_residual((2.05, -0.85), (2.0, 0.0), (1.0, 0.0), 0.9) == pytest.approx((0.05, 0.05))
+
+
+def _follow(goal: Pose2D, tolerance: float) -> Pose2D:
+    motion = MotionSpec(max_speed=0.5, max_lateral_speed=0.25, max_turn_rate=0.5, goal_tolerance=tolerance, yaw_tolerance=0.08, gain=1.2)
+    base = KinematicBase(Pose2D(0.0, 0.0, 0.0), motion, ErrorSpec(), np.random.default_rng(0), noise=False)
+    base.set_goal(goal)
+    for _ in range(2000):
+        if base.step(0.05):
+            break
+    return base.believed
+
+
+@pytest.mark.parametrize("move", [(0.05, 0.02), (-0.04, 0.0), (0.0, 0.08), (0.6, -0.1)])
+def test_a_step_shorter_than_the_stopping_band_is_taken_when_aimed_through_it(move):
+    band = 0.15
+    plain = _follow(Pose2D(move[0], move[1], 0.0), band)
+    assert math.hypot(plain.x, plain.y) < 1e-9 or math.hypot(*move) > band, "a plain goal inside the band is never walked"
+    aimed = _follow(step_goal(Pose2D(0.0, 0.0, 0.0), move, band), band)
+    assert math.hypot(aimed.x - move[0], aimed.y - move[1]) < 0.015
+
+
+def test_moving_the_filter_keeps_new_detections_on_their_track():
+    filt = ClusterFilter(0.3, 2)
+    for _ in range(3):
+        filt.update(1.0, 1.0)
+    c, s = math.cos(0.1), math.sin(0.1)
+    filt.transform(((c, -s), (s, c)), (0.25, -0.2))
+    moved = filt.track(1)
+    assert (moved.x, moved.y) == pytest.approx((c - s + 0.25, s + c - 0.2))
+    assert filt.update(moved.x + 0.05, moved.y).track_id == 1 and len(filt) == 1
+
+
+def _mission(closed_loop: bool):
+    py_trees.blackboard.Blackboard.clear()
+    robot = make_sim_robot("default_row", "hyqreal", seed=0)
+    context = MissionContext(robot=robot)
+    events = []
+    context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+    root = build_tree(load_tree("vineyard_row", params={"closed_loop": closed_loop}), context)
+    result = Runner(root, context, rate_hz=10.0, max_time=600.0).run()
+    score = robot.score()
+    robot.close()
+    py_trees.blackboard.Blackboard.clear()
+    return result, score, events
+
+
+def test_the_correction_converges_with_hyqreal_and_beats_the_open_loop():
+    result, score, events = _mission(closed_loop=True)
+    assert result.reason == "success"
+    assert score.visited == 8 and score.false_vines == 0 and not score.visited_twice
+    residuals = [e.data for e in events if e.name == "residual"]
+    measured = [r for r in residuals if r["measured"]]
+    assert len(residuals) == 8 and len(measured) >= 6
+    assert all(r["residual_m"] <= 0.03 for r in measured), "every measured arrival ends within the tolerance"
+    assert any(e.name == "corrected" for e in events), "HyQReal's 15 cm stopping band needs corrective steps"
+    assert all(r["initial_m"] >= r["residual_m"] for r in measured if r["tries"])
+    _, open_score, open_events = _mission(closed_loop=False)
+    assert not [e for e in open_events if e.name in ("residual", "corrected", "sighted")]
+    closed_mean, open_mean = score.stats()["mean_m"], open_score.stats()["mean_m"]
+    assert closed_mean < 0.06 and closed_mean < 0.5 * open_mean
