@@ -115,7 +115,7 @@ class FaultyRobot:
         self._clear_scenario = getattr(self._camera, "scenario", None)
         self._stuck_tasks: list[ManualTask] = []
         self._was_stuck = False
-        self._jumps_logged: set[int] = set()
+        self._noted: set[int] = set()
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.robot, name)
@@ -140,6 +140,11 @@ class FaultyRobot:
     def _note(self, kind: str, detail: str) -> None:
         self.log.append((self._t(), kind, detail))
 
+    def _note_once(self, fault: Fault, detail: str) -> None:
+        if id(fault) not in self._noted:
+            self._noted.add(id(fault))
+            self._note(fault.kind, detail)
+
     def _in_fog(self) -> Fault | None:
         pose = self.robot.base_pose()
         for f in self.faults:
@@ -155,9 +160,9 @@ class FaultyRobot:
     # -- the port -----------------------------------------------------------------------
 
     def frame(self) -> RGBDFrame | None:
-        if self._on("camera_stop") is not None:
-            if not self.log or self.log[-1][1] != "camera_stop":
-                self._note("camera_stop", "frames stopped")
+        stop = self._on("camera_stop")
+        if stop is not None:
+            self._note_once(stop, "frames stopped")
             return self._last_frame
         if self._camera is not None and self._clear_scenario is not None:
             fog = self._in_fog()
@@ -172,7 +177,9 @@ class FaultyRobot:
         offset = self.clock.offset()
         if offset:
             changes["stamp"] = frame.stamp + offset
-        if self._on("depth_nan") is not None:
+        nan = self._on("depth_nan")
+        if nan is not None:
+            self._note_once(nan, "every depth pixel NaN")
             changes["depth"] = np.full_like(frame.depth, np.nan)
         if changes:
             frame = dataclasses.replace(frame, **changes)
@@ -219,9 +226,8 @@ class FaultyRobot:
         self._was_stuck = stuck
         self.robot.advance(dt)
         for f in self.clock.jumps:
-            if id(f) not in self._jumps_logged and self._t() >= f.at:
-                self._jumps_logged.add(id(f))
-                self._note("clock_jump", f"clock jumped by {f.jump:+g} s")
+            if self._t() >= f.at:
+                self._note_once(f, f"clock jumped by {f.jump:+g} s")
 
 
 def read_faults(value: Any, problems: list[Diagnostic], where: Any) -> tuple[Fault, ...]:
