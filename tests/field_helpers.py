@@ -15,7 +15,7 @@ FIELD = Path(__file__).parent / "fixtures" / "field"
 SHORT_ROW = FIELD / "short_row.yaml"
 
 
-def run_mission(robot: Any, ledger_path: Path, *, params: dict | None = None, resume: bool = False, on_tick=None, max_time: float = 400.0):
+def run_mission(robot: Any, ledger_path: Path, *, params: dict | None = None, resume: bool = False, on_event=None, max_time: float = 400.0):
     """Run vineyard_row on ``robot`` with a ledger; returns (result, mission events, records, ledger history)."""
     context = MissionContext(robot=robot)
     operator = Operator()
@@ -27,8 +27,8 @@ def run_mission(robot: Any, ledger_path: Path, *, params: dict | None = None, re
     context.events.subscribe(row)
     events: list = []
     context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
-    if on_tick is not None:
-        context.events.subscribe(lambda e: on_tick(e, operator) if e.kind == "tick" else None)
+    if on_event is not None:
+        context.events.subscribe(lambda e: on_event(e, operator))
     root = build_tree(load_tree("vineyard_row", params=params or {}), context)
     try:
         result = Runner(root, context, rate_hz=10.0, max_time=max_time).run()
