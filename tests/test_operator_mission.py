@@ -1,0 +1,112 @@
+"""The operator in a running mission: leaf-safe pause/resume, e-stop, supervised confirmation."""
+
+from __future__ import annotations
+
+import py_trees
+import pytest
+
+from field_helpers import SHORT_ROW, pruned_entries, run_mission
+from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.types import VineStatus
+from vinum_bt.viz.dashboard import Dashboard
+from vinum_bt.viz.tui import apply_key
+
+
+@pytest.fixture(autouse=True)
+def _fresh_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def test_pause_cancels_the_goal_and_the_tree_resumes_where_it_was(tmp_path):
+    robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
+    seen = {"paused_at": None, "moved_while_paused": 0.0, "pose": None}
+
+    def drive(event, operator):
+        if event.kind == "mission" and event.name == "goal_sent" and event.data.get("vine_id") is not None and seen["paused_at"] is None:
+            seen["paused_at"] = event.t
+            operator.pause(who="test")
+        if event.kind == "tick" and seen["paused_at"] is not None and operator.paused:
+            pose = robot.true_pose()
+            if seen["pose"] is not None:
+                seen["moved_while_paused"] += pose.distance_to(seen["pose"])
+            seen["pose"] = pose
+            if event.t - seen["paused_at"] > 30.0:  # far longer than the 60 s goal timeout counts
+                operator.resume(who="test")
+
+    result, events, records, history = run_mission(robot, tmp_path / "row.sqlite", params={"nav_timeout": 20.0}, on_event=drive)
+    assert result.reason == "success"
+    assert all(r.status is VineStatus.PRUNED for r in records) and len(records) == 4
+    assert seen["moved_while_paused"] < 0.05  # the goal was cancelled: the robot stood still
+    names = [e.name for e in events]
+    assert "held" in names
+    assert not [e for e in events if e.name == "fault" and e.data.get("stage") == "navigate"]  # the pause timed nothing out
+    decisions = [(h["who"], h["decision"]) for h in history if h["kind"] == "operator"]
+    assert decisions == [("test", "pause"), ("test", "resume")]
+
+
+def test_an_estop_holds_the_mission_until_cleared(tmp_path):
+    robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
+    state = {"stopped_at": None}
+
+    def drive(event, operator):
+        if event.kind == "mission" and event.name == "prune_started" and state["stopped_at"] is None:
+            state["stopped_at"] = event.t
+            operator.estop(who="test")
+        if event.kind == "tick" and operator.estopped and event.t - state["stopped_at"] > 10.0:
+            operator.clear_estop(who="test")
+
+    result, events, records, history = run_mission(robot, tmp_path / "row.sqlite", on_event=drive)
+    assert result.reason == "success" and all(r.status is VineStatus.PRUNED for r in records)
+    assert pruned_entries(history) == {r.id: 1 for r in records}
+    first = min(r.id for r in records)
+    assert [h["kind"] for h in history if h["vine_id"] == first].count("prune_started") == 2  # the cut restarted once
+
+
+def test_supervised_pruning_waits_for_confirm_or_skip_and_journals_each_answer(tmp_path):
+    robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
+    answers = iter(["confirm", "skip", None, "confirm"])  # None: leave it unanswered (timeout)
+
+    def drive(event, operator):
+        if event.kind == "mission" and event.name == "confirm_requested":
+            what = next(answers)
+            if what is not None:
+                operator.answer(what, who="test")
+
+    params = {"autonomy": "supervised", "confirm_timeout": 5.0, "confirm_policy": "skip"}
+    result, events, records, history = run_mission(robot, tmp_path / "row.sqlite", params=params, on_event=drive)
+    assert result.reason == "success"
+    by_first_seen = sorted(records, key=lambda r: r.id)
+    assert [r.status.value for r in by_first_seen] == ["pruned", "skipped", "skipped", "pruned"]
+    assert by_first_seen[1].reason == "skipped by test"
+    assert by_first_seen[2].reason == "skipped by timeout: no answer within 5 s"
+    decisions = [(h["vine_id"], h["who"], h["decision"]) for h in history if h["kind"] == "operator"]
+    assert [d[1:] for d in decisions] == [("test", "confirm"), ("test", "skip"), ("timeout", "skip"), ("test", "confirm")]
+    assert [d[0] for d in decisions] == [r.id for r in by_first_seen]
+    assert robot.score().visited == 2  # the arm never went to the skipped vines
+
+
+def test_a_timeout_policy_proceed_prunes_without_an_answer(tmp_path):
+    robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
+    params = {"autonomy": "supervised", "confirm_timeout": 2.0, "confirm_policy": "proceed"}
+    result, _, records, history = run_mission(robot, tmp_path / "row.sqlite", params=params)
+    assert result.reason == "success" and all(r.status is VineStatus.PRUNED for r in records)
+    assert [h["who"] for h in history if h["kind"] == "operator"] == ["timeout"] * 4
+
+
+def test_terminal_keys_and_dashboard_messages_drive_the_operator():
+    from vinum_bt.mission.operator import Operator
+
+    operator = Operator()
+    assert apply_key(operator, "p") == "pause" and operator.paused
+    assert apply_key(operator, "r") == "resume" and not operator.paused
+    assert apply_key(operator, "y") == "nothing is waiting for 'confirm'"
+    assert apply_key(operator, "x") == ""
+    dashboard = Dashboard(port=0, operator=operator)
+    assert dashboard.control('{"type": "operator", "what": "estop"}') is None and operator.estopped
+    operator.ask(7)
+    assert dashboard.control('{"type": "operator", "what": "skip", "vine_id": 7}') is None
+    assert operator.take_answer(7).what == "skip"
+    assert "unknown operator input" in dashboard.control('{"type": "operator", "what": "launch"}')
+    assert Dashboard(port=0, mode="replay", operator=operator).control('{"type": "operator", "what": "pause"}').startswith("this dashboard has no")
