@@ -10,6 +10,6 @@ imports:
 params:
   segmenter: bark
   row_method: determinant
-  closed_loop: true       # closed-loop arrival (trees/subtrees/closed_loop.yaml); false: the paper's open loop
+  closed_loop: false      # true: closed-loop arrival (trees/subtrees/closed_loop.yaml, docs/accuracy.md); false: the paper's open loop
 tree:
   subtree: {id: row_mission, name: VineyardRow}
