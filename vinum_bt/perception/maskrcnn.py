@@ -96,7 +96,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     try:
         data = torch.load(p, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for a corrupt or foreign file
-        raise VinumError(f"cannot read checkpoint {p}: {type(exc).__name__}: {exc}", where=Position(str(p)), hint="pass a file written by `vinum detector train`") from None
+        raise VinumError(f"cannot read checkpoint {p}: {type(exc).__name__}: {(str(exc).strip().splitlines() or [''])[0]}", where=Position(str(p)), hint="pass a file written by `vinum detector train`") from None
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise VinumError(f"{p} is not a vinum detector checkpoint", where=Position(str(p)), hint="pass a file written by `vinum detector train`")
     return data
