@@ -26,12 +26,16 @@ TINY = TrainSettings(variant="mobilenet_v3", epochs=100, batch_size=2, min_size=
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    torch.set_num_threads(2)
+    # one thread: on a loaded 2-core machine two OpenMP threads spin-wait for each
+    # other and a training step costs ~8x the CPU time
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
     root = tmp_path_factory.mktemp("coco")
     write_coco(root / "train", 2, seed=1)  # two images, batch of two: every iteration sees the same batch
     write_coco(root / "valid", 1, seed=2)
     result = train(root, root / "tiny.pt", TINY, progress=False)
-    return root, result
+    yield root, result
+    torch.set_num_threads(threads)
 
 
 def test_coco_reader_decodes_masks_boxes_and_labels(trained):
