@@ -123,7 +123,7 @@ def test_failure_exits_one() -> None:
 
 def test_stop_request_terminates_the_running_leaf_and_cancels_its_goal() -> None:
     robot = StepRobot(task_time=100.0)
-    root, context, _ = _built(1, robot)
+    root, context, seen = _built(1, robot)
     runner = Runner(root, context, rate_hz=10)
     robot.on_advance = lambda t: runner.request_stop() if t >= 1.0 else None
     result = runner.run()
@@ -132,6 +132,8 @@ def test_stop_request_terminates_the_running_leaf_and_cancels_its_goal() -> None
     assert task.status() == TaskStatus.CANCELLED
     assert root.status == Status.INVALID
     assert robot.halted == 1
+    ended = [e for e in seen if isinstance(e, MissionEvent) and e.name == "run_ended"]
+    assert ended[-1].data["reason"] == "interrupted" and ended[-1].data["terminated"] == ["Mission/Walk0"]
 
 
 def test_timeout_stops_after_max_time() -> None:

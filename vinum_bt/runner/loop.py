@@ -9,7 +9,9 @@
 * stops at SUCCESS or FAILURE, on :meth:`Runner.request_stop` (Ctrl-C / SIGTERM
   from the CLI), or when ``max_time`` seconds of mission time have passed; on a
   stop it terminates the running behaviours (which cancel their goals in
-  ``terminate()``) and halts the robot.
+  ``terminate()``) and halts the robot,
+* publishes a last ``run_ended`` mission event: the status, why it ended, and the
+  leaves that were still running and got terminated.
 """
 
 from __future__ import annotations
@@ -130,10 +132,13 @@ class Runner:
         mission["pose"] = self.context.robot.base_pose()
         return TickEvent(self.ticks, self.context.now(), self.root.status.name, nodes, mission)
 
-    def _shutdown(self) -> None:
+    def _shutdown(self) -> list[str]:
+        """Terminate what still runs (leaves cancel their tasks), halt the robot; the paths stopped."""
+        running = [node_path(n) for n in self._nodes if n.status == Status.RUNNING and not n.children]
         if self.root.status == Status.RUNNING:
             self.root.stop(Status.INVALID)
         self.context.robot.halt()
+        return running
 
     def run(self, max_ticks: int | None = None) -> RunResult:
         """Tick until the root ends (or a stop/timeout); returns how it ended."""
@@ -170,5 +175,7 @@ class Runner:
             reason = "interrupted"
         finally:
             final = self.root.status
-            self._shutdown()
-        return RunResult(final, self.ticks, self.context.now() - start, reason)
+            terminated = self._shutdown()
+        result = RunResult(final, self.ticks, self.context.now() - start, reason)
+        self.context.emit("run_ended", source="runner", status=final.name, reason=reason, ticks=self.ticks, terminated=terminated)
+        return result
