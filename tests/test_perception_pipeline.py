@@ -139,3 +139,10 @@ def test_background_detector_hands_worker_errors_to_poll():
     background.wait(10)
     with pytest.raises(RuntimeError, match="boom"):
         background.poll()
+
+
+def test_default_trunk_point_is_the_measured_winner():
+    # docs/perception.md: the centre pixel with the axis correction was the most accurate
+    assert make_detector("bark").trunk_point.method == "center"
+    assert make_detector("bark", "").trunk_point.method == "center"  # what a port with no value passes
+    assert make_detector("bark", "bottom_center").trunk_point.method == "bottom_center"

@@ -187,7 +187,7 @@ def make_detector(segmenter: str, trunk_point: str | None = None, *, config: Per
     """A :class:`TrunkDetector` for the configured ``segmenter`` (``bark``, ``red_balls``, ``maskrcnn``).
 
     ``trunk_point`` picks the method (``center``, ``lower_band``, ``bottom_center``;
-    default: the config's, ``center``); ``options`` override the segmenter's
+    None or ``""``: the config's, ``center``); ``options`` override the segmenter's
     settings, e.g. ``checkpoint=``, ``variant=``, ``device=``, ``min_size=``,
     ``score_threshold=``, ``mask_threshold=``, ``detections_per_img=`` for Mask R-CNN.
     ``config`` is a perception config (or its path); default the built-in file.
@@ -195,7 +195,7 @@ def make_detector(segmenter: str, trunk_point: str | None = None, *, config: Per
     if not isinstance(config, PerceptionConfig):
         config = load_perception_config(config)
     point = config.trunk_point
-    if trunk_point is not None:
+    if trunk_point:  # None or "" (a port cannot hold None): the config's method
         problems: list[Diagnostic] = []
         point = override(point, {"method": trunk_point}, Position(config.source), problems)
         if problems:
