@@ -126,8 +126,12 @@ def test_report_counts_skipped_twice_and_false_vines(tmp_path: Path) -> None:
     with make_sim_robot(REPO / "config/scenarios/false_positives.yaml", HYQ, noise=False) as robot:
         v0, v1 = robot.layout.targets[:2]
         stake = robot.layout.stakes[0]
-        for req in (PruneRequest(1, v0.x, v0.y), PruneRequest(2, v1.x, v1.y), PruneRequest(3, v1.x + 0.05, v1.y), PruneRequest(4, stake.x, stake.y), PruneRequest(5, 50.0, 50.0)):
-            robot.prune(req)
+        # the arm truly beside v0, v1, v1 again, a stake; then far from everything, asked for nothing
+        stands = [(v0, v0), (v1, v1), (v1, v1), (stake, stake), (None, None)]
+        for k, (beside, asked) in enumerate(stands):
+            pose = _desired_goal(robot, beside) if beside is not None else Pose2D(50.0, 50.0, 0.0)
+            robot.base.true = Pose2D(pose.x + 0.05, pose.y, pose.yaw)
+            robot.prune(PruneRequest(k, asked.x, asked.y) if asked is not None else PruneRequest(k, 40.0, 40.0))
         report = robot.score()
         assert report.visited == 2 and report.total_vines == len(robot.layout.targets)
         assert report.skipped == [t.id for t in robot.layout.targets[2:]]
@@ -140,6 +144,24 @@ def test_report_counts_skipped_twice_and_false_vines(tmp_path: Path) -> None:
         data = json.loads(js.read_text())
         assert data["visited"] == 2 and data["false_vines"] == 2 and len(data["arrivals"]) == 5
         assert png.stat().st_size > 10_000
+
+
+def test_an_arrival_is_scored_where_the_arm_truly_stands_not_where_the_request_says() -> None:
+    with make_sim_robot(DEFAULT, HYQ, noise=False) as robot:
+        last = robot.layout.targets[-1]
+        g = _desired_goal(robot, last)
+        robot.base.true = Pose2D(g.x + 0.03, g.y, 0.0)
+        # the request in a map frame drifted 0.45 m by the row's end: still this vine, 3 cm off
+        a = robot.scoring.arrive(0.0, PruneRequest(9, last.x - 0.45, last.y + 0.1), robot.true_pose(), robot.base_pose())
+        assert a.vine_id == last.id and a.error_m == pytest.approx(0.03, abs=1e-9)
+        # 35 cm short of it, beside no vine: scored against the vine asked for, as the paper measures it
+        robot.base.true = Pose2D(g.x - 0.35, g.y, 0.0)
+        c = robot.scoring.arrive(0.5, PruneRequest(9, last.x - 0.1, last.y), robot.true_pose(), robot.base_pose())
+        assert c.vine_id == last.id and c.error_m == pytest.approx(0.35, abs=1e-9)
+        # the same spot facing back down the row: the trunk is on the arm's wrong side
+        robot.base.true = Pose2D(last.x + robot.profile.arm_mount[0], last.y - robot.profile.approach_offset, math.pi)
+        b = robot.scoring.arrive(1.0, PruneRequest(9, last.x, last.y), robot.true_pose(), robot.base_pose())
+        assert b.false_vine and robot.score().false_vines == 1 and robot.score().visited_twice == [last.id]
 
 
 def test_two_rows_scores_against_the_row_on_the_robots_side() -> None:

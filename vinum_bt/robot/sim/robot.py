@@ -84,6 +84,8 @@ class SimRobot:
             scenario=scenario.name,
             profile=profile.name,
             match_radius=0.5 * scenario.rows.vine_spacing,
+            beside_radius=0.25 * scenario.rows.vine_spacing,
+            arm_side=profile.arm_side,
         )
         self._arm_rng = np.random.default_rng(arm_seq)
         self.render_period = 1.0 / min(render_rate_hz, profile.camera.fps)

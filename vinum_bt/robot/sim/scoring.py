@@ -5,11 +5,22 @@ hands :meth:`Scoring.arrive` the robot's *true* pose. The arm base is then truly
 ``true_pose ∘ arm_mount``; where it should be, for an object ``o``, is
 ``o + d * n`` with ``n`` the true row normal at ``o`` on the robot's side and ``d``
 the profile's approach offset (the paper's measure: arm base to the desired point
-beside the trunk). The arrival is matched to the object nearest to the trunk
-position the mission asked to prune: a true vine (or lab ball) is scored with that
-distance and the heading error against the row; a clutter stake, or nothing within
-``match_radius``, counts as a false vine approached. At the end :meth:`Scoring.report` lists vines skipped (never
-pruned) and visited twice.
+beside the trunk).
+
+The arrival is matched first by **where the arm truly is**: when the true arm base
+stands within ``beside_radius`` (a quarter of the vine spacing) of an object's ideal
+arm-base point, that object is the one worked on - unambiguously, as the next
+object's ideal point is at least three times farther. The trunk position in the
+request is in the robot's *believed* map frame, off by the odometry drift (tens of
+centimetres by a row's end), so matching on it alone would score a well-reached vine
+as a false one. An arm base beside no object is a bad arrival, and it is scored, as
+the paper measures it, against the vine the mission asked for: the object nearest
+the requested trunk position within ``match_radius`` (half the vine spacing). Only
+objects on the arm's side of the body count (the arm cannot work on a trunk behind
+its back). A true vine (or lab ball) is scored with the arm base's distance to its
+ideal point and the heading error against the row; a clutter stake, or no object
+found either way, counts as a false vine approached. At the end
+:meth:`Scoring.report` lists vines skipped (never pruned) and visited twice.
 
 :class:`ScoreReport` prints as a table (:meth:`ScoreReport.table`), serialises with
 :meth:`ScoreReport.to_dict` and writes ``score.json`` and a top-down ``score.png``
@@ -207,17 +218,35 @@ class ScoreReport:
 class Scoring:
     """Collects arrivals against the true layout; callbacks see each scored arrival.
 
-    A request farther than ``match_radius`` from every object matched nothing (a false
-    vine); the simulator passes half the vine spacing.
+    ``beside_radius``: an arm base this close to an object's ideal arm-base point works
+    on it; ``match_radius``: otherwise the object this close to the requested trunk
+    position is the one meant (the simulator passes a quarter and half the vine
+    spacing). ``arm_side`` (``left``/``right``, the robot profile's) is the side of the body the
+    arm works on; ``""`` accepts objects on either side.
     """
 
-    def __init__(self, layout: Layout, offset_d: float, arm_mount: tuple[float, float], *, scenario: str = "", profile: str = "", match_radius: float = 0.4) -> None:
+    def __init__(
+        self,
+        layout: Layout,
+        offset_d: float,
+        arm_mount: tuple[float, float],
+        *,
+        scenario: str = "",
+        profile: str = "",
+        match_radius: float = 0.4,
+        beside_radius: float = 0.2,
+        arm_side: str = "",
+    ) -> None:
+        if arm_side not in ("", "left", "right"):
+            raise ValueError(f"arm_side must be 'left', 'right' or '', got {arm_side!r}")
         self.layout = layout
         self.offset_d = offset_d
         self.arm_mount = arm_mount
         self.scenario = scenario
         self.profile = profile
         self.match_radius = match_radius
+        self.beside_radius = beside_radius
+        self.arm_side = arm_side
         self.arrivals: list[Arrival] = []
         self.goals: list[tuple[float, float, float]] = []
         self.true_path: list[tuple[float, float]] = []
@@ -235,21 +264,31 @@ class Scoring:
             nx, ny = -nx, -ny
         return (obj.x + self.offset_d * nx, obj.y + self.offset_d * ny)
 
+    def _on_arm_side(self, obj: Placed, pose: Pose2D) -> bool:
+        if not self.arm_side:
+            return True
+        left = math.cos(pose.yaw) * (obj.y - pose.y) - math.sin(pose.yaw) * (obj.x - pose.x) > 0
+        return left == (self.arm_side == "left")
+
     def arrive(self, stamp: float, request: PruneRequest, true_pose: Pose2D, believed_pose: Pose2D) -> Arrival:
         """Score the robot standing at ``true_pose`` as the arm starts on ``request``.
 
-        The vine meant is the object nearest to the requested trunk position (a map
-        position, so off by the robot's drift and its detection error only); none
-        within ``match_radius`` means the mission approached a vine that is not there.
+        The object worked on is the one (on the arm's side) whose ideal arm-base point
+        is within ``beside_radius`` of the true arm base, else the one nearest the
+        requested trunk position within ``match_radius``; neither means the mission
+        approached a vine that is not there.
         """
         arm = true_pose.transform_point(*self.arm_mount)
-        objects = (*self.layout.targets, *self.layout.stakes)
-        meant = min(objects, key=lambda o: math.hypot(o.x - request.x, o.y - request.y), default=None)
-        if meant is None or math.hypot(meant.x - request.x, meant.y - request.y) > self.match_radius:
+        objects = [o for o in (*self.layout.targets, *self.layout.stakes) if self._on_arm_side(o, true_pose)]
+        scored = [(math.hypot(arm[0] - p[0], arm[1] - p[1]), o, p) for o in objects for p in [self._desired(o, arm)]]
+        best = min(scored, key=lambda item: item[0], default=None)
+        if best is not None and best[0] > self.beside_radius:
+            gap, k = min(((math.hypot(o.x - request.x, o.y - request.y), k) for k, (_, o, _) in enumerate(scored)), key=lambda g: g[0])
+            best = scored[k] if gap <= self.match_radius else None
+        if best is None:
             arrival = Arrival(stamp, request.vine_id, -1, "none", math.nan, math.nan, true_pose, believed_pose, arm, (request.x, request.y))
         else:
-            desired = self._desired(meant, arm)
-            err = math.hypot(arm[0] - desired[0], arm[1] - desired[1])
+            err, meant, desired = best
             tx, ty = meant.tangent
             if math.cos(true_pose.yaw) * tx + math.sin(true_pose.yaw) * ty < 0:
                 tx, ty = -tx, -ty
