@@ -102,5 +102,7 @@ def test_cli_eval_and_predict(trained, tmp_path, capsys):
     image = root / "valid" / "0001.png"
     assert main(["detector", "predict", str(image), "--segmenter", "red_balls", "-o", str(tmp_path / "o.png")]) == 0
     assert "ball" in capsys.readouterr().out and (tmp_path / "o.png").is_file()
+    assert main(["detector", "train", "--coco", str(root), "--out", str(tmp_path / "cli.pt"), "--max-iterations", "1", "--rois-per-image", "32", "--min-size", "240", "--max-size", "320", "--device", "cpu", "--quiet"]) == 0
+    assert "trained 1 iterations" in capsys.readouterr().out and (tmp_path / "cli.pt").is_file()
     assert main(["detector", "predict", str(image), "--checkpoint", str(tmp_path / "missing.pt")]) == 2
     assert "checkpoint not found" in capsys.readouterr().err
