@@ -115,6 +115,8 @@ def _predict(args: argparse.Namespace) -> int:
     from vinum_bt.perception.overlay import draw_instances
     from vinum_bt.perception.pipeline import make_segmenter
 
+    if not Path(args.image).is_file():
+        raise VinumError(f"image not found: {args.image}", where=Position(args.image), hint="check the path")
     bgr = cv2.imread(args.image, cv2.IMREAD_COLOR)
     if bgr is None:
         raise VinumError(f"cannot read image {args.image}", where=Position(args.image), hint="pass a PNG or JPEG file")
