@@ -87,4 +87,6 @@ def test_replay_in_the_terminal_plays_the_whole_trial(trial, capsys) -> None:
     log, result, _ = trial
     assert main(["replay", str(log), "--view", "tui", "--speed", "0"]) == 0
     out = capsys.readouterr().out
-    assert out.splitlines()[-1].endswith(f"tree SUCCESS after {result.ticks} ticks")
+    *_, last_tick, ended = out.splitlines()
+    assert last_tick.endswith(f"tree SUCCESS after {result.ticks} ticks")
+    assert ended.endswith(f"run_ended status=SUCCESS reason=success ticks={result.ticks}")

@@ -52,7 +52,9 @@ def test_counters_vines_and_progress_follow_the_mission() -> None:
 def test_each_tick_carries_only_the_events_since_the_previous_one() -> None:
     frames, state = _frames()
     carried = [e for f in frames[1:] for e in f["new_events"]]
-    assert carried == state.events and len(carried) == 17
+    # the runner's run_ended comes after the last tick: no later tick carries it
+    assert carried == state.events[:-1] and len(carried) == 17
+    assert state.events[-1]["name"] == "run_ended"
     fitted = next(f for f in frames[1:] if any(e["name"] == "row_fitted" for e in f["new_events"]))
     assert fitted["mission"]["row"]["direction"] == [1.0, 0.0]
 

@@ -85,5 +85,6 @@ def test_plain_lines_when_not_a_terminal() -> None:
     assert any("RUNNING Mission/Search" in line for line in lines)
     assert any("SUCCESS Mission/Row/Vine2/Prune — skipped: out of reach" in line for line in lines)
     assert any(line.endswith("vine_confirmed vine_id=3 x=6.00 y=1.00") for line in lines)
-    assert lines[-1].endswith("tree SUCCESS after 85 ticks")
+    assert lines[-2].endswith("tree SUCCESS after 85 ticks")
+    assert lines[-1].endswith("run_ended status=SUCCESS reason=success ticks=85")
     assert not any("\x1b[" in line for line in lines)
