@@ -33,7 +33,7 @@ def _run(tree: str, robot, params: dict | None = None):
 
 @pytest.mark.parametrize(
     ("tree", "scenario", "profile", "vines", "error_cm"),
-    [("vineyard_row", "default_row", "hyqreal", 8, 30.0), ("lab_red_balls", "lab_red_balls", "aliengo", 5, 8.0)],
+    [("vineyard_row", "default_row", "hyqreal", 8, 6.0), ("lab_red_balls", "lab_red_balls", "aliengo", 5, 8.0)],
 )
 def test_the_tree_visits_every_vine_and_ends_in_success(tree, scenario, profile, vines, error_cm):
     robot = make_sim_robot(scenario, profile, seed=0)
@@ -43,32 +43,36 @@ def test_the_tree_visits_every_vine_and_ends_in_success(tree, scenario, profile,
     assert score.total_vines == vines and score.visited == vines
     assert not score.visited_twice and not score.skipped and score.false_vines == 0
     assert score.stats()["mean_m"] * 100 < error_cm
-    names = [e.name for e in events]
+    names = [e.name for e in events if e.name != "run_ended"]
     assert names[-1] == "row_complete"
     assert names.count("pruned") == vines
     assert "row_fitted" in names and "vine_confirmed" in names
 
 
-def test_the_robust_row_fit_runs_the_same_mission():
+def test_the_papers_method_is_one_set_of_params_away():
     robot = make_sim_robot("default_row", "hyqreal", seed=0)
-    result, _ = _run("vineyard_row", robot, {"row_method": "ransac"})
+    paper = {"closed_loop": False, "row_method": "determinant", "segmenter": "bark", "trunk_point": "center"}
+    result, events = _run("vineyard_row", robot, paper)
     assert result.reason == "success"
     assert robot.score().visited == 8
+    assert not [e for e in events if e.name in ("sighted", "residual")], "open loop: nothing is sighted or corrected"
+    assert {e.data["method"] for e in events if e.name == "row_fitted"} == {"determinant"}
 
 
 class _Unreachable:
     """The simulator, except that every goal near one point fails (a blocked vine)."""
 
-    def __init__(self, robot, blocked: tuple[float, float]) -> None:
+    def __init__(self, robot, blocked: tuple[float, float], radius: float) -> None:
         self._robot = robot
         self.blocked = blocked
+        self.radius = radius
         self.refused = 0
 
     def __getattr__(self, name):
         return getattr(self._robot, name)
 
     def navigate(self, goal: Pose2D):
-        if math.hypot(goal.x - self.blocked[0], goal.y - self.blocked[1]) < 0.6:
+        if math.hypot(goal.x - self.blocked[0], goal.y - self.blocked[1]) < self.radius:
             self.refused += 1
             task = ManualTask()
             task.finish(TaskStatus.FAILED, code=1, message="path blocked")
@@ -82,8 +86,10 @@ class _Unreachable:
 def test_an_unreachable_vine_is_skipped_with_a_reason_and_the_row_goes_on():
     sim = make_sim_robot("default_row", "hyqreal", seed=0)
     trunk = sim.layout.targets[2].xy
-    # the base goal of the third vine: d = 0.9 to the right of it, minus the 0.55 m arm mount
-    robot = _Unreachable(sim, (trunk[0] - 0.55, trunk[1] - 0.9))
+    # the base goal of the third vine: d = 0.9 to the right of it, minus the 0.55 m arm mount.
+    # Blocked within 0.3 m of it: the closed loop aims goals 15 cm (HyQReal's stopping band)
+    # past the point wanted, so a wider disc would also block the neighbours' goals, 0.8 m away
+    robot = _Unreachable(sim, (trunk[0] - 0.55, trunk[1] - 0.9), radius=0.3)
     result, events = _run("vineyard_row", robot, {"nav_attempts": 2})
     assert result.reason == "success"
     assert robot.refused == 2  # both attempts, then skipped
