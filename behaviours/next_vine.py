@@ -4,7 +4,8 @@
 nearest unhandled confirmed vine ahead of the arm base along the row. When there is
 none it clears its ``vine`` output and fails, which the tree reads as "look ahead":
 ``LookAhead`` gives a goal ``distance`` metres further down the row, where the robot
-detects again before the row is declared complete.
+detects again before the row is declared complete. ``TurnAround`` gives the goal
+that turns the robot round (a little further on), for the way back along the other side.
 """
 
 from __future__ import annotations
@@ -14,11 +15,11 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from vinum_bt.geometry.approach import arm_base_of
-from vinum_bt.geometry.next_vine import look_ahead_pose, select_next_vine
+from vinum_bt.geometry.next_vine import look_ahead_pose, select_next_vine, turn_around_pose
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import Pose2D, RowLine, VineTrack
 
-__all__ = ["SelectNextVine", "LookAhead"]
+__all__ = ["SelectNextVine", "LookAhead", "TurnAround"]
 
 
 class SelectNextVine(MissionLeaf):
@@ -74,4 +75,22 @@ class LookAhead(MissionLeaf):
         self._set_output("goal", goal)
         self.context.show("goal", goal)
         self.feedback_message = f"look ahead to ({goal.x:.2f}, {goal.y:.2f})"
+        return Status.SUCCESS
+
+
+class TurnAround(MissionLeaf):
+    """A goal a little ahead of the robot, facing the other way (for ``NavigateTo``)."""
+
+    INPUT_PORTS = {
+        "advance": PortInformation(float, description="metres walked ahead before turning (brings the other line's last vines into the camera's view)", default_value=0.0),
+    }
+    OUTPUT_PORTS = {
+        "goal": PortInformation(Pose2D, description="the position advance metres ahead, heading reversed"),
+    }
+
+    def update(self) -> Status:
+        goal = turn_around_pose(self.context.robot.base_pose(), float(self.get_input("advance")))
+        self._set_output("goal", goal)
+        self.context.show("goal", goal)
+        self.feedback_message = f"turn to {goal.yaw:.2f} rad"
         return Status.SUCCESS

@@ -16,7 +16,7 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from vinum_bt.errors import VinumError
-from vinum_bt.geometry.rowfit import ROW_METHODS, fit_row
+from vinum_bt.geometry.rowfit import ROW_METHODS, ROW_SIDES, fit_row
 from vinum_bt.types import RowLine, VineTrack
 
 __all__ = ["FitRow"]
@@ -35,6 +35,7 @@ class FitRow(MissionLeaf):
         "ransac_iterations": PortInformation(int, description="RANSAC: hypotheses drawn per line", default_value=200),
         "band": PortInformation(float, description="update: vines within this distance (metres) of the previous line refine it", default_value=0.4),
         "seed": PortInformation(int, description="RANSAC random seed (fits are deterministic for a seed)", default_value=0),
+        "side": PortInformation(str, description="initial fit: the nearest line, or the nearest on the robot's left / right; arm: on the robot profile's arm side", default_value="nearest"),
     }
     OUTPUT_PORTS = {
         "row": PortInformation(RowLine, description="the working row line: first trunk, direction of travel, side, inlier ids"),
@@ -44,6 +45,11 @@ class FitRow(MissionLeaf):
         method = self.get_input("method")
         if method not in ROW_METHODS:
             raise VinumError(f"{self.name}: unknown row-fit method '{method}'", hint=f"use one of: {', '.join(ROW_METHODS)}")
+        side = self.get_input("side")
+        if side == "arm":
+            side = self.context.robot.profile.arm_side
+        if side not in ROW_SIDES:
+            raise VinumError(f"{self.name}: unknown row side '{side}'", hint=f"use one of: {', '.join(ROW_SIDES)}, arm")
         previous = self.get_input("previous") if self.blackboard_client.exists("previous") else None
         tracks = self.get_input("tracks")
         fit = fit_row(
@@ -57,9 +63,10 @@ class FitRow(MissionLeaf):
             seed=int(self.get_input("seed")),
             previous=previous,
             band=float(self.get_input("band")),
+            side=side,
         )
         if fit is None:
-            self.feedback_message = f"no row line through {len(tracks)} vine(s)"
+            self.feedback_message = f"no row line through {len(tracks)} vine(s)" + ("" if side == "nearest" else f" on the {side}")
             return Status.FAILURE
         row = fit.working
         self._set_output("row", row)

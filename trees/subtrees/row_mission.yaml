@@ -16,6 +16,7 @@ params:
   same_vine_radius: 0.4    # a vine this close (m) to a handled one is the same trunk seen twice
   look_ahead: 2.0          # metres walked down the row before concluding it is done
   camera_max_age: 5.0      # the row is declared done only with a frame this fresh (s) and depth
+  row_side: nearest        # the line worked: nearest, left, right, or arm (the robot profile's arm side)
 subtrees:
   row_mission:
     tree:
@@ -39,6 +40,7 @@ subtrees:
                 ransac_threshold: "${ransac_threshold}"
                 ransac_iterations: "${ransac_iterations}"
                 band: "${row_band}"
+                side: "${row_side}"
           - selector:
               name: Row
               memory: true

@@ -20,6 +20,9 @@ When none is left the row may still go on beyond what the camera confirmed so fa
 the mission walks ``distance`` metres further along the row (:func:`look_ahead_pose`:
 same lateral offset from the line, heading down the row) and detects again before it
 concludes that the row is complete.
+
+A robot working both sides of a row turns at its end (:func:`turn_around_pose`: a
+little further on, heading reversed) and walks back along the other line.
 """
 
 from __future__ import annotations
@@ -30,9 +33,9 @@ from collections.abc import Collection, Sequence
 import numpy as np
 
 from vinum_bt.geometry.linefit import along, perpendicular_distances
-from vinum_bt.types import Pose2D, RowLine, VineTrack
+from vinum_bt.types import Pose2D, RowLine, VineTrack, wrap_angle
 
-__all__ = ["candidates_ahead", "select_next_vine", "look_ahead_pose"]
+__all__ = ["candidates_ahead", "select_next_vine", "look_ahead_pose", "turn_around_pose"]
 
 
 def candidates_ahead(
@@ -90,3 +93,13 @@ def look_ahead_pose(row: RowLine, pose: Pose2D, distance: float) -> Pose2D:
         raise ValueError(f"the look-ahead distance must be positive, got {distance!r}")
     ux, uy = row.direction
     return Pose2D(pose.x + distance * ux, pose.y + distance * uy, row.heading)
+
+
+def turn_around_pose(pose: Pose2D, advance: float = 0.0) -> Pose2D:
+    """``pose`` moved ``advance`` metres ahead and turned to face the other way.
+
+    The heading is the old one plus pi (wrapped). Stepping ahead before the turn puts
+    the last vines of the other line inside a forward camera's view on the way back.
+    """
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    return Pose2D(pose.x + advance * c, pose.y + advance * s, wrap_angle(pose.yaw + math.pi))

@@ -10,7 +10,10 @@ initial fit by the chosen method:
   and their centre line.
 
 The working line (the one whose vines the robot visits) is the determinant line, or
-the RANSAC line nearest the robot.
+the RANSAC line nearest the robot. ``side`` narrows the initial choice to the lines
+on the robot's ``left`` or ``right`` (seen along its heading): a robot that works
+both sides of a row, arm on its left, walks down with one line on its left, turns
+at the row's end and walks back with the other line on its left.
 
 With a previous row the vector is *updated*, as the paper does while the robot walks:
 the trunks within ``band`` metres of the previous working line are refitted by total
@@ -33,9 +36,10 @@ from vinum_bt.geometry.row_determinant import determinant_row
 from vinum_bt.geometry.row_ransac import centre_line, is_other_side, ransac_rows
 from vinum_bt.types import Pose2D, RowLine, VineTrack
 
-__all__ = ["RowFit", "fit_row", "ROW_METHODS"]
+__all__ = ["RowFit", "fit_row", "ROW_METHODS", "ROW_SIDES"]
 
 ROW_METHODS = ("determinant", "ransac")
+ROW_SIDES = ("nearest", "left", "right")
 
 
 @dataclass(frozen=True)
@@ -92,10 +96,17 @@ def fit_row(
     seed: int = 0,
     previous: RowLine | None = None,
     band: float = 0.4,
+    side: str = "nearest",
 ) -> RowFit | None:
-    """Fit (or update) the row through the confirmed ``tracks``; None when no line can be found."""
+    """Fit (or update) the row through the confirmed ``tracks``; None when no line can be found.
+
+    ``side`` (initial fit only): the working line is the nearest line, or the nearest
+    on the robot's ``left`` / ``right``; None when no line lies on that side.
+    """
     if method not in ROW_METHODS:
         raise ValueError(f"unknown row-fit method {method!r}; use one of {', '.join(ROW_METHODS)}")
+    if side not in ROW_SIDES:
+        raise ValueError(f"unknown row side {side!r}; use one of {', '.join(ROW_SIDES)}")
     pts = np.array([[t.x, t.y] for t in tracks], dtype=float).reshape(-1, 2)
     ids = [t.id for t in tracks]
     if previous is not None:
@@ -107,13 +118,14 @@ def fit_row(
             lines += [o for o in others if is_other_side(working, o, ransac_threshold)][:1]
     elif method == "determinant":
         line = determinant_row(pts, ids, (robot.x, robot.y), epsilon, min_points)
-        if line is None:
+        if line is None or side not in ("nearest", line.side):
             return None
         working, lines = line, [line]
     else:
         lines = ransac_rows(pts, ids, robot, ransac_threshold, ransac_iterations, min_points, seed)
-        if not lines:
+        eligible = [line for line in lines if side in ("nearest", line.side)]
+        if not eligible:
             return None
-        working = _nearest_line(lines, robot)
+        working = _nearest_line(eligible, robot)
     centre = centre_line(lines[0], lines[1]) if len(lines) == 2 else None
     return RowFit(working=working, lines=tuple(lines), centre=centre)
