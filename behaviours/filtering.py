@@ -2,7 +2,9 @@
 
 :func:`feed_filter` is the one place detections enter the row's clustering filter; it
 publishes a ``vine_confirmed`` mission event for each track that crosses ``min_hits``
-and shows every track to the viewers. ``FilterDetections`` (after ``DetectTrunks``)
+and shows every track to the viewers. Each batch of detections carries the robot's
+position as its viewpoint, so a filter built with ``min_views > 1`` confirms a vine
+only once it was seen from several places. ``FilterDetections`` (after ``DetectTrunks``)
 and ``InitialSearch`` both use it.
 """
 
@@ -21,8 +23,14 @@ __all__ = ["feed_filter", "FilterDetections"]
 
 
 def feed_filter(leaf: MissionLeaf, cluster: ClusterFilter, detections: Sequence[TrunkDetection]) -> list[VineTrack]:
-    """Merge ``detections`` into ``cluster``; announce new vines; return the confirmed vines."""
-    for update in cluster.update_many(detections):
+    """Merge ``detections`` (seen from where the robot stands) into ``cluster``; announce new vines.
+
+    Unconfirmed tracks gone stale are dropped first (:meth:`ClusterFilter.expire`);
+    returns the confirmed vines.
+    """
+    cluster.expire(leaf.context.now())
+    pose = leaf.context.robot.base_pose()
+    for update in cluster.update_many(detections, viewpoint=(pose.x, pose.y)):
         if update.confirmed_now:
             track = cluster.track(update.track_id)
             leaf.emit("vine_confirmed", vine_id=track.id, x=track.x, y=track.y, hits=track.hits, spread=track.spread)

@@ -26,6 +26,9 @@ class StartRow(MissionLeaf):
     INPUT_PORTS = {
         "radius": PortInformation(float, description="clustering window r (metres): a detection this close to a track merges into it", default_value=0.3),
         "min_hits": PortInformation(int, description="a track is a confirmed vine once its hit count exceeds this (the paper: 2)", default_value=2),
+        "min_views": PortInformation(int, description="distinct robot positions a vine must be seen from before it is confirmed (1: any)", default_value=1),
+        "view_separation": PortInformation(float, description="two viewpoints count as distinct this far apart (metres)", default_value=0.3),
+        "stale_after": PortInformation(float, description="an unconfirmed track not seen for this long (mission seconds) is dropped; 0 never", default_value=0.0),
     }
     OUTPUT_PORTS = {
         "filter": PortInformation(ClusterFilter, description="the row's clustering filter (shared with InitialSearch and FilterDetections)"),
@@ -35,9 +38,15 @@ class StartRow(MissionLeaf):
     def update(self) -> Status:
         radius, min_hits = float(self.get_input("radius")), int(self.get_input("min_hits"))
         try:
-            cluster = ClusterFilter(radius, min_hits)
+            cluster = ClusterFilter(
+                radius,
+                min_hits,
+                min_views=int(self.get_input("min_views")),
+                view_separation=float(self.get_input("view_separation")),
+                stale_after=float(self.get_input("stale_after")),
+            )
         except ValueError as exc:
-            raise VinumError(f"{self.name}: {exc}", hint="set the tree params for the clustering radius and min_hits") from None
+            raise VinumError(f"{self.name}: {exc}", hint="set the tree params cluster_radius, min_hits, min_views, view_separation, stale_after") from None
         self._set_output("filter", cluster)
         self._set_output("book", VineBook())
         self.feedback_message = f"r={radius:g} m, confirmed when hits > {min_hits}"

@@ -111,3 +111,40 @@ def test_bad_parameters_are_rejected():
         ClusterFilter(radius=0.3, min_hits=-1)
     with pytest.raises(ValueError, match="finite"):
         ClusterFilter(radius=0.3).update(float("nan"), 0.0)
+
+
+def test_with_min_views_a_vine_is_confirmed_only_once_seen_from_two_places():
+    cluster = ClusterFilter(radius=0.3, min_hits=2, min_views=2, view_separation=0.3)
+    for _ in range(10):  # ten frames from one standpoint: a fog blob or a trunk, who knows
+        cluster.update(1.0, 1.0, viewpoint=(0.0, 0.0))
+    assert cluster.confirmed() == []
+    cluster.update(1.0, 1.0, viewpoint=(0.1, 0.0))  # too close to count as another viewpoint
+    assert cluster.confirmed() == []
+    assert cluster.update(1.02, 1.0, viewpoint=(0.5, 0.0)).confirmed_now
+    assert [t.id for t in cluster.confirmed()] == [1]
+    assert ClusterFilter(0.3, 2).update(1.0, 1.0).track_id == 1  # the paper's filter needs no viewpoint
+
+
+def test_stale_unconfirmed_tracks_expire_and_confirmed_ones_stay():
+    cluster = ClusterFilter(radius=0.3, min_hits=2, stale_after=5.0)
+    for t in range(3):
+        cluster.update(0.0, 0.0, stamp=float(t))  # confirmed at the third hit
+    cluster.update(0.0, 0.0, stamp=3.0)
+    cluster.update(2.0, 0.0, stamp=1.0)  # a one-off false positive
+    assert cluster.expire(5.5) == []
+    assert cluster.expire(6.5) == [2]
+    assert [t.id for t in cluster.tracks()] == [1] and cluster.expire(100.0) == []
+    assert cluster.update(2.0, 0.0, stamp=7.0).created  # seen again: a new track, a new id
+    assert ClusterFilter(0.3, 2).expire(1e9) == []
+
+
+@given(st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=1, max_size=30), st.integers(2, 4))
+def test_more_views_needed_never_confirms_more_vines(points, views):
+    plain, strict = ClusterFilter(0.3, 1), ClusterFilter(0.3, 1, min_views=views)
+    for k, (x, y) in enumerate(points):
+        vp = (0.5 * (k % 3), 0.0)
+        plain.update(x, y, viewpoint=vp)
+        strict.update(x, y, viewpoint=vp)
+    assert {t.id for t in strict.confirmed()} <= {t.id for t in plain.confirmed()}
+    with pytest.raises(ValueError):
+        ClusterFilter(0.3, 1, min_views=0)

@@ -9,6 +9,9 @@ imports:
 params:
   cluster_radius: 0.3      # clustering window r (m)
   min_hits: 2              # a track is a vine once hits > min_hits (the paper: 2)
+  min_views: 1             # and once seen from this many robot positions (1: the paper; see docs/accuracy.md)
+  view_separation: 0.3     # viewpoints this far apart (m) are distinct
+  stale_after: 20.0        # unconfirmed tracks unseen for this long (mission s) are dropped; 0 never
   min_vines: 3             # confirmed vines the initial search needs
   search_timeout: 30.0     # mission seconds for the initial search
   lateral_tolerance: 0.4   # vines further than this (m) from the row line are another row's
@@ -24,7 +27,9 @@ subtrees:
         name: RowMission
         memory: true
         children:
-          - StartRow: {name: StartRow, ports: {radius: "${cluster_radius}", min_hits: "${min_hits}", filter: "{filter}", book: "{book}"}}
+          - StartRow:
+              name: StartRow
+              ports: {radius: "${cluster_radius}", min_hits: "${min_hits}", min_views: "${min_views}", view_separation: "${view_separation}", stale_after: "${stale_after}", filter: "{filter}", book: "{book}"}
           - InitialSearch:
               name: InitialSearch
               ports: {segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", min_vines: "${min_vines}", timeout: "${search_timeout}", tracks: "{tracks}"}

@@ -29,6 +29,17 @@ Interpretation choices (the paper's pseudo-code is ambiguous; each choice is our
    population standard deviation in 2-D), kept with Welford's update so it costs O(1);
    it is 0 for a single detection. A caller can distrust wide tracks.
 
+Robustness to fog and clutter (ours, not the paper's; both off by default):
+
+7. **Several viewpoints.** With ``min_views > 1`` a track is confirmed only once its
+   detections came from at least ``min_views`` robot positions at least
+   ``view_separation`` metres apart (the caller passes the viewpoint with each
+   detection). A fog blob or a reflection seen from one standpoint, however many
+   frames long, never becomes a vine; a real trunk is seen again as the robot walks.
+8. **Stale tracks expire.** :meth:`ClusterFilter.expire` drops the tracks that are
+   still unconfirmed and were last seen more than ``stale_after`` seconds ago, so
+   one-off false positives do not pile up as the row goes by.
+
 Spatial hashing: tracks live in a dict keyed by the integer grid cell
 ``(floor(x / r), floor(y / r))``. Every track within ``r`` of a point lies in the 3 x 3
 cells around the point's cell, so one update inspects a bounded number of tracks
@@ -60,6 +71,7 @@ class _Track:
     first_seen: float
     last_seen: float
     cell: tuple[int, int]
+    views: list[tuple[float, float]]  # distinct viewpoints, kept until min_views are in
 
 
 @dataclass(frozen=True)
@@ -75,16 +87,25 @@ class ClusterFilter:
     """Rolling-average clustering of trunk detections into stable, confirmed vine tracks.
 
     ``radius`` is the paper's window ``r`` in metres; ``min_hits`` the count a track must
-    exceed to be confirmed. See the module docstring for every interpretation choice.
+    exceed to be confirmed; ``min_views`` the distinct viewpoints (``view_separation``
+    metres apart) it needs; ``stale_after`` the seconds after which an unconfirmed
+    track expires (0: never). See the module docstring for every interpretation choice.
     """
 
-    def __init__(self, radius: float, min_hits: int = 2) -> None:
+    def __init__(self, radius: float, min_hits: int = 2, *, min_views: int = 1, view_separation: float = 0.3, stale_after: float = 0.0) -> None:
         if not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be a positive number of metres, got {radius!r}")
         if int(min_hits) != min_hits or min_hits < 0:
             raise ValueError(f"min_hits must be a non-negative integer, got {min_hits!r}")
+        if int(min_views) != min_views or min_views < 1:
+            raise ValueError(f"min_views must be a positive integer, got {min_views!r}")
+        if not (math.isfinite(view_separation) and view_separation >= 0 and math.isfinite(stale_after) and stale_after >= 0):
+            raise ValueError(f"view_separation and stale_after must be non-negative, got {view_separation!r}, {stale_after!r}")
         self.radius = float(radius)
         self.min_hits = int(min_hits)
+        self.min_views = int(min_views)
+        self.view_separation = float(view_separation)
+        self.stale_after = float(stale_after)
         self._r2 = self.radius * self.radius
         self._tracks: dict[int, _Track] = {}
         self._grid: dict[tuple[int, int], list[_Track]] = {}
@@ -108,19 +129,27 @@ class ClusterFilter:
                         best, best_d2 = track, d2
         return best
 
-    def update(self, x: float, y: float, stamp: float = 0.0) -> FilterUpdate:
-        """Feed one detection at world ``(x, y)``; returns which track it joined."""
+    def _add_view(self, track: _Track, viewpoint: tuple[float, float] | None) -> None:
+        if viewpoint is None or len(track.views) >= self.min_views:
+            return
+        if all(math.hypot(viewpoint[0] - vx, viewpoint[1] - vy) >= self.view_separation for vx, vy in track.views):
+            track.views.append((float(viewpoint[0]), float(viewpoint[1])))
+
+    def update(self, x: float, y: float, stamp: float = 0.0, viewpoint: tuple[float, float] | None = None) -> FilterUpdate:
+        """Feed one detection at world ``(x, y)`` seen from ``viewpoint``; returns which track it joined."""
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ValueError(f"detection position must be finite, got ({x!r}, {y!r})")
         track = self._nearest(x, y)
         if track is None:
             cell = self._cell(x, y)
-            track = _Track(self._next_id, float(x), float(y), 1, 0.0, stamp, stamp, cell)
+            track = _Track(self._next_id, float(x), float(y), 1, 0.0, stamp, stamp, cell, [])
+            self._add_view(track, viewpoint)
             self._next_id += 1
             self._tracks[track.id] = track
             self._grid.setdefault(cell, []).append(track)
             return FilterUpdate(track.id, created=True, confirmed_now=self._is_confirmed(track))
         was_confirmed = self._is_confirmed(track)
+        self._add_view(track, viewpoint)
         a = track.hits
         old_x, old_y = track.x, track.y
         track.x = (track.x * a + x) / (a + 1)  # eq. 1
@@ -156,12 +185,25 @@ class ClusterFilter:
             track.cell = self._cell(track.x, track.y)
             self._grid.setdefault(track.cell, []).append(track)
 
-    def update_many(self, detections: Iterable[TrunkDetection]) -> list[FilterUpdate]:
-        """Feed detections in order; returns one :class:`FilterUpdate` per detection."""
-        return [self.update(d.x, d.y, d.stamp) for d in detections]
+    def update_many(self, detections: Iterable[TrunkDetection], viewpoint: tuple[float, float] | None = None) -> list[FilterUpdate]:
+        """Feed detections (all seen from ``viewpoint``) in order; one :class:`FilterUpdate` each."""
+        return [self.update(d.x, d.y, d.stamp, viewpoint) for d in detections]
+
+    def expire(self, now: float) -> list[int]:
+        """Drop unconfirmed tracks last seen more than ``stale_after`` seconds before ``now``; their ids."""
+        if self.stale_after <= 0:
+            return []
+        stale = [t for t in self._tracks.values() if not self._is_confirmed(t) and now - t.last_seen > self.stale_after]
+        for track in stale:
+            del self._tracks[track.id]
+            bucket = self._grid[track.cell]
+            bucket.remove(track)
+            if not bucket:
+                del self._grid[track.cell]
+        return [t.id for t in stale]
 
     def _is_confirmed(self, track: _Track) -> bool:
-        return track.hits > self.min_hits
+        return track.hits > self.min_hits and (self.min_views <= 1 or len(track.views) >= self.min_views)
 
     def _view(self, track: _Track) -> VineTrack:
         spread = math.sqrt(max(track.m2, 0.0) / track.hits)
