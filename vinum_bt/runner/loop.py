@@ -11,7 +11,7 @@
   stop it terminates the running behaviours (which cancel their goals in
   ``terminate()``) and halts the robot,
 * publishes a last ``run_ended`` mission event: the status, why it ended, and the
-  leaves that were still running and got terminated.
+  tips of the running path that got terminated.
 """
 
 from __future__ import annotations
@@ -133,8 +133,16 @@ class Runner:
         return TickEvent(self.ticks, self.context.now(), self.root.status.name, nodes, mission)
 
     def _shutdown(self) -> list[str]:
-        """Terminate what still runs (leaves cancel their tasks), halt the robot; the paths stopped."""
-        running = [node_path(n) for n in self._nodes if n.status == Status.RUNNING and not n.children]
+        """Terminate what still runs (leaves cancel their tasks), halt the robot.
+
+        Returns the tips of the running path: the RUNNING nodes none of whose children
+        runs (usually leaves; a decorator such as ``repeat`` between two iterations).
+        """
+        running = [
+            node_path(n)
+            for n in self._nodes
+            if n.status == Status.RUNNING and not any(c.status == Status.RUNNING for c in n.children)
+        ]
         if self.root.status == Status.RUNNING:
             self.root.stop(Status.INVALID)
         self.context.robot.halt()
