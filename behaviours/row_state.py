@@ -4,7 +4,10 @@ Two objects live on the blackboard for the whole row and are wired by ``{key}`` 
 tree file: the clustering filter (:class:`~vinum_bt.geometry.clustering.ClusterFilter`,
 holding every track) and the vine book (:class:`~vinum_bt.geometry.vine_book.VineBook`,
 holding what was done to each vine). ``StartRow`` creates both, so the filter's radius
-``r`` and ``min_hits`` are tree params rather than literals in a leaf.
+``r`` and ``min_hits`` are tree params rather than literals in a leaf. A second row
+started in the same run (the other side of a row) numbers its tracks after the
+first's (the filters are kept in ``context.services["row_filters"]``), so vine ids are
+unique in the run and its ledger.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ class StartRow(MissionLeaf):
 
     def update(self) -> Status:
         radius, min_hits = float(self.get_input("radius")), int(self.get_input("min_hits"))
+        earlier: list[ClusterFilter] = self.context.services.setdefault("row_filters", [])
         try:
             cluster = ClusterFilter(
                 radius,
@@ -44,9 +48,11 @@ class StartRow(MissionLeaf):
                 min_views=int(self.get_input("min_views")),
                 view_separation=float(self.get_input("view_separation")),
                 stale_after=float(self.get_input("stale_after")),
+                first_id=1 + max((f.last_id for f in earlier), default=0),
             )
         except ValueError as exc:
             raise VinumError(f"{self.name}: {exc}", hint="set the tree params cluster_radius, min_hits, min_views, view_separation, stale_after") from None
+        earlier.append(cluster)
         self._set_output("filter", cluster)
         self._set_output("book", VineBook())
         self.feedback_message = f"r={radius:g} m, confirmed when hits > {min_hits}"

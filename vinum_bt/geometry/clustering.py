@@ -24,7 +24,9 @@ Interpretation choices (the paper's pseudo-code is ambiguous; each choice is our
 3. **The window is centred on the track's current mean**, which moves as detections
    merge; tracks are never merged with each other afterwards, so ids stay stable.
 4. **Confirmation is** ``hits > min_hits`` (strictly greater, as in the paper).
-5. **Ids** are consecutive integers from 1 in order of creation and never reused.
+5. **Ids** are consecutive integers from ``first_id`` (1) in order of creation and never
+   reused; a second filter in the same run (the other side of a row) starts after the
+   first's ``last_id`` so the ids stay unique in the run's ledger.
 6. **Spread** is the RMS distance of the merged detections from the track mean (the
    population standard deviation in 2-D), kept with Welford's update so it costs O(1);
    it is 0 for a single detection. A caller can distrust wide tracks.
@@ -92,7 +94,7 @@ class ClusterFilter:
     track expires (0: never). See the module docstring for every interpretation choice.
     """
 
-    def __init__(self, radius: float, min_hits: int = 2, *, min_views: int = 1, view_separation: float = 0.3, stale_after: float = 0.0) -> None:
+    def __init__(self, radius: float, min_hits: int = 2, *, min_views: int = 1, view_separation: float = 0.3, stale_after: float = 0.0, first_id: int = 1) -> None:
         if not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be a positive number of metres, got {radius!r}")
         if int(min_hits) != min_hits or min_hits < 0:
@@ -109,10 +111,15 @@ class ClusterFilter:
         self._r2 = self.radius * self.radius
         self._tracks: dict[int, _Track] = {}
         self._grid: dict[tuple[int, int], list[_Track]] = {}
-        self._next_id = 1
+        self._next_id = int(first_id)
 
     def __len__(self) -> int:
         return len(self._tracks)
+
+    @property
+    def last_id(self) -> int:
+        """The highest id given so far (``first_id - 1`` before the first track)."""
+        return self._next_id - 1
 
     def _cell(self, x: float, y: float) -> tuple[int, int]:
         return (math.floor(x / self.radius), math.floor(y / self.radius))
