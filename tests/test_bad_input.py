@@ -7,6 +7,7 @@ tests/test_tree_fuzz.py; this corpus covers every other door a user's input come
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -17,6 +18,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 FIELD = "tests/fixtures/field"
 TREE_BAD = "tests/fixtures/tree/bad"
+
+HAS_TORCH = importlib.util.find_spec("torch") is not None  # the detector extra
 
 # (argv, [text each error line must contain, in order])
 CORPUS: list[tuple[list[str], list[str]]] = [
@@ -42,7 +45,7 @@ CORPUS: list[tuple[list[str], list[str]]] = [
     (["run", "--robot", "moon"], ["--robot", "invalid choice"]),
     (["run", "--dashboard", "127.0.0.1:99999"], ["out of range"]),
     (["run", "--dashboard", "0.0.0.0:8765"], ["without a token"]),
-    (["detector", "predict", f"{FIELD}/tiny.png", "--checkpoint", f"{FIELD}/bad_checkpoint.pt", "-o", "unused.png"], ["bad_checkpoint.pt: error: cannot read checkpoint"]),
+    (["detector", "predict", f"{FIELD}/tiny.png", "--checkpoint", f"{FIELD}/bad_checkpoint.pt", "-o", "unused.png"], ["bad_checkpoint.pt: error: cannot read checkpoint"] if HAS_TORCH else ["torch is not installed", "vinum_bt[detector]"]),
 ]
 
 

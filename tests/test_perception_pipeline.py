@@ -73,6 +73,10 @@ def test_unknown_names_are_user_errors_with_hints():
         make_detector("bark", "middle")
     with pytest.raises(VinumError, match="unknown setting 'min_areaa'"):
         make_detector("bark", min_areaa=3)
+
+
+def test_maskrcnn_without_a_checkpoint_is_a_user_error():
+    pytest.importorskip("torch")  # the detector extra
     with pytest.raises(VinumError, match="needs a checkpoint"):
         make_detector("maskrcnn")
 

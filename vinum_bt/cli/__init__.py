@@ -20,6 +20,14 @@ from vinum_bt.errors import VinumError
 __all__ = ["main", "build_parser"]
 
 
+# Optional dependencies a command may need, and how to get each.
+_OPTIONAL = {
+    "torch": "Mask R-CNN needs the detector extra: pip install 'vinum_bt[detector]'",
+    "torchvision": "Mask R-CNN needs the detector extra: pip install 'vinum_bt[detector]'",
+    "rclpy": "--robot ros2 runs on a ROS 2 Jazzy machine: source /opt/ros/jazzy/setup.bash first",
+}
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but a bad command line exits 2 with one clear line (argparse's own rule)."""
 
@@ -57,6 +65,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except VinumError as exc:
         for diagnostic in exc.diagnostics:
             print(diagnostic.format(), file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:
+        fix = _OPTIONAL.get((exc.name or "").split(".")[0])
+        if fix is None:
+            raise
+        print(f"vinum: error: {exc.name} is not installed (hint: {fix})", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
