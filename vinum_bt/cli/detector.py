@@ -17,28 +17,16 @@ import argparse
 import json
 from pathlib import Path
 
+from vinum_bt.cli.argtypes import positive
 from vinum_bt.errors import Position, VinumError
 
 __all__ = ["register"]
 
 
-def _positive(kind: type):
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
-        if value <= 0:
-            raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-        return value
-
-    return parse
-
-
 def _add_network_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--device", default="auto", help="auto (CUDA when available), cpu, cuda or cuda:N (default: auto)")
-    parser.add_argument("--min-size", type=_positive(int), default=None, help="shorter image side the network sees (default: the checkpoint's; training: 480)")
-    parser.add_argument("--max-size", type=_positive(int), default=None, help="longer-side cap (default: the checkpoint's; training: 640)")
+    parser.add_argument("--min-size", type=positive(int), default=None, help="shorter image side the network sees (default: the checkpoint's; training: 480)")
+    parser.add_argument("--max-size", type=positive(int), default=None, help="longer-side cap (default: the checkpoint's; training: 640)")
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -149,11 +137,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--out", help="checkpoint to write (default: out/detector/VARIANT.pt, or the --resume file)")
     train.add_argument("--resume", help="continue from this checkpoint (its variant, optimiser and progress)")
     train.add_argument("--variant", choices=VARIANTS, default="mobilenet_v3", help="network (default: mobilenet_v3)")
-    train.add_argument("--epochs", type=_positive(int), default=20, help="total epochs to reach (default: 20)")
-    train.add_argument("--batch-size", type=_positive(int), default=2)
-    train.add_argument("--lr", type=_positive(float), default=3e-4, help="AdamW learning rate (default: 3e-4)")
+    train.add_argument("--epochs", type=positive(int), default=20, help="total epochs to reach (default: 20)")
+    train.add_argument("--batch-size", type=positive(int), default=2)
+    train.add_argument("--lr", type=positive(float), default=3e-4, help="AdamW learning rate (default: 3e-4)")
     train.add_argument("--checkpoint-every", type=int, default=200, help="also save every N iterations (0: only at epoch ends; default 200)")
-    train.add_argument("--rois-per-image", type=_positive(int), default=512, help="proposals per image the heads learn from (default 512; 64-128 is far faster on a CPU)")
+    train.add_argument("--rois-per-image", type=positive(int), default=512, help="proposals per image the heads learn from (default 512; 64-128 is far faster on a CPU)")
     train.add_argument("--max-iterations", type=int, default=0, help="stop this call after N iterations (0: run to --epochs)")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--no-flip", action="store_true", help="no random horizontal flips")
@@ -178,6 +166,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     for command in (train, evaluate, predict):
         command.add_argument("--perception-config", default=None, help="perception settings file (default: config/perception.yaml)")
-        command.add_argument("--threads", type=_positive(int), default=None, help="torch CPU threads")
+        command.add_argument("--threads", type=positive(int), default=None, help="torch CPU threads")
         command.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=lambda args: parser.print_help() or 2)

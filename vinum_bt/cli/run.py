@@ -27,6 +27,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from vinum_bt.cli.argtypes import positive
 from vinum_bt.errors import VinumError
 
 __all__ = ["register", "parse_host_port"]
@@ -49,16 +50,6 @@ def parse_host_port(text: str, default_port: int = 8765) -> tuple[str, int]:
     return host, port
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return value
-
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum run``."""
     p = subparsers.add_parser("run", help="run a mission tree (default: the simulated vineyard row)", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -69,8 +60,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="simulator seed")
     p.add_argument("--bag", type=Path, help="rosbag2 to replay (with --robot replay)")
     p.add_argument("--ros-params", type=Path, help="ROS 2 adapter parameters file (with --robot ros2)")
-    p.add_argument("--rate", type=_positive, default=10.0, help="tick rate in Hz (default 10)")
-    p.add_argument("--max-time", type=_positive, default=1800.0, help="stop after this many mission seconds (default 1800)")
+    p.add_argument("--rate", type=positive(float), default=10.0, help="tick rate in Hz (default 10)")
+    p.add_argument("--max-time", type=positive(float), default=1800.0, help="stop after this many mission seconds (default 1800)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE", help="override a tree param (repeatable)")
     p.add_argument("--config", type=Path, help="YAML file of param overrides")
     p.add_argument("--behaviours", dest="behaviour_dirs", action="append", type=Path, default=[], metavar="DIR", help="extra folder of behaviour modules")
