@@ -1,10 +1,10 @@
-"""Simulator speed: render time per frame, base steps per second, an open-loop mission's speed factor.
+"""Simulator speed: render time per frame, base steps per second, the paper's mission's speed factor.
 
 Prints, per profile, the mean wall time of one frame (render + faults), how many
 base integration steps run per wall second, and for the paper's open-loop mission
-on the default scenario (benchmarks/sim_calibrate.py) its simulated duration, wall
-time and speed factor (simulated seconds per wall second; > 1 is faster than real
-time).
+(the vineyard_row tree with the accuracy benchmark's ``paper`` params, as
+benchmarks/sim_calibrate.py runs it) its simulated duration, wall time and speed
+factor (simulated seconds per wall second; > 1 is faster than real time).
 
     .venv/bin/python benchmarks/sim_speed.py [--frames 20]
 """
@@ -17,11 +17,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from sim_calibrate import open_loop_mission  # noqa: E402
-
-from vinum_bt.perception.pipeline import make_detector  # noqa: E402
+from vinum_bt.bench.accuracy import Case, run_mission  # noqa: E402
 from vinum_bt.robot.sim import make_sim_robot  # noqa: E402
 from vinum_bt.types import Pose2D  # noqa: E402
 
@@ -44,12 +41,8 @@ def main() -> int:
             steps0, t0 = robot.steps, time.perf_counter()
             robot.advance(60.0)
             steps_per_s = (robot.steps - steps0) / (time.perf_counter() - t0)
-        with make_sim_robot(args.scenario, profile) as robot:
-            detector = make_detector("red_balls" if "ball" in args.scenario else "bark")
-            t0 = time.perf_counter()
-            open_loop_mission(robot, detector)
-            wall = time.perf_counter() - t0
-            sim = robot.clock.now()
+        score = run_mission(Case("vineyard_row", args.scenario, profile), "paper", 0)
+        sim, wall = score.duration_s, score.wall_s
         cam = robot.profile.camera
         print(f"{profile:9s} {cam.width:>5d}x{cam.height:<4d} {1000 * per_frame:9.1f} {steps_per_s:9.0f} {sim:13.1f} {wall:7.1f} {sim / wall:8.1f}")
     return 0

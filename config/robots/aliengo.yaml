@@ -32,7 +32,9 @@ motion:
   goal_tolerance: 0.025    # the controller stops within 2.5 cm of the goal
   yaw_tolerance: 0.05
   gain: 1.5
-errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simulator.md
+errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simulator.md "Calibration"
+  # the paper's method through the tree, seeds 0-7: default_row 3.4 +- 2.1 cm, lab_red_balls
+  # 3.4 +- 6.9 cm (one phantom ball track, a perception outlier); paper 3.4 +- 2.2
   scale_sigma: 0.005            # stride-length bias, drawn once per run
   heading_bias_per_metre: 0.003  # yaw bias (rad per metre walked), drawn once per run
   drift_per_metre: 0.01          # position random walk (m per sqrt(m) walked)

@@ -32,10 +32,15 @@ motion:
   goal_tolerance: 0.15     # the locomotion controller stops within 15 cm of the goal
   yaw_tolerance: 0.08
   gain: 1.2
-errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simulator.md
-  scale_sigma: 0.06            # stride-length bias, drawn once per run
+errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simulator.md "Calibration"
+  # the paper's method through the tree, default_row, seeds 0-7: 20.1 +- 18.5 cm
+  # (paper 21.5 +- 17.6; seeds 0-15: 20.4 +- 15.5). The spread is per-run: a heavy
+  # robot on soil misjudges its stride by several percent, and that bias, carried
+  # open loop along the row, gives the long tail; the 15 cm stopping band and slip
+  # give the floor.
+  scale_sigma: 0.075           # stride-length bias, drawn once per run
   heading_bias_per_metre: 0.015  # yaw bias (rad per metre walked), drawn once per run
-  drift_per_metre: 0.03        # position random walk (m per sqrt(m) walked)
+  drift_per_metre: 0.06        # position random walk (m per sqrt(m) walked): foot slip of 140 kg on soil
   heading_noise_per_metre: 0.01  # yaw random walk (rad per sqrt(m) walked)
 pruning:
   duration: 6.0
