@@ -82,7 +82,7 @@ class TrunkDetector:
         fx = float(np.asarray(frame.K)[0, 0])
         detections = []
         for instance in instances:
-            pixel = trunk_pixel(self.trunk_point.method, instance.mask, frame.depth, reliable, self.trunk_point.band, instance.box)
+            pixel = trunk_pixel(self.trunk_point.method, instance.mask, frame.depth, reliable, self.trunk_point.band, instance.box, frame.K)
             if not (math.isfinite(pixel.depth) and pixel.depth > 0.0):
                 continue
             point = deproject(np.array([[pixel.u, pixel.v]]), np.array([pixel.depth]), frame.K, frame.distortion)[0]
