@@ -6,9 +6,13 @@ name: lab_red_balls
 description: The lab trial - approach five red balls about 0.8 m apart, one after another.
 imports:
   - subtrees/row_mission.yaml
+# Our method by default (docs/accuracy.md): closed-loop arrival to 1 cm on the ball's
+# fitted centre. The paper's: --set closed_loop=false --set trunk_point=center
 params:
   segmenter: red_balls
-  trunk_point: center      # a ball's mask centre is its centre (the paper's point)
+  trunk_point: sphere      # the centre of the ball's silhouette cone (a ball cut by the image edge too); center: the paper's mask centre
+  closed_loop: true        # false: the paper's open loop
+  residual_tolerance: 0.01 # the Aliengo lands within 2-3 cm open loop: correct what is above 1 cm
   cluster_radius: 0.25     # balls are smaller and closer to the camera than trunks
   row_method: determinant
   look_ahead: 1.5

@@ -11,9 +11,11 @@ tree params:
   the robust RANSAC + TLS row fit, mask-based trunk points (``lower_band``) and the
   fog-robust bark segmenter.
 
-A :class:`Case` fixes the tree, the scenario, the robot profile and any params the
-scene itself dictates (the lab's red balls are found by colour and their mask centre
-is their centre, whatever the method). :func:`run_benchmark` runs every case x method
+A :class:`Case` fixes the tree, the scenario, the robot profile, the params the
+scene itself dictates (the lab's red balls are found by colour, whatever the method)
+and each method's best params for the scene (on the balls the paper takes the mask
+centre; ours fits the ball's silhouette, ``trunk_point: sphere``, and corrects down
+to 1 cm). :func:`run_benchmark` runs every case x method
 x seed (with a progress bar), pools the first-visit arrival errors of each case and
 method, and returns a :class:`BenchResult` whose :meth:`~BenchResult.markdown` is one
 table: mean, std and max arrival error, vines visited and skipped of the total, false
@@ -40,7 +42,7 @@ METHODS: dict[str, dict[str, Any]] = {
     "paper": {"closed_loop": False, "row_method": "determinant", "trunk_point": "center", "segmenter": "bark"},
     "ours": {"closed_loop": True, "row_method": "ransac", "trunk_point": "lower_band", "segmenter": "bark_robust"},
 }
-"""Tree params of each method (a case's ``fixed`` params win)."""
+"""Tree params of each method (a case's ``fixed`` and ``per_method`` params win)."""
 
 PAPER_REPORTED = {"hyqreal": (21.5, 17.6, "field, HyQReal"), "aliengo": (3.4, 2.2, "lab, Aliengo")}
 """The paper's reported arrival error, mean and std in cm, per robot."""
@@ -51,26 +53,36 @@ COLUMNS = ("method", "scenario", "profile", "runs", "mean_cm", "std_cm", "max_cm
 
 @dataclass(frozen=True)
 class Case:
-    """One benchmark setting: a tree on a scenario with a robot profile; ``fixed`` params beat the method's."""
+    """One benchmark setting: a tree on a scenario with a robot profile.
+
+    ``fixed`` params beat the method's, for every method; ``per_method`` params (by
+    method name) beat both: what a method does best in this scene.
+    """
 
     tree: str
     scenario: str
     profile: str
     fixed: dict[str, Any] = field(default_factory=dict)
+    per_method: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def params(self, method: str) -> dict[str, Any]:
+        """The tree params ``method`` runs with on this case."""
+        return {**METHODS[method], **self.fixed, **self.per_method.get(method, {})}
 
     @property
     def label(self) -> str:
         return f"{Path(self.scenario).stem} / {Path(self.profile).stem}"
 
 
-_LAB = {"segmenter": "red_balls", "trunk_point": "center"}
+_LAB = {"segmenter": "red_balls"}
+_LAB_METHODS = {"paper": {"trunk_point": "center"}, "ours": {"trunk_point": "sphere", "residual_tolerance": 0.01}}
 
 DEFAULT_CASES = (
     Case("vineyard_row", "default_row", "hyqreal"),
     Case("vineyard_row", "fog", "hyqreal"),
     Case("vineyard_row", "false_positives", "hyqreal"),
     Case("vineyard_row", "default_row", "aliengo"),
-    Case("lab_red_balls", "lab_red_balls", "aliengo", _LAB),
+    Case("lab_red_balls", "lab_red_balls", "aliengo", _LAB, _LAB_METHODS),
 )
 QUICK_CASES = (DEFAULT_CASES[0], DEFAULT_CASES[-1])
 
@@ -104,7 +116,7 @@ def run_mission(case: Case, method: str, seed: int, *, max_time: float = 900.0) 
     from vinum_bt.runner.loop import Runner
     from vinum_bt.tree import build_tree, load_tree
 
-    params = {**METHODS[method], **case.fixed}
+    params = case.params(method)
     py_trees.blackboard.Blackboard.clear()
     started = time.perf_counter()
     robot = make_sim_robot(case.scenario, case.profile, seed=seed)

@@ -11,10 +11,22 @@ on a branch, and the mission wants the trunk where it meets the ground. The meth
     quartile of the valid depths under the mask there (robust to holes; the quartile,
     not the median, because a round trunk's silhouette edges are farther than its front);
 ``bottom_center``
-    the mask's bottom centre (the trunk base), depth the lower quartile over its lowest rows.
+    the mask's bottom centre (the trunk base), depth the lower quartile over its lowest rows;
+``sphere``
+    for round targets (the lab's balls): a sphere's silhouette is a cone of viewing
+    rays around the ray to its centre, so the cone fitted to the mask's outline rays
+    (the camera intrinsics needed) gives the centre's direction and the angular
+    radius - leaving out the outline along the crop's border, where the image edge cut
+    the ball off, so a ball half out of the frame still gets its own centre (the
+    centroid of a cut disc lies inside the part seen, 2-4 cm off at 1 m, and off-axis
+    a sphere's image is an ellipse whose centre is not the centre's image). Each valid
+    depth inside the cone then gives the centre's range (the ray at angle ``b`` from
+    the axis meets the front at ``R (cos b - sqrt(sin^2 a - sin^2 b))``); their median
+    is the range. The point returned is the centre itself, width 0: no axis correction.
 
 Each returns a :class:`TrunkPixel` that also carries the mask's width in pixels where
-the depth was taken (the centre row's for ``center``, else the median over the rows), so the pipeline can move from the visible
+the depth was taken (the centre row's for ``center``, else the median over the rows;
+0 for ``sphere``, whose point is already the centre), so the pipeline can move from the visible
 surface to the trunk axis. When a band has no valid depth the reliable depth at its
 pixel is used instead. ``benchmarks/perception_trunk_point.py`` measures which is
 best on simulated frames; docs/perception.md records the numbers: with the axis
@@ -31,13 +43,19 @@ import numpy as np
 
 from vinum_bt.perception.depth import ReliableDepth
 
-__all__ = ["TrunkPixel", "METHODS", "trunk_pixel", "BOTTOM_ROWS"]
+__all__ = ["TrunkPixel", "METHODS", "trunk_pixel", "fit_cone", "BOTTOM_ROWS", "SPHERE_MAX_S", "MIN_OUTLINE_PX"]
 
 DepthAt = Callable[[int, int], float]
 """The reliable depth at column ``u``, row ``v`` of the (cropped) image a method sees."""
 
 BOTTOM_ROWS = 4
 """How many of the mask's lowest rows ``bottom_center`` takes its depth from."""
+
+SPHERE_MAX_S = 0.8
+"""``sphere`` takes the depths of pixels within this fraction of the silhouette's angle (the rim is steep)."""
+
+MIN_OUTLINE_PX = 8
+"""``sphere`` falls back to ``center`` with fewer outline pixels than this (a speck)."""
 
 
 @dataclass(frozen=True)
@@ -68,7 +86,7 @@ def _band_point(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, rows_fro
     return TrunkPixel(u, v, z, _median_width(rows))
 
 
-def center(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float) -> TrunkPixel:
+def center(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float, intrinsics: np.ndarray | None = None) -> TrunkPixel:
     """The paper's point: the mask centroid at its reliable depth."""
     rows, cols = np.nonzero(mask)
     u, v = float(cols.mean()), float(rows.mean())
@@ -76,35 +94,100 @@ def center(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float) 
     return TrunkPixel(u, v, reliable(int(round(u)), row), float(np.count_nonzero(mask[row])))
 
 
-def lower_band(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float) -> TrunkPixel:
+def lower_band(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float, intrinsics: np.ndarray | None = None) -> TrunkPixel:
     """The centroid of the lowest ``band`` of the mask's height, at the lower-quartile depth there."""
     rows = np.flatnonzero(mask.any(axis=1))
     height = int(rows[-1] - rows[0] + 1)
     return _band_point(mask, depth, reliable, max(1, math.ceil(band * height)), v_at_bottom=False)
 
 
-def bottom_center(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float) -> TrunkPixel:
+def bottom_center(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float, intrinsics: np.ndarray | None = None) -> TrunkPixel:
     """The mask's bottom centre (the trunk base), at the lower-quartile depth of its lowest rows."""
     return _band_point(mask, depth, reliable, BOTTOM_ROWS, v_at_bottom=True)
 
 
-METHODS: dict[str, Callable[[np.ndarray, np.ndarray, DepthAt, float], TrunkPixel]] = {
+def _rays(u: np.ndarray, v: np.ndarray, intrinsics: np.ndarray) -> np.ndarray:
+    """Unit viewing rays (N x 3, camera frame) of pixels ``(u, v)`` under the pinhole ``intrinsics``."""
+    k = np.asarray(intrinsics, float)
+    rays = np.column_stack([(u - k[0, 2]) / k[0, 0], (v - k[1, 2]) / k[1, 1], np.ones(u.size)])
+    return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
+
+def fit_cone(rays: np.ndarray) -> tuple[np.ndarray, float]:
+    """The axis (unit) and half-angle (radians) of the cone through N x 3 unit ``rays`` (N >= 3).
+
+    A sphere's silhouette is such a cone around the ray to its centre: ``axis . ray =
+    cos(half_angle)`` for every outline ray, linear in ``m = axis / cos(half_angle)``.
+    """
+    m, *_ = np.linalg.lstsq(np.asarray(rays, float), np.ones(len(rays)), rcond=None)
+    norm = float(np.linalg.norm(m))
+    return m / norm, math.acos(min(1.0, 1.0 / norm))
+
+
+def sphere(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float, intrinsics: np.ndarray | None) -> TrunkPixel:
+    """The centre of a ball: silhouette cone from the outline (cut-off part ignored), range from the depths."""
+    if intrinsics is None:
+        raise ValueError("the sphere trunk point needs the camera intrinsics")
+    inner = np.zeros_like(mask)
+    inner[1:-1, 1:-1] = mask[1:-1, 1:-1] & mask[:-2, 1:-1] & mask[2:, 1:-1] & mask[1:-1, :-2] & mask[1:-1, 2:]
+    outline = mask & ~inner
+    outline[[0, -1], :] = False  # the crop's border: where the image edge cuts a ball off
+    outline[:, [0, -1]] = False
+    rows, cols = np.nonzero(outline)
+    if rows.size < MIN_OUTLINE_PX:
+        return center(mask, depth, reliable, band, intrinsics)
+    # outline pixel centres lie half a pixel inside the silhouette: the cone is widened by that
+    axis, half_angle = fit_cone(_rays(cols.astype(float), rows.astype(float), intrinsics))
+    half_angle += 0.5 / float(np.asarray(intrinsics)[0, 0])
+    rows, cols = np.nonzero(mask)
+    z = depth[rows, cols]
+    rays = _rays(cols.astype(float), rows.astype(float), intrinsics)
+    beta = np.arccos(np.clip(rays @ axis, -1.0, 1.0))
+    keep = np.isfinite(z) & (beta < SPHERE_MAX_S * half_angle)
+    if int(keep.sum()) < 3:
+        return center(mask, depth, reliable, band, intrinsics)
+    # a ray at angle beta from the axis meets the front of a ball of centre range R at
+    # R (cos beta - sqrt(sin^2 a - sin^2 beta)): each valid depth gives R
+    seen = z[keep] / rays[keep, 2]
+    cut = np.sqrt(np.maximum(math.sin(half_angle) ** 2 - np.sin(beta[keep]) ** 2, 0.0))
+    centre = float(np.median(seen / (np.cos(beta[keep]) - cut))) * axis
+    k = np.asarray(intrinsics, float)
+    u, v = k[0, 0] * centre[0] / centre[2] + k[0, 2], k[1, 1] * centre[1] / centre[2] + k[1, 2]
+    return TrunkPixel(float(u), float(v), float(centre[2]), 0.0)
+
+
+METHODS: dict[str, Callable[[np.ndarray, np.ndarray, DepthAt, float, np.ndarray | None], TrunkPixel]] = {
     "center": center,
     "lower_band": lower_band,
     "bottom_center": bottom_center,
+    "sphere": sphere,
 }
 """The trunk-point methods by name, as ``make_detector(trunk_point=...)`` accepts them."""
 
 
-def trunk_pixel(method: str, mask: np.ndarray, depth: np.ndarray, reliable: ReliableDepth, band: float = 0.3, box: tuple[float, float, float, float] | None = None) -> TrunkPixel:
+def trunk_pixel(
+    method: str,
+    mask: np.ndarray,
+    depth: np.ndarray,
+    reliable: ReliableDepth,
+    band: float = 0.3,
+    box: tuple[float, float, float, float] | None = None,
+    intrinsics: np.ndarray | None = None,
+) -> TrunkPixel:
     """Apply the trunk-point ``method`` to a non-empty boolean ``mask`` (full image size).
 
     ``box`` (x0, y0, x1, y1), when given, must contain the mask: the method then runs
     on that crop only, which is what keeps a 640x480 frame's trunks under a millisecond.
+    ``intrinsics`` (the 3 x 3 camera matrix K) is needed by ``sphere`` only.
     """
     x0, y0, x1, y1 = (0, 0, mask.shape[1], mask.shape[0]) if box is None else (int(box[0]), int(box[1]), int(math.ceil(box[2])), int(math.ceil(box[3])))
     crop = mask[y0:y1, x0:x1]
     if not crop.any():
         raise ValueError("trunk_pixel needs a non-empty mask inside its box")
-    found = METHODS[method](crop, depth[y0:y1, x0:x1], lambda u, v: reliable(u + x0, v + y0), band)
+    k = None
+    if intrinsics is not None:  # the same camera, its principal point moved into the crop
+        k = np.array(intrinsics, float)
+        k[0, 2] -= x0
+        k[1, 2] -= y0
+    found = METHODS[method](crop, depth[y0:y1, x0:x1], lambda u, v: reliable(u + x0, v + y0), band, k)
     return TrunkPixel(found.u + x0, found.v + y0, found.depth, found.width_px)
