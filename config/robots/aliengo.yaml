@@ -34,7 +34,7 @@ motion:
   gain: 1.5
 errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simulator.md "Calibration"
   # the paper's method through the tree, seeds 0-7: default_row 3.4 +- 2.1 cm, lab_red_balls
-  # 3.4 +- 6.9 cm (one phantom ball track, a perception outlier); paper 3.4 +- 2.2
+  # 3.4 +- 6.9 cm (a phantom track of two merged far balls; 2.2 +- 1.0 without it); paper 3.4 +- 2.2
   scale_sigma: 0.005            # stride-length bias, drawn once per run
   heading_bias_per_metre: 0.003  # yaw bias (rad per metre walked), drawn once per run
   drift_per_metre: 0.01          # position random walk (m per sqrt(m) walked)
