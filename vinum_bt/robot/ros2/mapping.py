@@ -187,16 +187,7 @@ def rgb_to_image(make: MessageFactory, rgb: np.ndarray, encoding: str, t: float,
     height, width = rgb.shape[:2]
     out = np.full((height, width, channels), 255, dtype=np.uint8)
     out[:, :, list(order)] = rgb[:, :, :3]
-    return make(
-        _IMAGE,
-        header=header_msg(make, t, frame_id),
-        height=height,
-        width=width,
-        encoding=encoding,
-        is_bigendian=0,
-        step=width * channels,
-        data=out.reshape(-1),
-    )
+    return _image(make, out, encoding, t, frame_id)
 
 
 def depth_to_image(make: MessageFactory, depth_m: np.ndarray, encoding: str, t: float, frame_id: str) -> Any:
@@ -213,15 +204,20 @@ def depth_to_image(make: MessageFactory, depth_m: np.ndarray, encoding: str, t: 
         pixels = np.where(mm > 65535, 0, mm).astype("<u2")  # beyond 65.535 m: no return
     else:
         pixels = np.where(np.isfinite(depth) & (depth > 0), depth, np.nan).astype("<f4")
-    height, width = depth.shape
+    return _image(make, pixels, encoding, t, frame_id)
+
+
+def _image(make: MessageFactory, pixels: np.ndarray, encoding: str, t: float, frame_id: str) -> Any:
+    """An Image message of HxW or HxWxC little-endian ``pixels``, rows unpadded."""
+    pixels = np.ascontiguousarray(pixels)
     return make(
         _IMAGE,
         header=header_msg(make, t, frame_id),
-        height=height,
-        width=width,
+        height=pixels.shape[0],
+        width=pixels.shape[1],
         encoding=encoding,
         is_bigendian=0,
-        step=width * pixels.itemsize,
+        step=pixels.strides[0],
         data=np.frombuffer(pixels.tobytes(), np.uint8),
     )
 
