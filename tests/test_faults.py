@@ -53,7 +53,8 @@ def test_a_transient_fault_is_ridden_out_and_every_vine_pruned_once(tmp_path, fa
 
 
 def test_a_goal_aborted_on_every_try_skips_that_vine_with_a_reason(tmp_path):
-    robot, result, events, records = _run(tmp_path, [Fault("goal_abort", at=0.0, count=3)])
+    # backstep 0: without the re-look (tests/test_backstep.py) the vine is skipped at once
+    robot, result, events, records = _run(tmp_path, [Fault("goal_abort", at=0.0, count=3)], params={"backstep": 0.0})
     assert result.reason == "success"
     statuses = sorted(r.status.value for r in records.values())
     assert statuses == ["pruned", "pruned", "pruned", "skipped"]

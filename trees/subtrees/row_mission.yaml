@@ -1,6 +1,6 @@
 # The paper's mission for one row, as a reusable template (docs/mission.md):
 #   start row -> initial search -> row fit -> loop { next vine (or look ahead and
-#   re-detect) -> visit it, or skip it and record why -> re-detect and refit }
+#   re-detect) -> visit it, or step back, re-detect and try once more, or skip it and record why -> re-detect and refit }
 #   -> camera still seeing? -> row complete (else a clear camera fault, FAILURE).
 # trees/vineyard_row.yaml and trees/lab_red_balls.yaml instantiate it.
 imports:
@@ -18,6 +18,7 @@ params:
   behind_tolerance: 0.25   # a vine this far (m) behind the arm base still counts as ahead
   same_vine_radius: 0.4    # a vine this close (m) to a handled one is the same trunk seen twice
   look_ahead: 2.0          # metres walked down the row before concluding it is done
+  backstep: 0.6           # before a vine is skipped, step back this far (m) up the row, re-detect and try once more; 0 disables
   camera_max_age: 5.0      # the row is declared done only with a frame this fresh (s) and depth
   row_side: nearest        # the line worked: nearest, left, right, or arm (the robot profile's arm side)
 subtrees:
@@ -80,6 +81,14 @@ subtrees:
                               memory: true
                               children:
                                 - subtree: {id: approach_and_prune, name: Visit, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}"}}
+                                - sequence:
+                                    name: LookAgain
+                                    memory: true
+                                    children:
+                                      - BackStepGoal: {name: BackStepGoal, ports: {vine: "{vine}", row: "{row}", book: "{book}", distance: "${backstep}", goal: "{back_goal}"}}
+                                      - NavigateTo: {name: StepBack, ports: {goal: "{back_goal}", timeout: "${nav_timeout}"}}
+                                      - subtree: {id: sense_row, name: ReLook, ports: {filter: "{filter}", tracks: "{tracks}", row: "{row}"}}
+                                      - subtree: {id: approach_and_prune, name: VisitAgain, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}"}}
                                 - MarkVine: {name: Skip, ports: {vine: "{vine}", book: "{book}", status: skipped, reason: unreachable}}
                           - failure_is_success:
                               name: KeepGoing

@@ -21,6 +21,11 @@ the mission walks ``distance`` metres further along the row (:func:`look_ahead_p
 same lateral offset from the line, heading down the row) and detects again before it
 concludes that the row is complete.
 
+Before a vine is given up (its visit failed), the mission steps back a short way
+along the row (:func:`back_step_pose`: ``distance`` metres up the row, same offset
+and heading), looks again and tries the vine once more: from further away the
+camera sees the vine whole, and what blocked the first approach may have moved.
+
 A robot working both sides of a row turns at its end (:func:`turn_around_pose`: a
 little further on, heading reversed) and walks back along the other line.
 """
@@ -35,7 +40,7 @@ import numpy as np
 from vinum_bt.geometry.linefit import along, perpendicular_distances
 from vinum_bt.types import Pose2D, RowLine, VineTrack, wrap_angle
 
-__all__ = ["candidates_ahead", "select_next_vine", "look_ahead_pose", "turn_around_pose"]
+__all__ = ["candidates_ahead", "select_next_vine", "look_ahead_pose", "back_step_pose", "along_row_pose", "turn_around_pose"]
 
 
 def candidates_ahead(
@@ -87,12 +92,24 @@ def select_next_vine(
     return ahead[0] if ahead else None
 
 
+def along_row_pose(row: RowLine, pose: Pose2D, distance: float) -> Pose2D:
+    """``pose`` moved ``distance`` metres along the row (negative: back up it), heading down the row."""
+    ux, uy = row.direction
+    return Pose2D(pose.x + distance * ux, pose.y + distance * uy, row.heading)
+
+
 def look_ahead_pose(row: RowLine, pose: Pose2D, distance: float) -> Pose2D:
     """The pose ``distance`` metres further down the row from ``pose``, at the same offset from the line."""
     if not distance > 0:
         raise ValueError(f"the look-ahead distance must be positive, got {distance!r}")
-    ux, uy = row.direction
-    return Pose2D(pose.x + distance * ux, pose.y + distance * uy, row.heading)
+    return along_row_pose(row, pose, distance)
+
+
+def back_step_pose(row: RowLine, pose: Pose2D, distance: float) -> Pose2D:
+    """The pose ``distance`` metres back up the row from ``pose``, still facing down the row."""
+    if not distance > 0:
+        raise ValueError(f"the back-step distance must be positive, got {distance!r}")
+    return along_row_pose(row, pose, -distance)
 
 
 def turn_around_pose(pose: Pose2D, advance: float = 0.0) -> Pose2D:
