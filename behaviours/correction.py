@@ -9,7 +9,11 @@ is sighted *before* the walk, is in :mod:`vinum_bt.geometry.arrival`):
   frames from where the robot stands, finds the target trunk near its track, keeps
   the other trunks and stakes seen with it as landmarks, recomputes the approach
   goal from this close, fresh sighting and aims it through the controller's stopping
-  band so the base stops at the goal rather than a band short of it;
+  band so the base stops at the goal rather than a band short of it; when the
+  sighting has no landmark beyond the target (a row's end) and the target is far, it
+  first walks to a staging pose from which the camera still sees the target at
+  close range (``stage``; :func:`~vinum_bt.geometry.arrival.view_standoff`) and
+  sights it again there, so only a short last leg is walked open loop;
 * ``CorrectArrival`` (after ``NavigateTo``) looks again, carries the sighted target
   into the current frame through the landmarks, computes the arm-base residual
   against its ideal point (``d`` beside the trunk) and, while it exceeds
@@ -32,7 +36,7 @@ from py_trees.ports import PortInformation
 from behaviours.base import MissionLeaf
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
-from vinum_bt.geometry.arrival import Sighting, arm_residual, relocate, step_goal, take_sighting
+from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, step_goal, take_sighting, view_standoff
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.robot.interface import Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
@@ -113,6 +117,11 @@ class SightVine(MissionLeaf):
         "approach": PortInformation(Approach, description="the approach computed from the vine's track (ComputeApproachPose)"),
         "associate_radius": PortInformation(float, description="the target is the object seen nearest the track within this (metres): drift tolerance", default_value=0.35),
         "band": PortInformation(float, description="objects within this distance (metres) of the row line refine the local row direction", default_value=0.3),
+        "stage": PortInformation(bool, description="with no landmark beyond the target, walk first to a staging pose that still sees it and sight it again there", default_value=True),
+        "view_margin": PortInformation(float, description="the staging pose keeps the target this far (radians) inside the camera's horizontal field of view", default_value=0.2),
+        "stage_range": PortInformation(float, description="the staging pose keeps the target at least this far (metres) from the camera: its foot in view, its depth good", default_value=0.8),
+        "stage_timeout": PortInformation(float, description="mission seconds for the walk to the staging pose", default_value=60.0),
+        "stage_slack": PortInformation(float, description="stage only when the walk is longer than the staging standoff by this much (metres)", default_value=0.3),
     }
     OUTPUT_PORTS = {
         "sighting": PortInformation(Sighting, description="the target and its landmarks in the current frame (reset when the target is not seen)"),
@@ -123,10 +132,20 @@ class SightVine(MissionLeaf):
         super().__init__(name, context, **kwargs)
         self._batch: FrameBatch | None = None
         self._started = 0.0
+        self._task: Task | None = None
+        self._staged = False
 
     def initialise(self) -> None:
         self._batch = None
         self._started = self.context.now()
+        self._task = None
+        self._staged = False
+
+    def _standoff(self, goal: Pose2D, target: tuple[float, float]) -> float | None:
+        """How far short of ``goal`` the camera still sees ``target`` (the profile's camera), or None."""
+        cam = self.context.robot.profile.camera
+        half_fov = math.atan2(min(cam.cx, cam.width - cam.cx), cam.fx) - float(self.get_input("view_margin"))
+        return view_standoff(goal, target, (cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], half_fov, max(cam.depth_min, float(self.get_input("stage_range"))))
 
     def update(self) -> Status:
         if not self.get_input("enabled"):
@@ -135,6 +154,16 @@ class SightVine(MissionLeaf):
         if self._batch is None:
             self._batch = FrameBatch(sensing_from_ports(self), int(self.get_input("frames")), float(self.get_input("max_range")))
         robot = self.context.robot
+        if self._task is not None:
+            status = self._task.status()
+            if not status.done and self.context.now() - self._started < float(self.get_input("stage_timeout")):
+                self.feedback_message = "walking to the staging pose"
+                return Status.RUNNING
+            if not status.done:
+                self._task.cancel()
+            self._task = None
+            self._batch.restart()
+            self._started = self.context.now()
         pose = robot.base_pose()
         points = self._batch.poll(pose)
         if points is None and self.context.now() - self._started < float(self.get_input("timeout")):
@@ -153,13 +182,29 @@ class SightVine(MissionLeaf):
             line = RowLine(point=sighting.target, direction=sighting.direction)
             goal = approach_pose(vine.id, sighting.target, line, (pose.x, pose.y), d, robot.profile.arm_mount, side).goal
             self._set_output("sighting", sighting)
+            if self.get_input("stage") and not self._staged and not landmarks_beyond(sighting, float(self.get_input("band"))):
+                back = self._standoff(goal, sighting.target)
+                if back is not None and math.hypot(goal.x - pose.x, goal.y - pose.y) > back + float(self.get_input("stage_slack")):
+                    c, s = math.cos(goal.yaw), math.sin(goal.yaw)
+                    staging = Pose2D(goal.x - back * c, goal.y - back * s, goal.yaw)
+                    self._task = robot.navigate(step_goal(pose, (staging.x - pose.x, staging.y - pose.y), _stop_band(self), yaw=staging.yaw))
+                    self._staged = True
+                    self._started = self.context.now()
+                    self.emit("staged", vine_id=vine.id, goal=staging, standoff_m=back)
+                    self.feedback_message = f"vine {vine.id}: no landmark beyond it, staging {back:.2f} m short of the goal"
+                    return Status.RUNNING
             moved = math.hypot(sighting.target[0] - vine.x, sighting.target[1] - vine.y)
-            self.emit("sighted", vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved)
+            self.emit("sighted", vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved, staged=self._staged)
             self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)"
         aimed = step_goal(pose, (goal.x - pose.x, goal.y - pose.y), _stop_band(self), yaw=goal.yaw)
         self._set_output("goal", aimed)
         self.context.show("goal", aimed)
         return Status.SUCCESS
+
+    def terminate(self, new_status: Status) -> None:
+        if self._task is not None and not self._task.status().done:
+            self._task.cancel()
+        self._task = None
 
 
 class CorrectArrival(MissionLeaf):

@@ -106,3 +106,39 @@ def test_the_correction_converges_with_hyqreal_and_beats_the_open_loop():
     assert not [e for e in open_events if e.name in ("residual", "corrected", "sighted")]
     closed_mean, open_mean = score.stats()["mean_m"], open_score.stats()["mean_m"]
     assert closed_mean < 0.06 and closed_mean < 0.5 * open_mean
+
+
+def test_a_far_row_end_vine_is_sighted_again_from_a_staging_pose_and_corrected():
+    # two_rows, seed 0: vine 16 (the first of the second side, after the turn) is sighted
+    # from far with no landmark beyond it; open loop it arrived 19.7 cm off
+    py_trees.blackboard.Blackboard.clear()
+    robot = make_sim_robot("two_rows", "hyqreal", seed=0)
+    try:
+        context = MissionContext(robot=robot)
+        events = []
+        context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+        Runner(build_tree(load_tree("vineyard_row_both_sides"), context), context, rate_hz=10.0, max_time=600.0).run()
+        score = robot.score()
+    finally:
+        robot.close()
+        py_trees.blackboard.Blackboard.clear()
+    staged = [e.data["vine_id"] for e in events if e.name == "staged"]
+    assert staged, "a far target with no landmark beyond it is approached in two legs"
+    residuals = {e.data["vine_id"]: e.data for e in events if e.name == "residual"}
+    for vine_id in staged:
+        assert residuals[vine_id]["measured"] and residuals[vine_id]["residual_m"] <= 0.03
+    assert score.stats()["max_m"] < 0.15
+
+
+def test_the_staging_standoff_keeps_the_target_in_the_cameras_view():
+    from vinum_bt.geometry.arrival import view_standoff
+
+    goal = Pose2D(0.0, 0.0, 0.0)
+    target = (0.55, 0.9)  # HyQReal: arm base 0.55 ahead, d = 0.9 to the left
+    back = view_standoff(goal, target, (0.7, 0.0), 0.35, 0.55, 0.8)
+    assert back is not None and 0.0 < back < 2.0
+    rx, ry = target[0] + back - 0.7, target[1]
+    assert abs(math.atan2(ry, rx) - 0.35) <= 0.55 + 1e-9 and math.hypot(rx, ry) >= 0.8
+    shorter = back - 0.05
+    assert abs(math.atan2(ry, target[0] + shorter - 0.7) - 0.35) > 0.55 or math.hypot(target[0] + shorter - 0.7, ry) < 0.8, "the least such distance"
+    assert view_standoff(goal, (0.0, -5.0), (0.7, 0.0), 0.35, 0.3, 0.8, farthest=1.0) is None

@@ -3,7 +3,9 @@
 # the robot stands, walk to the goal recomputed from that sighting (aimed through the
 # controller's stopping band), then measure the arm-base residual through the
 # landmarks and step sideways until it is under `residual_tolerance` (at most
-# `correction_tries` steps). With `closed_loop: false` SightVine and CorrectArrival do
+# `correction_tries` steps). With no landmark beyond the target (a row's end) and the
+# target far, SightVine first walks to a staging pose that still sees it (`stage`) and
+# sights it there, so only a short last leg is open loop. With `closed_loop: false` SightVine and CorrectArrival do
 # nothing and this is the paper's walk: retry(nav_attempts){NavigateTo}.
 # Used by approach_and_prune.yaml; the final residual is a `residual` event.
 params:
@@ -12,6 +14,7 @@ params:
   correction_tries: 3         # corrective steps at most per vine
   sight_frames: 2             # frames per sighting / per residual measurement
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
+  stage: true                 # closed loop, no landmark beyond a far target: sight it again from a staging pose first
 subtrees:
   arrive:
     tree:
@@ -21,7 +24,7 @@ subtrees:
         children:
           - SightVine:
               name: SightVine
-              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", sighting: "{sighting}", goal: "{goal}"}
+              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", sighting: "{sighting}", goal: "{goal}"}
           - retry:
               name: Reach
               num_failures: ${nav_attempts}

@@ -26,6 +26,12 @@ whatever the odometry believes. Closing the loop uses that:
    step shorter than the band would never be taken: the goal is placed ``band``
    metres *past* the point wanted, along the motion, and the controller stops where
    it enters its band - at the point wanted.
+5. **Staging** (:func:`view_standoff`): with no landmark beyond the target (the end of
+   a row) there is nothing to relocate by after the walk, so a target sighted from
+   far would be reached on odometry alone, with an error growing with the walk. The
+   approach is then split: first to a pose on the approach line, ``s`` metres short
+   of the goal, from which the camera still sees the target well inside its field of
+   view; the target is sighted again there, and only the short last leg is open loop.
 
 Nothing here imports py_trees, rclpy or pybullet.
 """
@@ -41,7 +47,7 @@ import numpy as np
 from vinum_bt.geometry.linefit import orient, perpendicular_distances, tls_line
 from vinum_bt.types import Pose2D, RowLine
 
-__all__ = ["Sighting", "take_sighting", "rigid_fit", "relocate", "arm_residual", "step_goal", "Relocation"]
+__all__ = ["Sighting", "take_sighting", "rigid_fit", "relocate", "arm_residual", "step_goal", "Relocation", "landmarks_beyond", "view_standoff"]
 
 
 @dataclass(frozen=True)
@@ -183,3 +189,40 @@ def step_goal(pose: Pose2D, move: tuple[float, float], stop_band: float, yaw: fl
     length = math.hypot(move[0], move[1])
     scale = (length + stop_band) / length if length > 1e-9 else 0.0
     return Pose2D(pose.x + move[0] * scale, pose.y + move[1] * scale, pose.yaw if yaw is None else yaw)
+
+
+def landmarks_beyond(sighting: Sighting, margin: float) -> int:
+    """How many of the sighting's landmarks lie more than ``margin`` metres past the target along the row."""
+    if not sighting.landmarks:
+        return 0
+    pts = np.asarray(sighting.landmarks, float).reshape(-1, 2) - np.asarray(sighting.target, float)
+    return int(np.sum(pts @ np.asarray(sighting.direction, float) > margin))
+
+
+def view_standoff(
+    goal: Pose2D,
+    target: tuple[float, float],
+    camera_xy: tuple[float, float],
+    camera_yaw: float,
+    half_fov: float,
+    min_range: float,
+    step: float = 0.05,
+    farthest: float = 3.0,
+) -> float | None:
+    """The least distance ``s`` back from ``goal`` (along its heading) from which the camera sees ``target``.
+
+    The camera sits at ``camera_xy`` in the base frame, looking ``camera_yaw`` off the
+    base's heading; the target must lie within ``half_fov`` of its axis and at least
+    ``min_range`` from it. ``s`` is searched in ``step`` increments up to ``farthest``;
+    None when no such pose is found.
+    """
+    c, si = math.cos(goal.yaw), math.sin(goal.yaw)
+    dx, dy = target[0] - goal.x, target[1] - goal.y
+    ahead, left = c * dx + si * dy, -si * dx + c * dy  # the target in the goal's base frame
+    for k in range(int(round(farthest / step)) + 1):
+        back = k * step
+        rx, ry = ahead + back - camera_xy[0], left - camera_xy[1]
+        bearing = math.atan2(ry, rx) - camera_yaw
+        if abs(math.atan2(math.sin(bearing), math.cos(bearing))) <= half_fov and math.hypot(rx, ry) >= min_range:
+            return back
+    return None
