@@ -9,10 +9,10 @@ detector runs in the background (:class:`behaviours.detect.TrunkSensing`). After
 
 Standing still, every sighting comes from one viewpoint, so a filter asking for
 several (``min_views`` > 1, :class:`~vinum_bt.geometry.clustering.ClusterFilter`)
-confirms nothing. With ``step`` > 0 the search walks that far ahead along the robot's
-heading once its first frame is in (aimed through the controller's stopping band,
-:func:`~vinum_bt.geometry.arrival.step_goal`), detecting all the way, and succeeds
-only once the step is over (a ``search_step`` event when it starts): every vine in
+confirms nothing. With ``step`` != 0 the search walks that far along the robot's
+heading once its first frame is in (negative: backwards, still facing down the row;
+aimed through the controller's stopping band, :func:`~vinum_bt.geometry.arrival.step_goal`),
+detecting all the way, and succeeds only once the step is over (a ``search_step`` event when it starts): every vine in
 view is then seen from two places.
 """
 
@@ -44,7 +44,7 @@ class InitialSearch(MissionLeaf):
         "filter": PortInformation(ClusterFilter, description="the row's clustering filter (from StartRow)"),
         "min_vines": PortInformation(int, description="confirmed vines needed before the row can be fitted", default_value=3),
         "timeout": PortInformation(float, description="mission seconds to search before FAILURE", default_value=30.0),
-        "step": PortInformation(float, description="metres walked ahead along the heading while searching (a second viewpoint for min_views 2); 0 stands still", default_value=0.0),
+        "step": PortInformation(float, description="metres walked along the heading while searching (a second viewpoint for min_views 2); negative walks back, 0 stands still", default_value=0.0),
     }
     OUTPUT_PORTS = {
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines found so far"),
@@ -62,7 +62,7 @@ class InitialSearch(MissionLeaf):
             self._sensing = sensing_from_ports(self)
         self._started = self.context.now()
         self._walk = None
-        self._walked = float(self.get_input("step")) <= 0
+        self._walked = float(self.get_input("step")) == 0
 
     def _step(self, seen: bool) -> None:
         """Start the search's step once a frame is in; note when it is over."""

@@ -28,15 +28,16 @@ def _run(params: dict):
     return robot, result, events
 
 
-def test_with_a_search_step_two_viewpoints_confirm_the_row_and_the_mission_runs():
-    robot, result, events = _run({"search_step": 0.4, "min_views": 2})
+def test_with_a_step_back_two_viewpoints_confirm_the_row_and_every_vine_is_visited():
+    robot, result, events = _run({"search_step": -0.4, "min_views": 2})
     assert result.reason == "success"
     fitted = next(i for i, e in enumerate(events) if e.name == "row_fitted")
     steps = [i for i, e in enumerate(events) if e.name == "search_step"]
     assert len(steps) == 1 and steps[0] < fitted, "the search stepped once, before the row was fitted"
-    assert events[steps[0]].data["distance"] == pytest.approx(0.4)
+    assert events[steps[0]].data["distance"] == pytest.approx(-0.4)
     score = robot.score()
-    assert score.visited >= 3 and score.false_vines == 0 and not score.visited_twice
+    assert score.visited == score.total_vines == 8
+    assert not score.skipped and score.false_vines == 0 and not score.visited_twice
 
 
 def test_standing_still_two_viewpoints_never_come_and_the_search_fails():
