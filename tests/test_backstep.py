@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 from vinum_bt.geometry.next_vine import back_step_pose
 from vinum_bt.robot.interface import ManualTask, TaskStatus
 from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.robot.sim.labels import mask_of
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
 from vinum_bt.tree import build_tree, load_tree
@@ -46,6 +48,35 @@ class _BlockedFor:
             task.finish(TaskStatus.FAILED, code=1, message="path blocked")
             return task
         return self._robot.navigate(goal)
+
+
+class _TrunkDropout:
+    """The simulator, except that one vine's trunk vanishes from the frames (colour and depth)
+    while the robot stands within ``before`` metres short of it along x."""
+
+    def __init__(self, robot, vine_id: int, before: float) -> None:
+        self._robot = robot
+        self.vine_id = vine_id
+        self.x = robot.layout.targets[vine_id].xy[0]
+        self.before = before
+        self.hidden = 0
+
+    def __getattr__(self, name):
+        return getattr(self._robot, name)
+
+    def frame(self):
+        frame = self._robot.frame()
+        if frame is None or frame.segmentation is None or not 0 <= self.x - self._robot.true_pose().x <= self.before:
+            return frame
+        mask = mask_of(frame.segmentation, "vine", self.vine_id)
+        if not mask.any():
+            return frame
+        self.hidden += 1
+        sky = mask_of(frame.segmentation, "background")
+        fill = frame.rgb[sky].mean(axis=0) if sky.any() else np.zeros(3)
+        rgb, depth = frame.rgb.copy(), frame.depth.copy()
+        rgb[mask], depth[mask] = fill.astype(np.uint8), np.nan
+        return dataclasses.replace(frame, rgb=rgb, depth=depth)
 
 
 def _run(robot, params: dict):
@@ -101,6 +132,17 @@ def test_the_back_step_is_tried_once_per_vine_then_the_vine_is_skipped():
     assert robot.refused >= 4  # both attempts of the first visit and of the second
     assert [e.data["reason"] for e in events if e.name == "skipped"] == ["unreachable"]
     assert names.count("pruned") == 7
+
+
+def test_a_vine_lost_from_the_frames_on_its_approach_is_still_visited():
+    # the closed loop sees no target, walks to the vine's track, and the row goes on
+    robot = _TrunkDropout(make_sim_robot("default_row", "hyqreal", seed=0), vine_id=3, before=2.0)
+    result, events = _run(robot, {})
+    assert result.reason == "success"
+    assert robot.hidden > 0
+    assert any(e.name == "sighted" and not e.data["seen"] for e in events), "the dropout hid the target from the sighting"
+    score = robot.score()
+    assert score.visited == 8 and not score.skipped and score.false_vines == 0
 
 
 _coord = st.floats(-50, 50, allow_nan=False)
