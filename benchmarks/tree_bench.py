@@ -54,10 +54,10 @@ def tree_yaml(groups: int) -> str:
     lines = ["name: bench", "tree:", "  parallel:", "    name: Root", "    policy: success_on_all", "    children:"]
     for i in range(groups):
         lines += [
-            f"      - sequence:",
+            "      - sequence:",
             f"          name: G{i}",
-            f"          memory: false",
-            f"          children:",
+            "          memory: false",
+            "          children:",
             f"            - SetValue: {{name: Set, ports: {{value: {i}, output: \"{{k{i}}}\"}}}}",
             f"            - CheckValue: {{name: Check, ports: {{value: \"{{k{i}}}\", expected: {i}}}}}",
         ]
