@@ -21,6 +21,8 @@ out, and then nothing ever holds). Three things here:
 
 from __future__ import annotations
 
+import enum
+
 from typing import Any
 
 from py_trees.common import Status
@@ -34,11 +36,13 @@ from vinum_bt.mission.operator import Operator
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import VineStatus, VineTrack
 
-__all__ = ["CLOCK_JUMP_S", "operator_of", "holding", "MissionTimer", "AwaitConfirmation", "AUTONOMY", "TIMEOUT_POLICIES"]
+__all__ = ["CLOCK_JUMP_S", "operator_of", "holding", "MissionTimer", "AwaitConfirmation", "Autonomy", "TimeoutPolicy"]
 
 CLOCK_JUMP_S = 5.0  # a step of the mission clock larger than this between two ticks is a jump
-AUTONOMY = ("full", "supervised")
-TIMEOUT_POLICIES = ("skip", "proceed")
+Autonomy = enum.StrEnum("Autonomy", ["full", "supervised"])
+"""The autonomy level: ``full`` (no confirmation) or ``supervised`` (wait for the operator)."""
+TimeoutPolicy = enum.StrEnum("TimeoutPolicy", ["skip", "proceed"])
+"""What an unanswered confirmation does when its time is up."""
 
 
 def operator_of(context: MissionContext) -> Operator | None:
@@ -87,9 +91,9 @@ class AwaitConfirmation(MissionLeaf):
     INPUT_PORTS = {
         "vine": PortInformation(VineTrack, description="the vine about to be pruned"),
         "book": PortInformation(VineBook, description="the row's vine book (a skipped vine is marked in it)"),
-        "autonomy": PortInformation(str, description="full: no confirmation; supervised: wait for the operator", default_value="full"),
+        "autonomy": PortInformation(Autonomy, description="full: no confirmation; supervised: wait for the operator", default_value=Autonomy.full),
         "timeout": PortInformation(float, description="working seconds to wait for an answer (0 waits forever)", default_value=60.0),
-        "on_timeout": PortInformation(str, description="without an answer in time: skip the vine, or proceed", default_value="skip"),
+        "on_timeout": PortInformation(TimeoutPolicy, description="without an answer in time: skip the vine, or proceed", default_value=TimeoutPolicy.skip),
     }
     OUTPUT_PORTS: dict[str, PortInformation] = {}
 
@@ -102,12 +106,6 @@ class AwaitConfirmation(MissionLeaf):
         self._asked = None
         self._timer.start()
 
-    def _choice(self, port: str, choices: tuple[str, ...]) -> str:
-        value = self.get_input(port)
-        if value not in choices:
-            raise VinumError(f"{self.name}: {port} '{value}' is not one of {', '.join(choices)}", hint=f"set the tree param to {' or '.join(choices)}")
-        return value
-
     def _journal(self, vine: VineTrack, who: str, decision: str, reason: str = "") -> None:
         ledger = self.context.services.get("ledger")
         if ledger is not None:
@@ -116,10 +114,10 @@ class AwaitConfirmation(MissionLeaf):
 
     def update(self) -> Status:
         vine: VineTrack = self.get_input("vine")
-        if self._choice("autonomy", AUTONOMY) == "full":
+        if self.get_input("autonomy") == Autonomy.full:
             self.feedback_message = "full autonomy: no confirmation"
             return Status.SUCCESS
-        policy = self._choice("on_timeout", TIMEOUT_POLICIES)
+        policy = self.get_input("on_timeout")
         operator = operator_of(self.context)
         if operator is None:
             raise VinumError(f"{self.name}: autonomy 'supervised' needs an operator, and this run has none", hint="run it with `vinum run`, or set autonomy to full")

@@ -11,15 +11,21 @@ event reports each fit.
 
 from __future__ import annotations
 
+import enum
+
 from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
-from vinum_bt.errors import VinumError
 from vinum_bt.geometry.rowfit import ROW_METHODS, ROW_SIDES, fit_row
 from vinum_bt.types import RowLine, VineTrack
 
-__all__ = ["FitRow"]
+__all__ = ["FitRow", "RowMethod", "RowSideChoice"]
+
+RowMethod = enum.StrEnum("RowMethod", list(ROW_METHODS))
+"""The row-fit methods a tree may name (those of :func:`vinum_bt.geometry.rowfit.fit_row`)."""
+RowSideChoice = enum.StrEnum("RowSideChoice", [*ROW_SIDES, "arm"])
+"""Which line the initial fit takes: the fit's own sides, or ``arm`` (the profile's arm side)."""
 
 
 class FitRow(MissionLeaf):
@@ -28,28 +34,24 @@ class FitRow(MissionLeaf):
     INPUT_PORTS = {
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines"),
         "previous": PortInformation(RowLine, required=False, description="the row fitted so far (wire to the same key as row); absent on the first fit"),
-        "method": PortInformation(str, description="initial fit: determinant (the paper's eq. 2 + A/B/C rule) or ransac (robust, both sides)", default_value="determinant"),
+        "method": PortInformation(RowMethod, description="initial fit: determinant (the paper's eq. 2 + A/B/C rule) or ransac (robust, both sides)", default_value=RowMethod.determinant),
         "epsilon": PortInformation(float, description="determinant test: |det| <= epsilon (m^2) counts a trunk as collinear", default_value=0.1),
         "min_points": PortInformation(int, description="vines a line must hold to count as a row", default_value=3),
         "ransac_threshold": PortInformation(float, description="RANSAC: inlier distance from the line (metres)", default_value=0.15),
         "ransac_iterations": PortInformation(int, description="RANSAC: hypotheses drawn per line", default_value=200),
         "band": PortInformation(float, description="update: vines within this distance (metres) of the previous line refine it", default_value=0.4),
         "seed": PortInformation(int, description="RANSAC random seed (fits are deterministic for a seed)", default_value=0),
-        "side": PortInformation(str, description="initial fit: the nearest line, or the nearest on the robot's left / right; arm: on the robot profile's arm side", default_value="nearest"),
+        "side": PortInformation(RowSideChoice, description="initial fit: the nearest line, or the nearest on the robot's left / right; arm: on the robot profile's arm side", default_value=RowSideChoice.nearest),
     }
     OUTPUT_PORTS = {
         "row": PortInformation(RowLine, description="the working row line: first trunk, direction of travel, side, inlier ids"),
     }
 
     def update(self) -> Status:
-        method = self.get_input("method")
-        if method not in ROW_METHODS:
-            raise VinumError(f"{self.name}: unknown row-fit method '{method}'", hint=f"use one of: {', '.join(ROW_METHODS)}")
-        side = self.get_input("side")
+        method = str(self.get_input("method"))
+        side = str(self.get_input("side"))
         if side == "arm":
             side = self.context.robot.profile.arm_side
-        if side not in ROW_SIDES:
-            raise VinumError(f"{self.name}: unknown row side '{side}'", hint=f"use one of: {', '.join(ROW_SIDES)}, arm")
         previous = self.get_input("previous") if self.blackboard_client.exists("previous") else None
         tracks = self.get_input("tracks")
         fit = fit_row(

@@ -192,3 +192,22 @@ def test_show_convert_and_schema_commands(tmp_path: Path, capsys: pytest.Capture
     assert main(["schema", "-o", str(tmp_path / "s.json")]) == 0
     variants = json.loads((tmp_path / "s.json").read_text())["$defs"]["node"]["anyOf"]
     assert any(v.get("properties", {}).get("Wait") for v in variants)
+
+
+def test_a_port_with_fixed_choices_refuses_a_typo_when_the_tree_loads() -> None:
+    # the supervised mode and the row-fit method are chosen in params; a typo must stop the
+    # run before the robot walks, not when the first vine is reached
+    with pytest.raises(VinumError) as caught:
+        load_tree("vineyard_row", params={"autonomy": "supervisd", "row_method": "ransack"})
+    messages = [d.format() for d in caught.value.diagnostics]
+    assert any("approach_and_prune.yaml:" in m and "port 'autonomy' of AwaitConfirmation takes one of full, supervised, not 'supervisd'" in m and "did you mean 'supervised'" in m for m in messages)
+    assert any("port 'method' of FitRow takes one of determinant, ransac, not 'ransack'" in m for m in messages)
+    spec = load_tree("vineyard_row", params={"autonomy": "supervised", "row_method": "determinant"})
+    assert spec.params["autonomy"] == "supervised"
+
+
+def test_the_schema_lists_the_choices_of_such_ports(capsys) -> None:
+    assert main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    text = json.dumps(schema)
+    assert '"enum": ["full", "supervised"]' in text and '"enum": ["determinant", "ransac"]' in text

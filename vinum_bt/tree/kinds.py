@@ -14,6 +14,8 @@ which is what the XML parser and ``PortsMixin.setup_ports`` do with it later.
 
 from __future__ import annotations
 
+import enum
+
 import inspect
 import re
 from dataclasses import dataclass
@@ -34,6 +36,7 @@ __all__ = [
     "default_text",
     "convert_literal",
     "type_name",
+    "choices_of",
 ]
 
 
@@ -154,6 +157,13 @@ def convert_literal(text: str, target: Any) -> tuple[bool, Any]:
         return convert_str_to_type(text, target)
     except (ValueError, TypeError, ImportError, AttributeError):
         return False, text
+
+
+def choices_of(tp: Any) -> list[str]:
+    """The values a port of enum type ``tp`` accepts (``[]`` for any other type)."""
+    if isinstance(tp, type) and issubclass(tp, enum.Enum):
+        return [str(member.value) for member in tp]
+    return []
 
 
 def type_name(tp: Any) -> str:

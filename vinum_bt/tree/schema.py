@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any, get_args, get_origin
 
-from vinum_bt.tree.kinds import COMPOSITES, CONDITION_OPS, DECORATORS, PARALLEL_POLICIES, ParamInfo, type_name
+from vinum_bt.tree.kinds import COMPOSITES, CONDITION_OPS, DECORATORS, PARALLEL_POLICIES, ParamInfo, choices_of, type_name
 from vinum_bt.tree.loader import TOP_LEVEL_KEYS
 from vinum_bt.tree.registry import first_doc_line
 
@@ -26,6 +26,8 @@ _JSON_TYPES = {bool: "boolean", int: "integer", float: "number", str: "string"}
 
 def _literal_schema(tp: Any) -> dict[str, Any]:
     """What a literal of type ``tp`` may look like in YAML ({} when anything goes)."""
+    if choices_of(tp):
+        return {"enum": choices_of(tp)}
     if tp in _JSON_TYPES:
         return {"type": _JSON_TYPES[tp]}
     origin = get_origin(tp)

@@ -37,7 +37,7 @@ from py_trees.ports import CONST_PREFIX, decode_const_value
 from py_trees.ports_utils import generate_node_name
 
 from vinum_bt.errors import Position, closest
-from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, convert_literal, literal_text, type_name
+from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, choices_of, convert_literal, literal_text, type_name
 from vinum_bt.tree.nodes import key_name
 from vinum_bt.tree.report import Report
 from vinum_bt.tree.spec import NodePlan, NodeSpec, SubtreeEntry, Template
@@ -206,13 +206,15 @@ class Expander:
                 given_here = not key_name(node.ports[port])
                 where = node.port_pos[port] if given_here else self.const_origin.get(key, node.port_pos[port])
                 source = "" if given_here else f" (given as {node.ports[port]} through a subtree port)"
-                self.report.error(
-                    where,
-                    f"port '{port}' of {node.type} takes {type_name(info.data_type)}, not {text!r}{source}",
-                    "a value of another type must be wired with a {key}"
-                    if not _scalar_type(info.data_type)
-                    else f"write a {type_name(info.data_type)} literal",
-                )
+                choices = choices_of(info.data_type)
+                if choices:
+                    expected = f"one of {', '.join(choices)}"
+                    hint = closest(text, choices) or f"write {expected}"
+                elif _scalar_type(info.data_type):
+                    expected, hint = type_name(info.data_type), f"write a {type_name(info.data_type)} literal"
+                else:
+                    expected, hint = type_name(info.data_type), "a value of another type must be wired with a {key}"
+                self.report.error(where, f"port '{port}' of {node.type} takes {expected}, not {text!r}{source}", hint)
                 ok = False
         if not ok:
             return None
