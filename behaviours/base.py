@@ -6,9 +6,16 @@ from typing import Any
 
 from py_trees.ports import BehaviourWithPorts
 
+from vinum_bt.robot.interface import Task
 from vinum_bt.runner.context import MissionContext
 
-__all__ = ["MissionLeaf"]
+__all__ = ["MissionLeaf", "cancel_unfinished"]
+
+
+def cancel_unfinished(task: Task | None) -> None:
+    """Cancel ``task`` unless there is none or it is already done (what ``terminate()`` does)."""
+    if task is not None and not task.status().done:
+        task.cancel()
 
 
 class MissionLeaf(BehaviourWithPorts):

@@ -33,7 +33,7 @@ from typing import Any
 from py_trees.common import Status
 from py_trees.ports import PortInformation
 
-from behaviours.base import MissionLeaf
+from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
 from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, step_goal, take_sighting, view_standoff
@@ -202,8 +202,7 @@ class SightVine(MissionLeaf):
         return Status.SUCCESS
 
     def terminate(self, new_status: Status) -> None:
-        if self._task is not None and not self._task.status().done:
-            self._task.cancel()
+        cancel_unfinished(self._task)
         self._task = None
 
 
@@ -304,6 +303,5 @@ class CorrectArrival(MissionLeaf):
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
-        if self._task is not None and not self._task.status().done:
-            self._task.cancel()
+        cancel_unfinished(self._task)
         self._task = None

@@ -31,7 +31,7 @@ from typing import Any
 from py_trees.common import Status
 from py_trees.ports import PortInformation
 
-from behaviours.base import MissionLeaf
+from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.operator import MissionTimer, holding
 from vinum_bt.robot.interface import Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
@@ -88,8 +88,7 @@ class NavigateTo(MissionLeaf):
         self.feedback_message = f"goal sent ({self._goal.x:.2f}, {self._goal.y:.2f})"
 
     def _fail(self, reason: str) -> Status:
-        if self._task is not None and not self._task.status().done:
-            self._task.cancel()
+        cancel_unfinished(self._task)
         target = self._target()
         self._failures = self._failures + 1 if target == self._failed_target else 1
         self._failed_target = target
@@ -152,6 +151,5 @@ class NavigateTo(MissionLeaf):
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
-        if self._task is not None and not self._task.status().done:
-            self._task.cancel()
+        cancel_unfinished(self._task)
         self._task = None

@@ -24,7 +24,7 @@ from typing import Any
 from py_trees.common import Status
 from py_trees.ports import PortInformation
 
-from behaviours.base import MissionLeaf
+from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.operator import MissionTimer, holding
 from vinum_bt.robot.interface import PruneRequest, Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
@@ -74,8 +74,7 @@ class PauseForPruning(MissionLeaf):
         dwell = float(self.get_input("dwell"))
         if holding(self.context):
             if self._running:
-                if self._task is not None and not self._task.status().done:
-                    self._task.cancel()
+                cancel_unfinished(self._task)
                 self.emit("held", vine_id=vine.id, stage="prune")
             self._task, self._running = None, False
             self.feedback_message = f"held by the operator at vine {vine.id}: the cycle restarts on release"
@@ -107,7 +106,6 @@ class PauseForPruning(MissionLeaf):
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
-        if self._task is not None and not self._task.status().done:
-            self._task.cancel()
+        cancel_unfinished(self._task)
         self._task = None
         self._running = False

@@ -24,7 +24,7 @@ from typing import Any
 from py_trees.common import Status
 from py_trees.ports import PortInformation
 
-from behaviours.base import MissionLeaf
+from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from behaviours.filtering import feed_filter
 from vinum_bt.geometry.arrival import step_goal
@@ -98,6 +98,5 @@ class InitialSearch(MissionLeaf):
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
-        if self._walk is not None and not self._walk.status().done:
-            self._walk.cancel()
+        cancel_unfinished(self._walk)
         self._walk = None
