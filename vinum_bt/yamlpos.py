@@ -21,7 +21,7 @@ import yaml
 
 from vinum_bt.errors import Diagnostic, Position, VinumError
 
-__all__ = ["PosDict", "PosList", "load_yaml", "load_yaml_text", "position_of"]
+__all__ = ["PosDict", "PosList", "load_yaml", "load_yaml_text", "position_of", "read_text"]
 
 _Composer = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
@@ -157,13 +157,17 @@ def load_yaml_text(text: str, path: str = "<string>") -> Any:
         raise VinumError([Diagnostic(Position(path), f"YAML error: {exc}")]) from None
 
 
-def load_yaml(path: str | Path) -> Any:
-    """Read and parse a YAML file; a missing or unreadable file is a :class:`VinumError`."""
+def read_text(path: str | Path) -> str:
+    """A user file's text; a missing or unreadable file is a :class:`VinumError`."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        return p.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise VinumError(f"file not found: {p}", where=Position(str(p)), hint="check the path") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise VinumError(f"cannot read {p}: {exc}", where=Position(str(p))) from None
-    return load_yaml_text(text, str(p))
+
+
+def load_yaml(path: str | Path) -> Any:
+    """Read and parse a YAML file; a missing or unreadable file is a :class:`VinumError`."""
+    return load_yaml_text(read_text(path), str(path))

@@ -25,7 +25,7 @@ from vinum_bt.tree.report import Report
 from vinum_bt.tree.spec import NodeSpec, Template, TreeSpec
 from vinum_bt.tree.wiring import Expander
 from vinum_bt.tree.xmlread import read_xml_tree
-from vinum_bt.yamlpos import PosDict, PosList, load_yaml_text
+from vinum_bt.yamlpos import PosDict, PosList, load_yaml_text, read_text
 
 __all__ = ["load_tree", "read_tree_file", "TOP_LEVEL_KEYS"]
 
@@ -34,12 +34,7 @@ TOP_LEVEL_KEYS = ("name", "description", "imports", "params", "subtrees", "tree"
 
 def read_tree_file(path: Path) -> Any:
     """The positioned data of a YAML or XML tree file (a syntax error is a VinumError)."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise VinumError(f"file not found: {path}", where=Position(str(path)), hint="check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise VinumError(f"cannot read {path}: {exc}", where=Position(str(path))) from None
+    text = read_text(path)
     if path.suffix.lower() == ".xml":
         return read_xml_tree(text, str(path))
     return load_yaml_text(text, str(path))
