@@ -25,6 +25,7 @@ _OPTIONAL = {
     "torch": "Mask R-CNN needs the detector extra: pip install 'vinum_bt[detector]'",
     "torchvision": "Mask R-CNN needs the detector extra: pip install 'vinum_bt[detector]'",
     "rclpy": "--robot ros2 runs on a ROS 2 Jazzy machine: source /opt/ros/jazzy/setup.bash first",
+    "ray": "--ray needs the cluster extra: pip install 'vinum_bt[cluster]'",
 }
 
 

@@ -230,4 +230,5 @@ def load_tree(
         subtrees=templates,
         catalogue=catalogue,
         warnings=sorted(set(loader.report.warnings), key=lambda d: (d.where.path, d.where.line, d.where.col)),
+        files=[str(file), *dict.fromkeys(str(p) for p, _ in loader.docs if p != file)],
     )

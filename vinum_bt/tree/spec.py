@@ -117,6 +117,7 @@ class TreeSpec:
     subtrees: dict[str, Template] = field(default_factory=dict)
     catalogue: dict[str, type] = field(default_factory=dict, repr=False)
     warnings: list[Diagnostic] = field(default_factory=list)
+    files: list[str] = field(default_factory=list)  # every file read: the main file, then its imports
 
     def node_count(self) -> int:
         """How many py_trees nodes the built tree will have."""
