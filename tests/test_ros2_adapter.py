@@ -1,9 +1,7 @@
-"""The rclpy adapter against mock Nav2 and PruneVine action servers (needs ROS 2 Jazzy).
+"""The rclpy adapter against in-process NavigateToPose and PruneVine action servers over DDS.
 
-Run on a ROS 2 machine, after building the workspace (docs/ros2.md):
-
-    source /opt/ros/jazzy/setup.bash && source install/setup.bash
-    python -m pytest tests/test_ros2_adapter.py
+Needs rclpy (``pip install ".[ros]"``) and the interfaces (``vinum ros2 build-interfaces``,
+or a sourced ROS 2 Jazzy workspace); skipped only where rclpy is not installed.
 """
 
 from __future__ import annotations
@@ -12,7 +10,9 @@ import time
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+from ros2_helpers import ros_or_skip  # noqa: E402  (first: the private DDS domain)
+
+rclpy = ros_or_skip()
 
 from rclpy.action import ActionServer, CancelResponse  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
@@ -55,23 +55,20 @@ def servers():
             time.sleep(0.01)
         if received["nav"].x > 100:
             handle.abort()
-            return m.navigate_result_msg(make, 9003, "timeout")
+            return m.navigate_result_msg(make, 105, "no progress")  # FollowPath FAILED_TO_MAKE_PROGRESS
         handle.succeed()
         return m.navigate_result_msg(make)
 
     servers = [ActionServer(node, NavigateToPose, "navigate_to_pose", navigate, cancel_callback=lambda _: CancelResponse.ACCEPT)]
-    try:
-        from vinum_interfaces.action import PruneVine
+    from vinum_interfaces.action import PruneVine
 
-        def prune(handle):
-            received["prune"] = m.prune_goal_request(handle.request)
-            handle.publish_feedback(m.prune_feedback_msg(make, "cutting", 1))
-            handle.succeed()
-            return m.prune_result_msg(make, True, 0, "1 cut")
+    def prune(handle):
+        received["prune"] = m.prune_goal_request(handle.request)
+        handle.publish_feedback(m.prune_feedback_msg(make, "cutting", 1))
+        handle.succeed()
+        return m.prune_result_msg(make, True, 0, "1 cut")
 
-        servers.append(ActionServer(node, PruneVine, "prune_vine", prune))
-    except ImportError:
-        pass
+    servers.append(ActionServer(node, PruneVine, "prune_vine", prune))
     executor = MultiThreadedExecutor()
     executor.add_node(node)
     import threading
@@ -91,7 +88,7 @@ def test_navigate_feedback_result_and_codes(servers):
         assert servers["nav"].x == pytest.approx(2.0)
         failing = robot.navigate(Pose2D(200.0, 0.0))
         assert _wait(lambda: failing.status().done)
-        assert failing.status() is TaskStatus.FAILED and failing.result()["code"] == 9003
+        assert failing.status() is TaskStatus.FAILED and failing.result()["code"] == 105
     finally:
         robot.close()
 
@@ -109,7 +106,6 @@ def test_halt_cancels_the_goal(servers):
 
 
 def test_prune_vine_action(servers):
-    pytest.importorskip("vinum_interfaces")
     robot = make_ros2_robot(RobotProfile("hyqreal", 1.0, (0.0, 0.3)))
     try:
         task = robot.prune(PruneRequest(4, 1.0, 2.0, 0.3))
@@ -118,3 +114,59 @@ def test_prune_vine_action(servers):
         assert servers["prune"] == PruneRequest(4, 1.0, 2.0, 0.3)
     finally:
         robot.close()
+
+
+def test_close_cancels_the_active_goal_and_is_idempotent(servers):
+    robot = make_ros2_robot(RobotProfile("hyqreal", 1.0, (0.0, 0.3)))
+    task = robot.navigate(Pose2D(2.0, 1.0, 0.0))
+    assert _wait(lambda: task.status() is TaskStatus.ACTIVE)
+    with robot:
+        pass  # leaving the block closes the robot
+    assert task.status() is TaskStatus.CANCELLED  # the server confirmed before the node went away
+    assert not robot._spin.is_alive()
+    robot.close()
+
+
+def test_a_frame_newer_than_tf_waits_for_it():
+    """A synced frame stamped after the newest tf is placed once tf catches up, not dropped."""
+    import numpy as np
+
+    from vinum_bt.robot.ros2.config import load_ros2_config
+    from vinum_bt.robot.ros2.simbag import pose_matrix
+
+    config = load_ros2_config("hyqreal")
+    make = RclpyFactory()
+    if not rclpy.ok():
+        rclpy.init()
+    node = rclpy.create_node("fake_camera")
+    cls = make.message_class
+    from rclpy import qos
+
+    tf_pub = node.create_publisher(cls("tf2_msgs/msg/TFMessage"), "tf", qos.QoSProfile(depth=100, reliability=qos.ReliabilityPolicy.RELIABLE))
+    static = node.create_publisher(cls("tf2_msgs/msg/TFMessage"), "tf_static",
+                                   qos.QoSProfile(depth=1, durability=qos.DurabilityPolicy.TRANSIENT_LOCAL, reliability=qos.ReliabilityPolicy.RELIABLE))
+    images = {k: node.create_publisher(cls(t), config[f"camera.{k}_topic"], qos.qos_profile_sensor_data)
+              for k, t in (("colour", "sensor_msgs/msg/Image"), ("depth", "sensor_msgs/msg/Image"), ("info", "sensor_msgs/msg/CameraInfo"))}
+    robot = make_ros2_robot(RobotProfile("hyqreal", 1.0, (0.0, 0.3)))
+    try:
+        camera, now = config["frames.camera"], robot.clock.now()
+        static.publish(make("tf2_msgs/msg/TFMessage", transforms=[
+            m.transform_stamped_msg(make, np.eye(4), "map", "odom", now),
+            m.transform_stamped_msg(make, np.eye(4), "base_link", camera, now)]))
+        tf_pub.publish(make("tf2_msgs/msg/TFMessage", transforms=[m.transform_stamped_msg(make, np.eye(4), "odom", "base_link", now - 1.0)]))
+        stamp = now  # one second after the newest tf: beyond the lookup tolerance
+        rgb, depth = np.zeros((4, 6, 3), np.uint8), np.ones((4, 6), np.float32)
+        assert _wait(lambda: all(p.get_subscription_count() for p in images.values()))
+        images["colour"].publish(m.rgb_to_image(make, rgb, config["camera.colour_encoding"], stamp, camera))
+        images["depth"].publish(m.depth_to_image(make, depth, config["camera.depth_encoding"], stamp, camera))
+        images["info"].publish(m.intrinsics_to_camera_info(make, np.eye(3), np.zeros(5), 6, 4, stamp, camera))
+        time.sleep(0.2)
+        assert robot.frame() is None and robot.dropped_frames == 0  # parked, waiting for tf
+        tf_pub.publish(make("tf2_msgs/msg/TFMessage", transforms=[
+            m.transform_stamped_msg(make, pose_matrix(Pose2D(1.0, 2.0, 0.0)), "odom", "base_link", stamp)]))
+        assert _wait(lambda: robot.frame() is not None, 5.0)
+        assert robot.frame().T_map_camera[:2, 3] == pytest.approx([1.0, 2.0])
+        assert robot.dropped_frames == 0
+    finally:
+        robot.close()
+        node.destroy_node()

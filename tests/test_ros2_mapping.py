@@ -141,13 +141,15 @@ def test_navigate_to_pose_goal_feedback_result_and_wire_types():
     assert feedback["recoveries"] == 1
     _pose_close(feedback["pose"], Pose2D(2.0, 1.0, 0.4))
 
-    timeout = MAKE.constant(f"{NAVIGATE_TO_POSE}_Result", "TIMEOUT")
-    result = m.navigate_result_msg(MAKE, timeout, "controller timed out")
+    # Jazzy's NavigateToPose result defines only NONE; an abort carries the failing BT
+    # node's code, e.g. FollowPath's FAILED_TO_MAKE_PROGRESS (105)
+    assert MAKE.constant(f"{NAVIGATE_TO_POSE}_Result", "NONE") == 0
+    result = m.navigate_result_msg(MAKE, 105, "controller timed out")
     aborted = MAKE.constant("action_msgs/msg/GoalStatus", "STATUS_ABORTED")
     wire = cdr(MAKE(f"{NAVIGATE_TO_POSE}_GetResult_Response", status=aborted, result=result), f"{NAVIGATE_TO_POSE}_GetResult_Response")
     status, info = m.navigate_result(wire.result, wire.status)
     assert status is TaskStatus.FAILED
-    assert info == {"code": 9003, "message": "controller timed out"}
+    assert info == {"code": 105, "message": "controller timed out"}
     ok = m.navigate_result(m.navigate_result_msg(MAKE), MAKE.constant("action_msgs/msg/GoalStatus", "STATUS_SUCCEEDED"))
     assert ok == (TaskStatus.SUCCEEDED, {"code": 0, "message": "arrived"})
 

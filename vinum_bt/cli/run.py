@@ -122,7 +122,7 @@ def run_command(args: argparse.Namespace) -> int:
     operator = Operator()
     context.services["operator"] = operator
     context.events.subscribe(OperatorJournal(operator, context))
-    closers: list[Callable[[], None]] = []
+    closers: list[Callable[[], None]] = [robot.close] if hasattr(robot, "close") else []  # closed last
     events: list = []
     context.events.subscribe(events.append)
     header = {"tree": spec.name, "source": spec.source, "version": __version__, "robot": args.robot, "profile": robot.profile.name, "params": spec.params}

@@ -1,18 +1,30 @@
-"""``vinum sim``: look at the simulated vineyards and make training data from them.
+"""``vinum sim``: look at the simulated vineyards, make training data, serve them as a ROS 2 robot.
 
     vinum sim export-dataset --scenario default_row --images 200 out/dataset/
     vinum sim show --scenario curved_row -o top.png [--frame frame.png]
+    vinum sim serve --ros2 [--scenario S] [--profile P] [--seed N] [--rate-factor F]
 
 ``export-dataset`` writes COCO instance segmentation (RGB PNGs, masks from pybullet's
 segmentation buffer, categories trunk and ball) that ``vinum detector train --coco``
 reads. ``show`` draws the scenario from above (vines, clutter, the robot's start) and,
 with ``--frame``, saves what the robot's camera sees from there (colour and depth).
+``serve --ros2`` runs the vineyard as a ROS 2 robot (camera, tf, odom, /clock, Nav2's
+NavigateToPose and the PruneVine action; docs/ros2.md) for ``vinum run --robot ros2``
+in another terminal; when that mission ends (or on Ctrl-C) it prints the paper's
+measure from the true poses and writes score.json, score.png and goals.json to --out.
+Exit codes: 0 when the mission ended in SUCCESS, 1 otherwise, 130 on Ctrl-C/SIGTERM.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
+import time
 from pathlib import Path
+
+from vinum_bt.cli.argtypes import positive
+from vinum_bt.errors import VinumError
 
 __all__ = ["register"]
 
@@ -66,6 +78,47 @@ def _show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _serve(args: argparse.Namespace) -> int:
+    import json
+
+    from vinum_bt.robot.ros2.config import load_ros2_config
+    from vinum_bt.robot.ros2.simserver import SimServer
+    from vinum_bt.robot.sim import make_sim_robot
+
+    if not args.ros2:
+        raise VinumError("vinum sim serve needs --ros2 (ROS 2 is the transport it serves on)", hint="vinum sim serve --ros2")
+    out_dir = args.out or Path("runs") / f"serve-{time.strftime('%Y%m%d-%H%M%S')}"
+    robot = make_sim_robot(args.scenario, args.profile, seed=args.seed)
+    try:
+        config = load_ros2_config(args.ros_params or robot.profile.name)
+        server = SimServer(robot, config, rate_factor=args.rate_factor)
+        previous = {sig: signal.signal(sig, lambda *_: server.stop()) for sig in (signal.SIGINT, signal.SIGTERM)}
+        print(f"serving {args.scenario} as a ROS 2 {robot.profile.name} (rate factor {args.rate_factor:g}); Ctrl-C ends", file=sys.stderr, flush=True)
+        try:
+            reason = server.run(max_time=args.max_time)
+        finally:
+            server.close()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        score = robot.score()
+        out_dir.mkdir(parents=True, exist_ok=True)
+        score.write(out_dir)
+        (out_dir / "goals.json").write_text(json.dumps(server.goals, indent=1) + "\n")
+    finally:
+        robot.close()
+    ended = {"navigate": {}, "prune": {}}
+    for goal in server.goals:
+        ended[goal["kind"]][goal["status"]] = ended[goal["kind"]].get(goal["status"], 0) + 1
+    print(f"served {robot.clock.now():.1f} s simulated; ended: {reason} (tree {server.tree_status or 'never seen'})")
+    for kind, counts in ended.items():
+        print(f"{kind} goals: " + (", ".join(f"{n} {status}" for status, n in sorted(counts.items())) or "none"))
+    print(score.table())
+    print(f"score: {out_dir / 'score.json'}")
+    if reason == "interrupted":
+        return 130
+    return 0 if server.tree_status == "SUCCESS" else 1
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum sim export-dataset`` and ``vinum sim show``."""
     sim = subparsers.add_parser("sim", help="the simulated vineyard: show scenarios, export training data", description=__doc__)
@@ -80,3 +133,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     show.add_argument("-o", "--output", type=Path, default=Path("top.png"), help="top-down PNG (default: top.png)")
     show.add_argument("--frame", type=Path, help="also save the camera's colour | depth view from the start pose")
     show.set_defaults(func=_show)
+    serve = sub.add_parser("serve", help="serve the simulated vineyard as a ROS 2 robot (vinum run --robot ros2 drives it)")
+    _add_world(serve)
+    serve.add_argument("--ros2", action="store_true", help="serve over ROS 2 (camera, tf, odom, /clock, NavigateToPose, PruneVine)")
+    serve.add_argument("--rate-factor", type=positive(float), default=1.0, help="simulated seconds per wall second (default 1)")
+    serve.add_argument("--max-time", type=positive(float), help="stop after this many simulated seconds")
+    serve.add_argument("--ros-params", type=Path, help="ROS 2 interface file (default config/ros2/<profile>.yaml)")
+    serve.add_argument("--out", type=Path, help="folder for score.json, score.png, goals.json (default runs/serve-<time>)")
+    serve.set_defaults(func=_serve)

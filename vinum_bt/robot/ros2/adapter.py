@@ -13,20 +13,29 @@ executive per robot) and every name and QoS is a node parameter, declared from t
 robot's ``config/ros2/<robot>.yaml`` (see :mod:`vinum_bt.robot.ros2.config`):
 
 * camera: colour + aligned depth + camera_info with sensor-data QoS, approximate-time
-  synced; the frame's ``T_map_camera`` is tf (``tf`` + ``tf_static``) at the image stamp;
+  synced; the frame's ``T_map_camera`` is tf (``tf`` + ``tf_static``) at the image stamp.
+  A frame newer than the newest tf waits for it (at most ``TF_WAIT`` seconds of ROS
+  time, then it is dropped and counted in ``dropped_frames``);
 * ``base_pose``: tf ``map -> base_link`` (newest), else the newest odometry;
 * ``navigate``: the Nav2 ``NavigateToPose`` action (feedback, result error codes,
   cancel on halt or pre-emption), or with ``navigation.goal_topic`` set a plain
   PoseStamped goal topic, arrived once the base is within ``navigation.arrive_tolerance``;
 * ``prune``: the ``vinum_interfaces/action/PruneVine`` action;
 * operator (after :meth:`Ros2Robot.attach`): a ``std_srvs/SetBool`` pause service and a
-  ``std_msgs/Bool`` pause topic, an advisory ``std_msgs/Bool`` e-stop topic that cancels
-  every goal, and the tree status after every tick as JSON on a latched
+  ``std_msgs/Bool`` pause topic, an advisory ``std_msgs/Bool`` e-stop topic; they only
+  call the run's Operator (``pause``/``resume``/``estop``), exactly as the dashboard does,
+  and the run's hold gate cancels and holds; and the tree status after every tick as JSON on a latched
   ``std_msgs/String`` topic (not py_trees_ros' BehaviourTree message: its tree-watcher
   needs py_trees_ros' snapshot-stream services too, which we do not reimplement).
 
 rclpy callbacks run on a background executor thread; the tick thread only reads
-state under a lock, so no tick ever waits on ROS.
+state under a lock, so no tick ever waits on ROS. :meth:`Ros2Robot.close` (also the end
+of ``with robot:``) cancels the active goals, waits briefly for the servers to confirm,
+stops the executor thread and only then destroys the node.
+
+The interface packages outside the PyPI wheels (nav2_msgs, tf2_msgs, vinum_interfaces)
+come from a sourced ROS 2 workspace or from ``vinum ros2 build-interfaces``
+(:mod:`vinum_bt.robot.ros2.workspace`).
 """
 
 from __future__ import annotations
@@ -34,6 +43,7 @@ from __future__ import annotations
 import array
 import importlib
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +60,11 @@ from vinum_bt.runner.events import Event, TickEvent, TreeEvent
 from vinum_bt.types import Pose2D
 
 __all__ = ["RclpyFactory", "RosClock", "Ros2Robot", "make_ros2_robot"]
+
+TF_WAIT = 0.5
+"""ROS seconds a synced frame may wait for tf at its stamp before it is dropped."""
+CLOSE_WAIT = 3.0
+"""Wall seconds :meth:`Ros2Robot.close` waits for the servers to confirm the cancels."""
 
 _TYPECODES = {"boolean": "B", "octet": "B", "uint8": "B", "int8": "b", "uint16": "H", "int16": "h", "uint32": "I",
               "int32": "i", "uint64": "Q", "int64": "q", "float": "f", "double": "d"}
@@ -173,6 +188,7 @@ class Ros2Robot:
         self._tf = TransformTree()
         self._sync = ApproximateSync(("colour", "depth", "info"), float(p["camera.sync_slop"]))
         self._frame: RGBDFrame | None = None
+        self._waiting: list[dict[str, Any]] = []  # synced frames waiting for tf at their stamp
         self._odom: Pose2D | None = None
         self._nav_tasks: list[ManualTask] = []
         self._prune_tasks: list[ManualTask] = []
@@ -202,6 +218,10 @@ class Ros2Robot:
         self._status_pub = node.create_publisher(cls("std_msgs/msg/String"), p["tree_status_topic"], _qos(rclpy_qos, "latched", depth))
         self._tree: TreeEvent | None = None
         self._operator: Any = None
+        self._executor: Any = None
+        self._spin: threading.Thread | None = None
+        self._owns_rclpy = False
+        self._closed = False
 
     @staticmethod
     def _declare_parameters(node: Any, config: Ros2Config) -> dict[str, Any]:
@@ -216,6 +236,9 @@ class Ros2Robot:
         with self._lock:
             for tf in msg.transforms:
                 self._tf.add(tf.header.frame_id, tf.child_frame_id, m.transform_to_matrix(tf.transform), m.stamp_to_seconds(tf.header.stamp), static)
+            waiting, self._waiting = self._waiting, []
+        for matched in waiting:
+            self._place(matched)
 
     def _on_odom(self, msg: Any) -> None:
         with self._lock:
@@ -224,12 +247,21 @@ class Ros2Robot:
     def _on_camera(self, kind: str, msg: Any) -> None:
         with self._lock:
             matched = self._sync.add(kind, m.stamp_to_seconds(msg.header.stamp), msg)
-            if matched is None:
-                return
-            colour = matched["colour"]
+        if matched is not None:
+            self._place(matched)
+
+    def _place(self, matched: dict[str, Any]) -> None:
+        """Make a synced frame the newest, placed by tf at its stamp; park it while tf lags behind."""
+        colour = matched["colour"]
+        stamp = m.stamp_to_seconds(colour.header.stamp)
+        with self._lock:
             try:
-                T = self._tf.lookup(self.params["frames.map"], colour.header.frame_id, m.stamp_to_seconds(colour.header.stamp))
+                T = self._tf.lookup(self.params["frames.map"], colour.header.frame_id, stamp)
             except LookupError as exc:
+                if self.clock.now() - stamp < TF_WAIT:
+                    self._waiting = [w for w in self._waiting if self.clock.now() - m.stamp_to_seconds(w["colour"].header.stamp) < TF_WAIT][-4:]
+                    self._waiting.append(matched)
+                    return
                 self.dropped_frames += 1
                 self.node.get_logger().warning(f"dropping frame: {exc}", throttle_duration_sec=5.0)
                 return
@@ -239,7 +271,8 @@ class Ros2Robot:
             self.node.get_logger().error(str(exc), throttle_duration_sec=5.0)
             return
         with self._lock:
-            self._frame = frame
+            if self._frame is None or frame.stamp > self._frame.stamp:
+                self._frame = frame
 
     def _check_topic_goal(self) -> None:
         with self._lock:
@@ -347,7 +380,6 @@ class Ros2Robot:
     def _on_estop(self, msg: Any) -> None:
         if msg.data:
             self._operator.estop(who="ros2")
-            self.halt()
         else:
             self._operator.clear_estop(who="ros2")
 
@@ -358,9 +390,30 @@ class Ros2Robot:
             self._status_pub.publish(m.string_msg(self.make, m.tree_snapshot(self._tree, event)))
 
     def close(self) -> None:
-        """Cancel everything and destroy the node."""
+        """Cancel the active goals, stop the executor thread, then destroy the node; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        tasks = self._nav_tasks + self._prune_tasks
         self.halt()
+        end = time.monotonic() + CLOSE_WAIT
+        while self._spin is not None and time.monotonic() < end and not all(t.status().done for t in tasks):
+            time.sleep(0.02)  # the servers confirm the cancels on the executor thread
+        if self._executor is not None:
+            self._executor.shutdown(timeout_sec=CLOSE_WAIT)
+        if self._spin is not None:
+            self._spin.join(timeout=CLOSE_WAIT)
         self.node.destroy_node()
+        if self._owns_rclpy:
+            import rclpy
+
+            rclpy.try_shutdown()
+
+    def __enter__(self) -> Ros2Robot:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
 
 
 def make_ros2_robot(profile: RobotProfile | str | Path, params_file: str | Path | None = None, *, node_name: str = "vinum") -> Ros2Robot:
@@ -374,20 +427,34 @@ def make_ros2_robot(profile: RobotProfile | str | Path, params_file: str | Path 
     try:
         import rclpy
         from rclpy.executors import MultiThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
     except ImportError:
-        raise VinumError("rclpy is not available", hint="source /opt/ros/jazzy/setup.bash (and your workspace) first") from None
+        raise VinumError("rclpy is not available", hint='pip install ".[ros]" or source /opt/ros/jazzy/setup.bash first') from None
     import sys
 
+    from vinum_bt.robot.ros2.workspace import activate
+
+    activate()
     if not isinstance(profile, RobotProfile):
         profile = load_profile(profile)
     config = load_ros2_config(params_file if params_file is not None else profile.name)
-    if not rclpy.ok():
-        rclpy.init(args=sys.argv)
+    owns = not rclpy.ok()
+    if owns:
+        rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)  # vinum handles SIGINT/SIGTERM
     node = rclpy.create_node(node_name)
     robot = Ros2Robot(node, profile, config)
-    executor = MultiThreadedExecutor()
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, name="vinum-ros2", daemon=True).start()
+    robot._owns_rclpy = owns
+    robot._executor = MultiThreadedExecutor(num_threads=4)
+    robot._executor.add_node(node)
+    robot._spin = threading.Thread(target=robot._executor.spin, name="vinum-ros2", daemon=True)
+    robot._spin.start()
+    if node.get_parameter("use_sim_time").value:
+        end = time.monotonic() + float(robot.params["navigation.server_timeout"])
+        while robot.clock.now() == 0.0 and time.monotonic() < end:
+            time.sleep(0.05)  # the mission clock starts at the first /clock, not at 0
+        if robot.clock.now() == 0.0:
+            robot.close()
+            raise VinumError("use_sim_time is set but nothing publishes /clock", hint="start the simulator first: vinum sim serve --ros2")
     if robot._nav_client is not None and not robot._nav_client.wait_for_server(timeout_sec=float(robot.params["navigation.server_timeout"])):
         node.get_logger().warning(f"no NavigateToPose server on '{robot.params['navigation.action']}' yet; goals fail until it appears")
     if robot._prune_client is not None and not robot._prune_client.wait_for_server(timeout_sec=float(robot.params["prune.server_timeout"])):

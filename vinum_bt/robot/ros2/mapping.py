@@ -395,7 +395,7 @@ def navigate_feedback(msg: Any) -> dict[str, Any]:
 
 
 def navigate_result_msg(make: MessageFactory, error_code: int = 0, error_msg: str = "") -> Any:
-    """A ``NavigateToPose`` result (0 = NONE; Nav2 codes 9000-9003)."""
+    """A ``NavigateToPose`` result (0 = NONE; on an abort Jazzy's Nav2 sends the failing BT node's code, e.g. FollowPath 105)."""
     return make(f"{_NAV}_Result", error_code=int(error_code), error_msg=error_msg)
 
 
