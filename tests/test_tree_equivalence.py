@@ -100,15 +100,18 @@ ROUND_TRIP = [TREES / "demo.yaml", GOOD / "wired.yaml", GOOD / "ticks.yaml"]
 def test_yaml_to_xml_parsed_by_py_trees_is_the_same_tree(path: Path, tmp_path: Path) -> None:
     spec = load_tree(path)
     ours = describe(build_tree(spec, make_context()))
-    theirs = describe(_parse_with_py_trees(to_xml(spec), tmp_path, spec))
+    theirs = describe(_parse_with_py_trees(to_xml(spec, "py_trees"), tmp_path, spec))
     assert ours == theirs
 
 
-@pytest.mark.parametrize("path", [*ROUND_TRIP, GOOD / "guarded.yaml"], ids=lambda p: p.name)
-def test_xml_and_yaml_exports_load_back_to_the_same_tree(path: Path, tmp_path: Path) -> None:
+EXPORTS = [(p, d) for p in ROUND_TRIP for d in ("btcpp", "py_trees")] + [(GOOD / "guarded.yaml", "py_trees")]
+
+
+@pytest.mark.parametrize(("path", "dialect"), EXPORTS, ids=[f"{p.name}-{d}" for p, d in EXPORTS])
+def test_xml_and_yaml_exports_load_back_to_the_same_tree(path: Path, dialect: str, tmp_path: Path) -> None:
     spec = load_tree(path)
     expected = describe(build_tree(spec, make_context()))
-    (tmp_path / "t.xml").write_text(to_xml(spec))
+    (tmp_path / "t.xml").write_text(to_xml(spec, dialect))
     from_xml = load_tree(tmp_path / "t.xml")
     assert describe(build_tree(from_xml, make_context())) == expected
     (tmp_path / "t.yaml").write_text(to_yaml(from_xml))
@@ -121,6 +124,6 @@ def test_shipped_mission_trees_round_trip_through_py_trees_parser(tmp_path: Path
         spec = load_tree(path)
         if any(p.spec.type == "eternal_guard" for p in spec.plan.walk()):
             continue  # a vinum extension py_trees' parser cannot read
-        assert describe(build_tree(spec, make_context())) == describe(_parse_with_py_trees(to_xml(spec), tmp_path, spec))
+        assert describe(build_tree(spec, make_context())) == describe(_parse_with_py_trees(to_xml(spec, "py_trees"), tmp_path, spec))
         compared += 1
     assert compared >= 2  # the demo and at least one mission

@@ -2,7 +2,7 @@
 
     vinum validate TREE [--set k=v ...] [--config F] [--behaviours DIR]   # OK + warnings, or errors (exit 2)
     vinum show TREE [--dot FILE]           # the expanded tree with ports and blackboard keys
-    vinum convert IN OUT                   # YAML <-> BT.CPP v4 XML, by file extension
+    vinum convert IN OUT [--dialect D]     # YAML <-> XML by file extension; D: btcpp (default) or py_trees
     vinum behaviours [--json]              # the leaf catalogue with ports
     vinum schema [-o FILE]                 # JSON Schema of the tree format
 
@@ -19,6 +19,7 @@ from typing import Any
 
 from vinum_bt.errors import Position, VinumError
 from vinum_bt.tree import load_tree, parse_set, to_xml, to_yaml
+from vinum_bt.tree.export import DIALECTS
 from vinum_bt.tree.kinds import default_text, type_name
 from vinum_bt.tree.registry import catalogue, first_doc_line
 from vinum_bt.tree.render import outline, to_dot
@@ -71,19 +72,22 @@ def _show(args: argparse.Namespace) -> int:
     return 0
 
 
-_WRITERS = {".xml": to_xml, ".yaml": to_yaml, ".yml": to_yaml}
-
-
 def _convert(args: argparse.Namespace) -> int:
     out = Path(args.output)
-    writer = _WRITERS.get(out.suffix.lower())
-    if writer is None:
+    suffix = out.suffix.lower()
+    if suffix not in (".xml", ".yaml", ".yml"):
         raise VinumError(f"cannot tell the format of {out}", where=Position(str(out)),
-                         hint="name the output .xml (BT.CPP v4) or .yaml")
+                         hint="name the output .xml (BT.CPP v4, or --dialect py_trees) or .yaml")
+    if args.dialect and suffix != ".xml":
+        raise VinumError(f"--dialect is for XML output, not {out.name}", where=Position("--dialect"),
+                         hint="name the output .xml, or drop --dialect")
     spec = load_from_args(args)
     _print_warnings(spec)
-    out.write_text(writer(spec), encoding="utf-8")
-    print(f"wrote {out} ({spec.node_count()} nodes)")
+    dialect = args.dialect or "btcpp"
+    text = to_xml(spec, dialect) if suffix == ".xml" else to_yaml(spec)
+    out.write_text(text, encoding="utf-8")
+    what = f", {dialect} dialect" if suffix == ".xml" else ""
+    print(f"wrote {out} ({spec.node_count()} nodes{what})")
     return 0
 
 
@@ -145,9 +149,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     show.add_argument("--dot", metavar="FILE", help="also write the tree as a Graphviz dot file")
     show.set_defaults(func=_show)
 
-    convert = subparsers.add_parser("convert", help="convert a tree between YAML and BT.CPP v4 XML (Groot2)")
+    convert = subparsers.add_parser("convert", help="convert a tree between YAML and XML (BT.CPP v4 or py_trees)")
     add_tree_arguments(convert)
     convert.add_argument("output", metavar="OUT", help="the file to write: .xml or .yaml")
+    convert.add_argument("--dialect", choices=DIALECTS, default=None,
+                         help="XML dialect: btcpp (BehaviorTree.CPP v4 and Groot2, the default) or py_trees "
+                              "(py_trees.parsers.behaviour_tree_xml)")
     convert.set_defaults(func=_convert)
 
     behaviours = subparsers.add_parser("behaviours", help="list the leaf types a tree may use, with their ports")

@@ -1,4 +1,4 @@
-"""The tree language: YAML (or BT.CPP v4 XML) tree files -> validated specs -> py_trees trees.
+"""The tree language: YAML (or XML: BT.CPP v4 or py_trees') tree files -> validated specs -> py_trees trees.
 
     spec = load_tree("trees/demo.yaml", params={"wait": 0.5})   # every error, positioned
     root = build_tree(spec, context)                          # py_trees nodes, context injected
@@ -6,8 +6,9 @@
 :func:`load_tree` reads and validates (:mod:`~vinum_bt.tree.loader`), resolving names
 and blackboard keys exactly as ``py_trees.parsers.behaviour_tree_xml`` would
 (:mod:`~vinum_bt.tree.wiring`); :func:`build_tree` instantiates
-(:mod:`~vinum_bt.tree.builder`); :func:`to_xml` / :func:`to_yaml` export
-(:mod:`~vinum_bt.tree.export`); :func:`parse_set` reads ``--set name=value`` options.
+(:mod:`~vinum_bt.tree.builder`); :func:`to_xml` (dialect ``btcpp`` or ``py_trees``) /
+:func:`to_yaml` export (:mod:`~vinum_bt.tree.export`, :mod:`~vinum_bt.tree.btcpp`);
+:func:`parse_set` reads ``--set name=value`` options.
 The leaf types come from the behaviour catalogue (:mod:`~vinum_bt.tree.registry`).
 """
 

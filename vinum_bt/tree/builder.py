@@ -79,7 +79,7 @@ def _build(plan: NodePlan, factories: dict[str, Callable[..., Any]]) -> py_trees
                 else ParallelPolicy.SuccessOnOne()
             )
             return py_trees.composites.Parallel(name=plan.name, policy=policy, children=children)
-        return plan.cls(name=plan.name, memory=kwargs["memory"], children=children)
+        return plan.cls(name=plan.name, children=children, **kwargs)
     if spec.type == "eternal_guard":
         cond = kwargs["condition"]
         return py_trees.decorators.EternalGuard(

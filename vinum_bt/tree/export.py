@@ -1,15 +1,20 @@
-"""Write a loaded tree back out: as BT.CPP v4 XML (for Groot2 and py_trees' parser) or YAML.
+"""Write a loaded tree back out: as XML in one of two dialects, or as YAML.
 
-``vinum convert`` uses these. Both write the tree *as loaded*: params are already
+``vinum convert`` uses these. All write the tree *as loaded*: params are already
 substituted and imported subtrees are inlined, so the output stands alone.
 
-:func:`to_xml` writes ``<root BTCPP_format="4">`` with the main tree, one
-``<BehaviorTree>`` per subtree template (its default ports as attributes) and a
-``<TreeNodesModel>`` declaring every leaf and decorator used with its ports, so Groot2
-shows them. The file loads with ``py_trees.parsers.behaviour_tree_xml`` and means the
-same tree, except for two vinum extensions py_trees' parser has no form for:
-``eternal_guard`` (written as ``<EternalGuard key= op= value=>``) and a parallel's
-``synchronise="false"``; vinum reads both back.
+:func:`to_xml` writes one of the two XML dialects that share ``<root BTCPP_format="4">``:
+
+* ``btcpp`` (the default): BehaviorTree.CPP v4's own node library, what BT.CPP and
+  Groot2 load (:mod:`~vinum_bt.tree.btcpp` holds the mapping);
+* ``py_trees``: what ``py_trees.parsers.behaviour_tree_xml`` reads -- py_trees' class
+  names with their constructor parameters (``<Selector memory=...>``, ``<Retry
+  num_failures=...>``), each subtree's default ports as attributes of its
+  ``<BehaviorTree>``, and a ``<TreeNodesModel>`` of the leaves and decorators. Two
+  vinum extensions are written in a form only vinum reads back: ``eternal_guard``
+  (``<EternalGuard key= op= value=>``) and a parallel's ``synchronise="false"``; the
+  BT.CPP-only nodes (``sequence_with_memory``, ``delay``, an ``autoremap`` subtree)
+  are errors.
 
 :func:`to_yaml` writes the YAML form (literals typed by their ports where that loses
 nothing).
@@ -23,14 +28,25 @@ from typing import Any
 
 import yaml
 
-from vinum_bt.errors import VinumError
-from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, convert_literal, default_text, literal_text, type_name
+from vinum_bt.errors import Diagnostic, VinumError
+from vinum_bt.tree.btcpp import to_btcpp_xml
+from vinum_bt.tree.kinds import (
+    COMPOSITES,
+    DECORATORS,
+    NOT_IN_PY_TREES_XML,
+    convert_literal,
+    default_text,
+    literal_text,
+    type_name,
+)
 from vinum_bt.tree.nodes import key_name
 from vinum_bt.tree.params import yaml_scalar
 from vinum_bt.tree.spec import NodeSpec, TreeSpec
 from vinum_bt.tree.wiring import port_texts
 
-__all__ = ["to_xml", "to_yaml"]
+__all__ = ["to_xml", "to_yaml", "DIALECTS"]
+
+DIALECTS = ("btcpp", "py_trees")
 
 
 def _param_text(value: Any) -> str:
@@ -94,13 +110,32 @@ def _nodes_model(spec: TreeSpec, root: ET.Element) -> None:
             ET.SubElement(model, "Control", {"ID": "Selector"})
 
 
-def to_xml(spec: TreeSpec) -> str:
-    """The tree as a BT.CPP v4 XML document (text)."""
+def _check_py_trees(spec: TreeSpec) -> None:
+    tops = [spec.root, *(t.root for t in spec.subtrees.values())]
+    problems = [
+        Diagnostic(n.pos, f"{n.type} is a BT.CPP node py_trees' XML parser does not know", "write `--dialect btcpp`")
+        for top in tops for n in top.walk() if n.type in NOT_IN_PY_TREES_XML
+    ] + [
+        Diagnostic(n.pos, "a subtree with `autoremap` (BT.CPP's _autoremap) has no py_trees XML form",
+                   "write `--dialect btcpp`, or pass its ports explicitly")
+        for top in tops for n in top.walk() if n.kind == "subtree" and n.args.get("autoremap")
+    ]
+    if problems:
+        raise VinumError(problems)
+
+
+def to_xml(spec: TreeSpec, dialect: str = "btcpp") -> str:
+    """The tree as an XML document (text) in ``dialect``: ``btcpp`` (BT.CPP v4, Groot2) or ``py_trees``."""
+    if dialect not in DIALECTS:
+        raise ValueError(f"unknown XML dialect {dialect!r}")
     if spec.name in spec.subtrees:
         raise VinumError(
             f"the tree's name '{spec.name}' is also a subtree name; BT.CPP XML needs distinct IDs",
             hint="rename the tree (`name:`) or the subtree",
         )
+    if dialect == "btcpp":
+        return to_btcpp_xml(spec)
+    _check_py_trees(spec)
     root = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": spec.name})
     _xml_node(spec.root, ET.SubElement(root, "BehaviorTree", {"ID": spec.name}))
     for template in spec.subtrees.values():
@@ -115,7 +150,7 @@ def _typed(value: Any, target: Any) -> Any:
     if not isinstance(value, str) or key_name(value):
         return value
     ok, converted = convert_literal(value, target) if target is not None else (True, yaml_scalar(value))
-    if ok and isinstance(converted, (bool, int, float, str, list)):
+    if ok and isinstance(converted, (bool, int, float, str, list)) and not isinstance(converted, enum.Enum):
         try:
             if literal_text(converted) == value:
                 return converted
@@ -128,6 +163,8 @@ def _yaml_node(node: NodeSpec, spec: TreeSpec) -> dict[str, Any]:
     body: dict[str, Any] = {"name": node.name} if node.name else {}
     if node.kind == "subtree":
         body["id"] = node.subtree_id
+        if node.args.get("autoremap"):
+            body["autoremap"] = True
         if node.ports:
             body["ports"] = {k: _typed(v, None) for k, v in node.ports.items()}
         return {"subtree": body}
@@ -136,7 +173,12 @@ def _yaml_node(node: NodeSpec, spec: TreeSpec) -> dict[str, Any]:
         if node.ports:
             body["ports"] = {k: _typed(v, cls.get_port_type(k)) for k, v in node.ports.items()}
         return {node.type: body}
-    for pname, value in node.args.items():
+    args = dict(node.args)
+    if node.kind == "composite":  # written out in full, as both XML dialects do, so every form reads back alike
+        args = {p: node.args.get(p, info.default) for p, info in COMPOSITES[node.type].params.items()}
+        if args.get("synchronise") is True:
+            del args["synchronise"]
+    for pname, value in args.items():
         body[pname] = value.name if isinstance(value, enum.Enum) else value
     if node.kind == "composite":
         body["children"] = [_yaml_node(child, spec) for child in node.children]

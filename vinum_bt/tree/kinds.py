@@ -4,7 +4,9 @@ The decorator table is derived from py_trees itself (the same set of classes the
 XML parser accepts, ``py_trees.parsers.behaviour_tree_xml.DECORATOR_NODES``), with
 each constructor parameter's type and default read from its signature, so every
 py_trees decorator is available under its snake_case name (``retry``,
-``running_is_failure``, ``oneshot`` ...) with exactly its own parameters.
+``running_is_failure``, ``oneshot`` ...) with exactly its own parameters. Two BT.CPP
+v4 nodes py_trees lacks are added (:mod:`~vinum_bt.tree.btcpp_nodes`):
+``sequence_with_memory`` and ``delay``; py_trees' XML dialect has no form for them.
 
 This module also holds the one conversion of literals used everywhere: a YAML or XML
 literal is turned into the string form py_trees' ``convert_str_to_type`` accepts
@@ -25,12 +27,16 @@ import py_trees
 from py_trees.parsers.behaviour_tree_xml import DECORATOR_NODES
 from py_trees.ports_utils import collect_type_hints, convert_str_to_type
 
+from vinum_bt.tree.btcpp_nodes import Delay, SequenceWithMemory
+
 __all__ = [
     "CompositeKind",
     "DecoratorKind",
     "ParamInfo",
     "COMPOSITES",
     "DECORATORS",
+    "DECORATORS_BY_TAG",
+    "NOT_IN_PY_TREES_XML",
     "CONDITION_OPS",
     "literal_text",
     "default_text",
@@ -79,6 +85,7 @@ COMPOSITES: dict[str, CompositeKind] = {
     "sequence": CompositeKind("sequence", py_trees.composites.Sequence, "Sequence", {"memory": _MEMORY}),
     "selector": CompositeKind("selector", py_trees.composites.Selector, "Selector", {"memory": _MEMORY}),
     "fallback": CompositeKind("fallback", py_trees.composites.Selector, "Fallback", {"memory": _MEMORY}),
+    "sequence_with_memory": CompositeKind("sequence_with_memory", SequenceWithMemory, "SequenceWithMemory", {}),
     "parallel": CompositeKind(
         "parallel",
         py_trees.composites.Parallel,
@@ -118,7 +125,11 @@ DECORATORS: dict[str, DecoratorKind] = {
     _snake(cls.__name__): DecoratorKind(_snake(cls.__name__), cls, _decorator_params(cls))
     for cls in sorted(DECORATOR_NODES.values(), key=lambda c: c.__name__)
 }
+# py_trees' XML dialect: its tags (lower case) -> decorator kinds; the BT.CPP-only ones are added below.
 DECORATORS_BY_TAG: dict[str, DecoratorKind] = {kind.xml_tag.lower(): kind for kind in DECORATORS.values()}
+DECORATORS["delay"] = DecoratorKind("delay", Delay, _decorator_params(Delay))
+# The node types py_trees' XML dialect cannot write (BT.CPP's own nodes).
+NOT_IN_PY_TREES_XML = frozenset({"sequence_with_memory", "delay"})
 
 
 class LiteralError(ValueError):

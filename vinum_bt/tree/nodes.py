@@ -228,7 +228,13 @@ class NodeParser:
 
     def _subtree(self, body: PosDict, pos: Position) -> NodeSpec:
         node = NodeSpec("subtree", "subtree", pos, self._name(body))
-        self._unknown_fields(body, {"id", "name", "ports"}, "subtree")
+        self._unknown_fields(body, {"id", "name", "ports", "autoremap"}, "subtree")
+        if "autoremap" in body:
+            if not isinstance(body["autoremap"], bool):
+                self.report.error(body.pos_of("autoremap"), f"`autoremap` must be true or false, not {body['autoremap']!r}")
+            elif body["autoremap"]:
+                node.args["autoremap"] = True
+                node.arg_pos["autoremap"] = body.pos_of("autoremap")
         subtree_id = body.get("id")
         if not isinstance(subtree_id, str) or not subtree_id:
             self.report.error(body.pos_of("id") if "id" in body else pos, "subtree needs `id:` (a template name)")

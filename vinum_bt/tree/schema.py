@@ -105,7 +105,8 @@ def tree_schema(catalogue: dict[str, type]) -> dict[str, Any]:
         required = ["child", *[p for p, info in decorator.params.items() if info.required]]
         variants.append(_node_schema(name, {"properties": props, "required": required}, first_doc_line(decorator.cls)))
     subtree_body = {
-        "properties": {"id": {"type": "string"}, "name": {"type": "string"}, "ports": {"type": "object"}},
+        "properties": {"id": {"type": "string"}, "name": {"type": "string"}, "ports": {"type": "object"},
+                       "autoremap": {"type": "boolean"}},
         "required": ["id"],
     }
     variants.append(

@@ -33,7 +33,9 @@ class NodeSpec:
     ``kind`` is ``composite``, ``decorator``, ``leaf`` or ``subtree``; ``type`` the node
     type as written (``sequence``, ``retry``, ``NavigateTo``, ``subtree``). ``args`` are
     the composite/decorator parameters after conversion (``memory``, ``num_failures``
-    ... a ``"{key}"`` string where a decorator parameter is wired to a subtree port);
+    ... a ``"{key}"`` string where a decorator parameter is wired to a subtree port;
+    ``autoremap: True`` on a subtree instance that shares its parent's keys, BT.CPP's
+    ``_autoremap``);
     ``ports`` the leaf's or subtree instance's port values as written (``"{key}"``
     strings or literals); ``subtree_id`` the template a ``subtree`` node instantiates.
     """

@@ -12,7 +12,11 @@ tree means the same whether written in YAML or in BT.CPP XML:
 * ``{key}`` resolves in the current subtree namespace, through the remappings of the
   subtree instances above it; a literal becomes a ``__const_`` key whose text
   ``setup_ports`` converts to the port's type (checked here first, with a position);
-* each subtree instance opens the namespace ``<parent namespace>/<its name>``.
+* each subtree instance opens the namespace ``<parent namespace>/<its name>``, except
+  one with ``autoremap`` (BT.CPP's ``_autoremap="true"``): it stays in its parent's
+  namespace and remappings, its explicit ports remap on top of them, and its
+  template's default ports are not applied (BT.CPP applies them only without
+  ``_autoremap``). py_trees' parser has no such form; this is BT.CPP's meaning.
 
 It also finds what only the whole tree shows: unknown and recursive subtrees,
 duplicate node names, decorator parameters wired to non-constant keys, and
@@ -249,13 +253,17 @@ class Expander:
             self.report.error(node.pos, f"recursive subtree '{template.id}': {chain}", "a subtree cannot contain itself")
             return None
         name = node.name or str(uuid.uuid4())
-        new_namespace = py_trees.parsers.behaviour_tree_xml.get_absolute_reference(name, namespace)
+        autoremap = bool(node.args.get("autoremap"))
+        new_namespace = namespace if autoremap else py_trees.parsers.behaviour_tree_xml.get_absolute_reference(name, namespace)
         element = ET.Element("SubTree", {"ID": template.id, "name": name, **port_texts(node.ports)})
+        template_element = ET.Element("BehaviorTree", {"ID": template.id}) if autoremap else self._template_element(template)
         try:
-            new_table = build_subtree_remapping(element, {template.id: self._template_element(template)}, table, namespace)
+            new_table = build_subtree_remapping(element, {template.id: template_element}, table, namespace)
         except (ValueError, RuntimeError) as exc:
             self.report.error(node.pos, f"cannot wire the ports of subtree '{template.id}': {exc}")
             return None
+        if autoremap:
+            new_table = {**table, **new_table}
         for port, key in new_table.items():
             if CONST_PREFIX in key:
                 where = node.port_pos.get(port) or template.port_pos.get(port, template.pos)
