@@ -136,6 +136,7 @@ def test_btcpp_xml_to_yaml_to_btcpp_xml_still_loads_in_btcpp(tmp_path: Path) -> 
     for tag in ("SequenceWithMemory", "ReactiveSequence", "ReactiveFallback", "KeepRunningUntilFailure", "Delay"):
         assert f"<{tag} " in xml_text
     assert '_autoremap="true"' in xml_text
+    assert to_xml(native) == xml_text  # and straight from the hand-written XML (vinum convert a.xml b.xml)
     runs = btcpp_runs(xml_text, xml_model(xml_text), schedules(sorted(vinum_leaves(spec))))
     assert assert_btcpp_wiring_is_vinums(spec, runs) == len(vinum_ports(spec))
     assert [r.trace for r in runs] == [vinum_trace(native, r.schedule) for r in runs]
