@@ -2,7 +2,8 @@
 
 ``vinum replay LOG`` serves the web dashboard on the trial log written by
 ``vinum run --log LOG`` (play, pause, scrub and speed are on the page), or plays it
-in the terminal view with ``--view tui`` at ``--speed`` times real time.
+in the terminal view with ``--view tui`` at ``--speed`` times real time, or writes it
+as BehaviorTree.CPP's FileLogger2 file for Groot2 with ``--btlog OUT.btlog``.
 ``vinum report LOG`` writes the HTML report of the trial (and its numbers as JSON).
 """
 
@@ -38,6 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--port", type=int, default=8765, help="dashboard port (default 8765; 0: any free port)")
     p.add_argument("--token", help="dashboard access token (required beyond loopback)")
     p.add_argument("--speed", type=_speed, default=1.0, help="terminal replay speed, times real time (0: at once; default 1)")
+    p.add_argument("--btlog", type=Path, metavar="OUT.btlog",
+                   help="instead of replaying, write the trial as BT.CPP's FileLogger2 file (Groot2 replays it)")
     p.set_defaults(func=replay_command)
 
     r = subparsers.add_parser("report", help="write the HTML (and JSON) report of a trial log", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -54,6 +57,12 @@ def replay_command(args: argparse.Namespace) -> int:
     header, events = read_log(args.log)
     if not events:
         raise VinumError("the trial log holds no events", hint="the run stopped before its first tick; record again")
+    if args.btlog is not None:
+        from vinum_bt.tree.btlog import write_btlog
+
+        count = write_btlog(header, events, args.btlog)
+        print(f"wrote {args.btlog} ({count} status changes)")
+        return 0
     if args.view == "tui":
         return _replay_tui(events, args.speed)
     from vinum_bt.viz.dashboard import Dashboard
