@@ -153,7 +153,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_tree_arguments(convert)
     convert.add_argument("output", metavar="OUT", help="the file to write: .xml or .yaml")
     convert.add_argument("--dialect", choices=DIALECTS, default=None,
-                         help="XML dialect: btcpp (BehaviorTree.CPP v4 and Groot2, the default) or py_trees "
+                         help="XML dialect: btcpp (BehaviorTree.CPP v4, the default) or py_trees "
                               "(py_trees.parsers.behaviour_tree_xml)")
     convert.set_defaults(func=_convert)
 

@@ -3,7 +3,7 @@
 ``vinum replay LOG`` serves the web dashboard on the trial log written by
 ``vinum run --log LOG`` (play, pause, scrub and speed are on the page), or plays it
 in the terminal view with ``--view tui`` at ``--speed`` times real time, or writes it
-as BehaviorTree.CPP's FileLogger2 file for Groot2 with ``--btlog OUT.btlog``.
+as BehaviorTree.CPP's FileLogger2 file with ``--btlog OUT.btlog``.
 ``vinum report LOG`` writes the HTML report of the trial (and its numbers as JSON).
 """
 
@@ -40,7 +40,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--token", help="dashboard access token (required beyond loopback)")
     p.add_argument("--speed", type=_speed, default=1.0, help="terminal replay speed, times real time (0: at once; default 1)")
     p.add_argument("--btlog", type=Path, metavar="OUT.btlog",
-                   help="instead of replaying, write the trial as BT.CPP's FileLogger2 file (Groot2 replays it)")
+                   help="instead of replaying, write the trial as BT.CPP's FileLogger2 .btlog file")
     p.set_defaults(func=replay_command)
 
     r = subparsers.add_parser("report", help="write the HTML (and JSON) report of a trial log", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -1,4 +1,4 @@
-"""Write a recorded trial as BehaviorTree.CPP's FileLogger2 ``.btlog``, the file Groot2 replays.
+"""Write a recorded trial as BehaviorTree.CPP's FileLogger2 ``.btlog`` (the format Groot2 replays; untested there).
 
 ``vinum replay LOG --btlog OUT.btlog`` uses :func:`write_btlog`. The format is the one
 ``BT::FileLogger2`` writes (BT.CPP 4.x, ``bt_file_logger_v2.cpp``):
@@ -97,7 +97,7 @@ def _start_usec(header: dict[str, Any]) -> int:
 def write_btlog(header: dict[str, Any], events: Sequence[Event], path: Path) -> int:
     """Write the trial (a read trial log) to ``path`` as FileLogger2; returns the number of transitions."""
     if path.suffix != ".btlog":
-        raise VinumError(f"{path} must end in .btlog (Groot2 and BT.CPP insist)", where=Position(str(path)),
+        raise VinumError(f"{path} must end in .btlog (BT.CPP's FileLogger2 insists)", where=Position(str(path)),
                          hint="e.g. --btlog trial.btlog")
     tree = next((e for e in events if isinstance(e, TreeEvent)), None)
     if tree is None:

@@ -5,8 +5,8 @@ substituted and imported subtrees are inlined, so the output stands alone.
 
 :func:`to_xml` writes one of the two XML dialects that share ``<root BTCPP_format="4">``:
 
-* ``btcpp`` (the default): BehaviorTree.CPP v4's own node library, what BT.CPP and
-  Groot2 load (:mod:`~vinum_bt.tree.btcpp` holds the mapping);
+* ``btcpp`` (the default): BehaviorTree.CPP v4's own node library, what BT.CPP loads and
+  Groot2 users write (:mod:`~vinum_bt.tree.btcpp` holds the mapping);
 * ``py_trees``: what ``py_trees.parsers.behaviour_tree_xml`` reads -- py_trees' class
   names with their constructor parameters (``<Selector memory=...>``, ``<Retry
   num_failures=...>``), each subtree's default ports as attributes of its
@@ -125,7 +125,7 @@ def _check_py_trees(spec: TreeSpec) -> None:
 
 
 def to_xml(spec: TreeSpec, dialect: str = "btcpp") -> str:
-    """The tree as an XML document (text) in ``dialect``: ``btcpp`` (BT.CPP v4, Groot2) or ``py_trees``."""
+    """The tree as an XML document (text) in ``dialect``: ``btcpp`` (BT.CPP v4) or ``py_trees``."""
     if dialect not in DIALECTS:
         raise ValueError(f"unknown XML dialect {dialect!r}")
     if spec.name in spec.subtrees:
