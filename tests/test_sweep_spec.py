@@ -25,7 +25,7 @@ def _refuse(tmp_path: Path, text: str, capsys) -> list[str]:
 
 def test_an_unknown_param_is_positioned_with_the_closest_name(tmp_path, capsys):
     err = _refuse(tmp_path, "tree: vineyard_row\nscenarios: [default_row]\nparams:\n  residual_tolerence: [0.02, 0.03]\n", capsys)
-    assert err == [f"{tmp_path / 'spec.yaml'}:4:3: error: unknown param 'residual_tolerence' for variant 'vineyard_row' (tree vineyard_row)"
+    assert err == [f"{tmp_path / 'spec.yaml'}:4:3: error: unknown param 'residual_tolerence' for tree vineyard_row"
                    " (hint: did you mean 'residual_tolerance'?)"]
 
 
@@ -75,3 +75,16 @@ def test_a_good_spec_expands_to_every_combination_seed_by_seed(tmp_path):
     assert len({c.key for c in combos}) == len(combos)
     assert [c.key for c in expand(load_spec(spec))] == [c.key for c in combos], "the same spec gives the same runs (random draws included)"
     assert set(combos[0].varied) == {"residual_tolerance", "look_ahead"}
+
+
+def test_the_specs_in_docs_sweeps_md_load(tmp_path):
+    import re
+
+    example, params = re.findall(r"```yaml\n(.*?)```", (Path(__file__).parent.parent / "docs" / "sweeps.md").read_text(), re.S)
+    (tmp_path / "compare.yaml").write_text(example)
+    combos = expand(load_spec(tmp_path / "compare.yaml"))
+    assert len(combos) == 120 and {c.variant for c in combos} == {"paper", "ours"}
+    (tmp_path / "params.yaml").write_text("tree: vineyard_row\n" + params)
+    combos = expand(load_spec(tmp_path / "params.yaml"))
+    assert len(combos) == 2 * 3 * 3 * 8  # residual_tolerance x min_views x look_ahead x samples
+    assert {c.params["nav_timeout"] for c in combos} == {60.0} and "nav_timeout" not in combos[0].varied

@@ -17,6 +17,7 @@ often than the retries allow, 2 for a bad spec or option, 130 when interrupted.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from vinum_bt.cli.argtypes import positive
@@ -69,7 +70,11 @@ def sweep_command(args: argparse.Namespace) -> int:
     combinations = expand(spec)
     out = args.out or Path("runs") / f"sweep-{spec.name}"
     executor = executor_from_args(args, out)
-    run = run_sweep(combinations, out, executor, base=spec.base, resume=args.resume, progress=args.progress, desc=spec.name)
+    try:
+        run = run_sweep(combinations, out, executor, base=spec.base, resume=args.resume, progress=args.progress, desc=spec.name)
+    except KeyboardInterrupt:
+        print(f"the finished runs are kept in {out / 'results.jsonl'}: continue with --resume", file=sys.stderr)
+        raise
     paths = write_report(run.rows, out, spec.name)
     print(summary_markdown(run.rows, spec.name))
     print(f"{run.ran} runs now, {run.resumed} from before, {run.wall_s:.1f} s; results: {out / 'results.jsonl'}")

@@ -290,7 +290,7 @@ class _Checker:
         """``value`` has the param's type and the variant's tree accepts it."""
         problem = _type_problem(name, value, defaults.get(name))
         if problem:
-            self.err(where, problem, f"in variant '{variant.name}'")
+            self.err(where, problem)
             return
         from vinum_bt.tree import load_tree
 
@@ -304,7 +304,7 @@ class _Checker:
         if name in defaults:
             return True
         hint = closest(str(name), defaults) or f"params of {Path(variant.tree).stem}: {', '.join(defaults)}"
-        self.err(where, f"unknown param '{name}' for variant '{variant.name}' (tree {variant.tree})", hint)
+        self.err(where, f"unknown param '{name}' for tree {variant.tree}", hint)
         return False
 
     # -- the whole file ---------------------------------------------------------------
