@@ -6,6 +6,7 @@ import os
 import signal
 from pathlib import Path
 
+import pytest
 from sweep_helpers import SHORT, alive, local_workers, read_rows, short_keys, start_sweep, wait_for
 
 from vinum_bt.cli import main
@@ -13,19 +14,27 @@ from vinum_bt.sweep import expand, load_spec
 from vinum_bt.sweep.task import make_tasks, run_task
 
 
-def test_a_worker_killed_mid_sweep_loses_no_result(tmp_path):
+@pytest.mark.parametrize("retries", [None, 0])
+def test_a_worker_killed_mid_sweep_loses_no_result(tmp_path, retries):
     out = tmp_path / "out"
-    driver = start_sweep(out, "--workers", "2")
+    driver = start_sweep(out, "--workers", "2", *(["--retries", str(retries)] if retries is not None else []))
     wait_for(lambda: read_rows(out), 180, "the first result")
     victim = wait_for(lambda: local_workers(driver.pid), 30, "a busy worker")[0]  # 3 runs left, both workers busy
     os.kill(victim, signal.SIGKILL)
     output = driver.communicate(timeout=300)[0]
-    assert driver.returncode == 0, output
     rows = read_rows(out)
     assert sorted(r.key for r in rows) == sorted(short_keys()), "every combination exactly once"
-    assert all(r.outcome == "success" and r.exit_code == 0 for r in rows)
-    (retried,) = [r for r in rows if r.attempts == 2]
-    assert retried.worker.rsplit(":", 1)[1] != str(victim), "the killed worker's run ran again, on a fresh worker"
+    if retries is None:  # the default: run again on a fresh worker
+        assert driver.returncode == 0, output
+        assert all(r.outcome == "success" and r.exit_code == 0 for r in rows)
+        (retried,) = [r for r in rows if r.attempts == 2]
+        assert retried.worker.rsplit(":", 1)[1] != str(victim)
+    else:  # no retries: reported as lost, and the sweep says so
+        assert driver.returncode == 1, output
+        (lost,) = [r for r in rows if r.outcome == "lost"]
+        assert lost.exit_code is None and "worker process died (exit code -9)" in lost.error
+        assert f"failed: {lost.variant}" in output
+        assert all(r.outcome == "success" for r in rows if r is not lost)
 
 
 def test_resume_after_the_driver_is_killed_runs_only_the_missing_combinations(tmp_path, capsys):
