@@ -13,14 +13,14 @@ Put it under ``retry`` for retries: each retry sends the goal again, after a bac
 failure towards the same vine (or goal), so a transient fault (an aborted goal, a
 planner hiccup) gets time to clear.
 
-While the operator holds the mission (pause, e-stop; :func:`behaviours.operator.holding`)
-the running goal is cancelled and the leaf stays RUNNING; on resume the goal is sent
-again. Whenever the leaf is stopped while the goal is running -- a timeout, a
+While the operator holds the mission the hold gate (:mod:`vinum_bt.robot.gate`) holds
+the goal and the mission clock: the leaf stays RUNNING and the goal goes out again on
+release. Whenever the leaf is stopped while the goal is running -- a timeout, a
 higher-priority branch, Ctrl-C -- it cancels the goal in ``terminate()``.
 
 Events: ``goal_sent`` when the goal goes out, ``arrived`` (with the estimated pose and
 the position error the robot itself believes) on success, ``fault`` on failure, on a
-stall and on a clock jump, ``held`` when a goal is cancelled for the operator.
+stall and on a clock jump.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf, cancel_unfinished
-from behaviours.operator import MissionTimer, holding
+from behaviours.operator import MissionTimer
 from vinum_bt.robot.interface import Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import Pose2D, VineTrack, wrap_angle
@@ -106,17 +106,9 @@ class NavigateTo(MissionLeaf):
         return stall > 0 and self._timer.elapsed - self._progress_at >= stall
 
     def update(self) -> Status:
-        held = holding(self.context)
-        jump = self._timer.advance(counting=not held)
+        jump = self._timer.advance()
         if jump is not None:
             self.emit("fault", stage="clock", vine_id=self._vine_id(), reason=f"mission clock jumped by {jump:+.1f} s; not counted")
-        if held:
-            if self._task is not None and not self._task.status().done:
-                self._task.cancel()
-                self.emit("held", vine_id=self._vine_id(), goal=self._goal)
-            self._task = None
-            self.feedback_message = "held by the operator: goal cancelled, resumes on release"
-            return Status.RUNNING
         if self._timer.elapsed < self._wait:
             self.feedback_message = f"retrying in {self._wait - self._timer.elapsed:.1f} s (attempt {self._failures + 1})"
             return Status.RUNNING
@@ -146,7 +138,11 @@ class NavigateTo(MissionLeaf):
             return self._fail(f"timed out after {self._timer.elapsed - self._wait:.1f} s")
         if self._stalled():
             return self._fail(f"stuck: no progress for {self._timer.elapsed - self._progress_at:.1f} s")
-        remaining = self._task.feedback().get("distance_remaining")
+        feedback = self._task.feedback()
+        if feedback.get("held"):
+            self.feedback_message = "held by the operator: the goal goes out again on release"
+            return Status.RUNNING
+        remaining = feedback.get("distance_remaining")
         self.feedback_message = f"walking, {remaining:.2f} m to go" if isinstance(remaining, (int, float)) and math.isfinite(remaining) else "walking"
         return Status.RUNNING
 

@@ -1,16 +1,13 @@
-"""What the operator's controls mean to the leaves: holding, hold-aware timers, confirmation.
+"""What the operator's controls mean to the leaves: jump-proof timers and confirmation.
 
-The run's :class:`~vinum_bt.mission.operator.Operator` lives in
-``context.services["operator"]`` (``vinum run`` always makes one; a test may leave it
-out, and then nothing ever holds). Three things here:
+The run's :class:`~vinum_bt.runner.operator.Operator` is ``context.operator``. Leaves
+never implement the operator's pause or e-stop: the hold gate in front of the robot
+(:mod:`vinum_bt.robot.gate`) holds every task and stops the mission clock, whatever
+leaf runs. Two things here:
 
-* :func:`holding` -- True while the operator has paused or e-stopped the mission. Leaves
-  that drive the robot (``NavigateTo``, ``PauseForPruning``) cancel their running task
-  while it is True and start it again afterwards, staying RUNNING: that is the
-  leaf-safe pause, the tree carries on exactly where it was.
-* :class:`MissionTimer` -- the seconds a leaf has *worked* on the mission clock. Time
-  spent holding does not count (a pause never makes a goal time out), and neither does
-  a clock jump (a step backwards, or forwards by more than :data:`CLOCK_JUMP_S` between
+* :class:`MissionTimer` -- the seconds a leaf has *worked* on the mission clock. Held
+  time is not on that clock at all (a pause never makes a goal time out), and a clock
+  jump (a step backwards, or forwards by more than :data:`CLOCK_JUMP_S` between
   two ticks: an NTP step, a suspended laptop, a replayed bag looping), which would
   otherwise fire every timeout at once or, backwards, none ever.
 * :class:`AwaitConfirmation` -- the autonomy level before each pruning: ``full`` goes
@@ -30,30 +27,17 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from behaviours.mark import mark_vine
-from vinum_bt.errors import VinumError
 from vinum_bt.geometry.vine_book import VineBook
-from vinum_bt.mission.operator import Operator
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import VineStatus, VineTrack
 
-__all__ = ["CLOCK_JUMP_S", "operator_of", "holding", "MissionTimer", "AwaitConfirmation", "Autonomy", "TimeoutPolicy"]
+__all__ = ["CLOCK_JUMP_S", "MissionTimer", "AwaitConfirmation", "Autonomy", "TimeoutPolicy"]
 
 CLOCK_JUMP_S = 5.0  # a step of the mission clock larger than this between two ticks is a jump
 Autonomy = enum.StrEnum("Autonomy", ["full", "supervised"])
 """The autonomy level: ``full`` (no confirmation) or ``supervised`` (wait for the operator)."""
 TimeoutPolicy = enum.StrEnum("TimeoutPolicy", ["skip", "proceed"])
 """What an unanswered confirmation does when its time is up."""
-
-
-def operator_of(context: MissionContext) -> Operator | None:
-    """The run's operator, or None when the run has none."""
-    return context.services.get("operator")
-
-
-def holding(context: MissionContext) -> bool:
-    """True while the operator holds the mission (paused or e-stopped)."""
-    operator = operator_of(context)
-    return operator is not None and operator.holding
 
 
 class MissionTimer:
@@ -74,14 +58,13 @@ class MissionTimer:
         self.elapsed = 0.0
         self._last = self.context.now()
 
-    def advance(self, counting: bool = True) -> float | None:
-        """Add the time since the last call (when ``counting``); returns a jump left out, if any."""
+    def advance(self) -> float | None:
+        """Add the time since the last call; returns a jump left out, if any."""
         now = self.context.now()
         step, self._last = now - self._last, now
         if step < 0.0 or step > CLOCK_JUMP_S:
             return step
-        if counting:
-            self.elapsed += step
+        self.elapsed += step
         return None
 
 
@@ -118,9 +101,7 @@ class AwaitConfirmation(MissionLeaf):
             self.feedback_message = "full autonomy: no confirmation"
             return Status.SUCCESS
         policy = self.get_input("on_timeout")
-        operator = operator_of(self.context)
-        if operator is None:
-            raise VinumError(f"{self.name}: autonomy 'supervised' needs an operator, and this run has none", hint="run it with `vinum run`, or set autonomy to full")
+        operator = self.context.operator
         if self._asked is None:
             operator.ask(vine.id)
             self._asked = vine.id
@@ -129,7 +110,7 @@ class AwaitConfirmation(MissionLeaf):
         if answer is not None:
             self._asked = None
             return self._decide(vine, answer.what, answer.who, answer.reason)
-        jump = self._timer.advance(counting=not operator.holding)
+        jump = self._timer.advance()
         if jump is not None:
             self.emit("fault", stage="clock", vine_id=vine.id, reason=f"mission clock jumped by {jump:+.1f} s; not counted")
         timeout = float(self.get_input("timeout"))
@@ -153,7 +134,6 @@ class AwaitConfirmation(MissionLeaf):
         return Status.FAILURE
 
     def terminate(self, new_status: Status) -> None:
-        operator = operator_of(self.context)
-        if self._asked is not None and operator is not None:
-            operator.withdraw(self._asked)
+        if self._asked is not None:
+            self.context.operator.withdraw(self._asked)
         self._asked = None

@@ -11,10 +11,11 @@ Write-ahead: when the run has a ledger, ``prune_started`` is committed *before*
 ``robot.prune()`` is called, so a process killed mid-cycle leaves a visible unfinished
 cycle that the resumed row finishes (see :class:`vinum_bt.mission.ledger.RowLedger`).
 
-While the operator holds the mission the running cycle is cancelled (the arm stops)
-and the leaf stays RUNNING; on release the cycle starts again from the beginning,
-written ahead again. Working time (:class:`behaviours.operator.MissionTimer`) leaves
-out held time and clock jumps.
+While the operator holds the mission the hold gate (:mod:`vinum_bt.robot.gate`)
+cancels the running cycle (the arm stops) and the leaf stays RUNNING; on release the
+gate starts the cycle again from the beginning. Working time
+(:class:`behaviours.operator.MissionTimer`) is on the mission clock, which stands still
+while held, and leaves out clock jumps.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf, cancel_unfinished
-from behaviours.operator import MissionTimer, holding
+from behaviours.operator import MissionTimer
 from vinum_bt.robot.interface import PruneRequest, Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import VineTrack
@@ -72,13 +73,6 @@ class PauseForPruning(MissionLeaf):
     def update(self) -> Status:
         vine: VineTrack = self.get_input("vine")
         dwell = float(self.get_input("dwell"))
-        if holding(self.context):
-            if self._running:
-                cancel_unfinished(self._task)
-                self.emit("held", vine_id=vine.id, stage="prune")
-            self._task, self._running = None, False
-            self.feedback_message = f"held by the operator at vine {vine.id}: the cycle restarts on release"
-            return Status.RUNNING
         if not self._running:
             self._start(vine, dwell)
             return Status.RUNNING
@@ -101,7 +95,11 @@ class PauseForPruning(MissionLeaf):
         if elapsed >= float(self.get_input("timeout")):
             self._task.cancel()
             return self._fail(vine, f"pruning timed out after {elapsed:.1f} s")
-        phase = self._task.feedback().get("phase")
+        feedback = self._task.feedback()
+        if feedback.get("held"):
+            self.feedback_message = f"held by the operator at vine {vine.id}: the cycle restarts on release"
+            return Status.RUNNING
+        phase = feedback.get("phase")
         self.feedback_message = f"pruning vine {vine.id}: {phase}" if phase else f"pruning vine {vine.id}"
         return Status.RUNNING
 

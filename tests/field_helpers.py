@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from vinum_bt.mission.ledger import Ledger, RowLedger
-from vinum_bt.mission.operator import Operator, OperatorJournal
+from vinum_bt.mission.operator import OperatorJournal
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
 from vinum_bt.tree import build_tree, load_tree
@@ -18,8 +18,7 @@ SHORT_ROW = FIELD / "short_row.yaml"
 def run_mission(robot: Any, ledger_path: Path, *, params: dict | None = None, resume: bool = False, on_event=None, max_time: float = 400.0):
     """Run vineyard_row on ``robot`` with a ledger; returns (result, mission events, records, ledger history)."""
     context = MissionContext(robot=robot)
-    operator = Operator()
-    context.services["operator"] = operator
+    operator = context.operator
     context.events.subscribe(OperatorJournal(operator, context))
     ledger = Ledger.open(ledger_path, tree="vineyard_row", profile=robot.profile.name, resume=resume)
     row = RowLedger(ledger)

@@ -6,7 +6,7 @@ import threading
 
 import pytest
 
-from vinum_bt.mission.operator import Decision, Operator
+from vinum_bt.runner.operator import Decision, Operator
 
 
 def test_pause_and_estop_both_hold_until_cleared() -> None:

@@ -25,22 +25,20 @@ def test_pause_cancels_the_goal_and_the_tree_resumes_where_it_was(tmp_path):
 
     def drive(event, operator):
         if event.kind == "mission" and event.name == "goal_sent" and event.data.get("vine_id") is not None and seen["paused_at"] is None:
-            seen["paused_at"] = event.t
+            seen["paused_at"] = robot.clock.now()  # robot time: the mission clock stands still while held
             operator.pause(who="test")
         if event.kind == "tick" and seen["paused_at"] is not None and operator.paused:
             pose = robot.true_pose()
             if seen["pose"] is not None:
                 seen["moved_while_paused"] += pose.distance_to(seen["pose"])
             seen["pose"] = pose
-            if event.t - seen["paused_at"] > 30.0:  # far longer than the 60 s goal timeout counts
+            if robot.clock.now() - seen["paused_at"] > 30.0:  # longer than the 20 s goal timeout
                 operator.resume(who="test")
 
     result, events, records, history = run_mission(robot, tmp_path / "row.sqlite", params={"nav_timeout": 20.0}, on_event=drive)
     assert result.reason == "success"
     assert all(r.status is VineStatus.PRUNED for r in records) and len(records) == 4
     assert seen["moved_while_paused"] < 0.05  # the goal was cancelled: the robot stood still
-    names = [e.name for e in events]
-    assert "held" in names
     assert not [e for e in events if e.name == "fault" and e.data.get("stage") == "navigate"]  # the pause timed nothing out
     decisions = [(h["who"], h["decision"]) for h in history if h["kind"] == "operator"]
     assert decisions == [("test", "pause"), ("test", "resume")]
@@ -52,16 +50,17 @@ def test_an_estop_holds_the_mission_until_cleared(tmp_path):
 
     def drive(event, operator):
         if event.kind == "mission" and event.name == "prune_started" and state["stopped_at"] is None:
-            state["stopped_at"] = event.t
+            state["stopped_at"] = robot.clock.now()
             operator.estop(who="test")
-        if event.kind == "tick" and operator.estopped and event.t - state["stopped_at"] > 10.0:
+        if event.kind == "tick" and operator.estopped and robot.clock.now() - state["stopped_at"] > 10.0:
             operator.clear_estop(who="test")
 
     result, events, records, history = run_mission(robot, tmp_path / "row.sqlite", on_event=drive)
     assert result.reason == "success" and all(r.status is VineStatus.PRUNED for r in records)
     assert pruned_entries(history) == {r.id: 1 for r in records}
     first = min(r.id for r in records)
-    assert [h["kind"] for h in history if h["vine_id"] == first].count("prune_started") == 2  # the cut restarted once
+    assert [h["kind"] for h in history if h["vine_id"] == first].count("prune_started") == 1  # written ahead once
+    assert [a.requested_id for a in robot.scoring.arrivals].count(first) == 2  # the gate restarted the cut once
 
 
 def test_supervised_pruning_waits_for_confirm_or_skip_and_journals_each_answer(tmp_path):
@@ -96,7 +95,7 @@ def test_a_timeout_policy_proceed_prunes_without_an_answer(tmp_path):
 
 
 def test_terminal_keys_and_dashboard_messages_drive_the_operator():
-    from vinum_bt.mission.operator import Operator
+    from vinum_bt.runner.operator import Operator
 
     operator = Operator()
     assert apply_key(operator, "p") == "pause" and operator.paused

@@ -102,25 +102,30 @@ def _live_view(mode: str, operator: Any) -> Any:
 
 def run_command(args: argparse.Namespace) -> int:
     """Load, build and run the tree; print the score; return the exit code."""
-    from vinum_bt import __version__
-    from vinum_bt.mission.operator import Operator, OperatorJournal
     from vinum_bt.resources import tree_path
-    from vinum_bt.runner.context import MissionContext
-    from vinum_bt.runner.loop import Runner
-    from vinum_bt.tree import build_tree, load_tree, parse_set
+    from vinum_bt.tree import load_tree, parse_set
 
     path = tree_path(args.tree)
     spec = load_tree(path, params=parse_set(args.sets), config=args.config, behaviour_dirs=args.behaviour_dirs)
     for warning in spec.warnings:
         print(warning.format(), file=sys.stderr)
-    if args.dashboard is not None:
-        host, port = parse_host_port(args.dashboard)
+    host_port = parse_host_port(args.dashboard) if args.dashboard is not None else None
     out_dir = args.out or Path("runs") / f"{spec.name}-{time.strftime('%Y%m%d-%H%M%S')}"
 
-    robot = _make_robot(args)
-    context = MissionContext(robot=robot)
-    operator = Operator()
-    context.services["operator"] = operator
+    with _make_robot(args) as robot:
+        return _run_with(args, spec, robot, out_dir, host_port)
+
+
+def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, host_port: tuple[str, int] | None) -> int:
+    """Run ``spec`` on ``robot`` with the run's operator, records and viewers; return the exit code."""
+    from vinum_bt import __version__
+    from vinum_bt.mission.operator import OperatorJournal
+    from vinum_bt.runner.context import MissionContext
+    from vinum_bt.runner.loop import Runner
+    from vinum_bt.tree import build_tree
+
+    context = MissionContext(robot=robot)  # puts the hold gate in front of the adapter
+    operator = context.operator
     context.events.subscribe(OperatorJournal(operator, context))
     closers: list[Callable[[], None]] = [robot.close] if hasattr(robot, "close") else []  # closed last
     events: list = []
@@ -155,10 +160,10 @@ def run_command(args: argparse.Namespace) -> int:
             bag = McapRecorder(args.record, robot)
             context.events.subscribe(bag)
             closers.append(bag.close)
-        if args.dashboard is not None:
+        if host_port is not None:
             from vinum_bt.viz.dashboard import Dashboard
 
-            dashboard = Dashboard(host=host, port=port, token=args.token, operator=operator)
+            dashboard = Dashboard(host=host_port[0], port=host_port[1], token=args.token, operator=operator)
             dashboard.start()
             context.events.subscribe(dashboard)
             closers.append(dashboard.stop)

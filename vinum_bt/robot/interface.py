@@ -34,6 +34,7 @@ __all__ = [
     "PruneRequest",
     "ManualTask",
     "Steppable",
+    "ClosesOnExit",
 ]
 
 
@@ -190,6 +191,23 @@ class Robot(Protocol):
     def halt(self) -> None:
         """Cancel every running task and stand still."""
         ...
+
+    def close(self) -> None:
+        """Cancel what still runs and release everything the adapter holds; idempotent."""
+        ...
+
+
+class ClosesOnExit:
+    """Mixin of the adapters: ``with robot:`` closes the robot however the block ends."""
+
+    def close(self) -> None:
+        raise NotImplementedError(f"{type(self).__name__} must define close()")
+
+    def __enter__(self) -> ClosesOnExit:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 @runtime_checkable

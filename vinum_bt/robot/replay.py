@@ -34,7 +34,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from vinum_bt.errors import Position, VinumError
-from vinum_bt.robot.interface import ManualTask, PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.robot.interface import ClosesOnExit, ManualTask, PruneRequest, RGBDFrame, TaskStatus
 from vinum_bt.robot.profile import RobotProfile, load_profile
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config, load_ros2_config
@@ -66,7 +66,7 @@ def find_topic(bag_topics: list[str], relative: str) -> str | None:
     return matches[0] if len(matches) == 1 else None
 
 
-class ReplayRobot:
+class ReplayRobot(ClosesOnExit):
     """The robot port over a recorded bag (see the module docstring for the task semantics)."""
 
     def __init__(self, bag: str | Path, profile: RobotProfile, config: Ros2Config) -> None:

@@ -1,9 +1,12 @@
-"""What every leaf is given at build time: the robot port, the event stream, the clock.
+"""What every leaf is given at build time: the gated robot port, the event stream, the clock.
 
 The tree builder injects one :class:`MissionContext` into every mission leaf (as
 ``functools.partial(cls, context=ctx)``, the way py_trees' XML parser injects
 dependencies), so leaves never import an adapter and never look anything up
-globally. Leaves report what viewers should show through :meth:`MissionContext.show`
+globally. The context wraps the adapter it is given in the run's
+:class:`~vinum_bt.robot.gate.HoldGate`, so ``context.robot`` -- the only robot a leaf
+ever sees -- obeys the operator, and ``context.now()`` is the mission clock, which
+stands still while the operator holds. Leaves report what viewers should show through :meth:`MissionContext.show`
 (the runner copies it into each tick event) and what happened through
 :meth:`MissionContext.emit` (a mission event).
 """
@@ -13,7 +16,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from vinum_bt.robot.gate import HoldGate
 from vinum_bt.runner.events import EventStream, MissionEvent
+from vinum_bt.runner.operator import Operator
 
 if TYPE_CHECKING:
     from vinum_bt.robot.interface import Robot
@@ -25,20 +30,31 @@ __all__ = ["MissionContext"]
 class MissionContext:
     """The injected dependencies of one run.
 
-    ``robot`` is the robot port (any adapter); ``events`` the run's event stream;
+    ``robot`` is the robot port: given any adapter, the context keeps it as ``adapter``
+    and puts the hold gate in front of it; ``operator`` the run's operator (pause,
+    e-stop, confirmations; every input channel drives it); ``events`` the run's event stream;
     ``shown`` the mission values viewers display (``tracks``, ``row``, ``goal``,
     ``current_vine``, ``detections``, ...), keyed by name, JSON-able after
     :func:`vinum_bt.runner.events.jsonable`; ``services`` holds optional shared
-    services by name (``ledger``, ``operator``, ``segmenter`` ...).
+    services by name (``ledger``, ``segmenter`` ...).
     """
 
     robot: Robot
     events: EventStream = field(default_factory=EventStream)
     shown: dict[str, Any] = field(default_factory=dict)
     services: dict[str, Any] = field(default_factory=dict)
+    operator: Operator = field(default_factory=Operator)
+    adapter: Robot = field(init=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.robot, HoldGate):
+            self.adapter = self.robot.robot
+        else:
+            self.adapter = self.robot
+            self.robot = HoldGate(self.robot, self.operator)
 
     def now(self) -> float:
-        """The run's clock (the robot's: simulated or ROS time)."""
+        """The mission clock: the robot's (simulated or ROS time) with held time left out."""
         return self.robot.clock.now()
 
     def emit(self, name: str, source: str = "", **data: Any) -> None:

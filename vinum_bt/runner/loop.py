@@ -151,7 +151,7 @@ class Runner:
     def run(self, max_ticks: int | None = None) -> RunResult:
         """Tick until the root ends (or a stop/timeout); returns how it ended."""
         robot = self.context.robot
-        stepped = isinstance(robot, Steppable)
+        stepped = isinstance(self.context.adapter, Steppable)
         start = self.context.now()
         events = self.context.events
         events.publish(TreeEvent(self.tree_name, self.source, describe_tree(self.root), self.meta))
@@ -175,7 +175,7 @@ class Runner:
                     reason = "timeout"
                     break
                 if stepped:
-                    robot.advance(self.period)  # type: ignore[attr-defined]
+                    robot.advance(self.period)  # the gate steps the adapter under its lock
                 else:
                     next_wall += self.period
                     self._stop.wait(max(0.0, next_wall - time.monotonic()))

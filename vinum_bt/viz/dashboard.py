@@ -349,7 +349,7 @@ class Dashboard:
             data = json.loads(message)
             if not isinstance(data, dict) or data.get("type") != "operator":
                 return "expected {\"type\": \"operator\", \"what\": ...}"
-            from vinum_bt.mission.operator import Decision
+            from vinum_bt.runner.operator import Decision
 
             vine = data.get("vine_id")
             self.operator.apply(Decision(str(data.get("what")), vine if isinstance(vine, int) else None, "dashboard"))

@@ -55,7 +55,7 @@ def apply_key(operator: Any, key: str) -> str:
     what = KEYS.get(key.lower())
     if what is None:
         return ""
-    from vinum_bt.mission.operator import Decision
+    from vinum_bt.runner.operator import Decision
 
     try:
         operator.apply(Decision(what, who="terminal"))

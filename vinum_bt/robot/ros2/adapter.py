@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from vinum_bt.errors import VinumError
-from vinum_bt.robot.interface import ManualTask, PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.robot.interface import ClosesOnExit, ManualTask, PruneRequest, RGBDFrame, TaskStatus
 from vinum_bt.robot.profile import RobotProfile, load_profile
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import SCHEMA, Ros2Config, load_ros2_config
@@ -169,7 +169,7 @@ class _ActionTask:
             self._handle.cancel_goal_async()
 
 
-class Ros2Robot:
+class Ros2Robot(ClosesOnExit):
     """The robot port over an rclpy node (built by :func:`make_ros2_robot`)."""
 
     def __init__(self, node: Any, profile: RobotProfile, config: Ros2Config) -> None:

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from vinum_bt.errors import Diagnostic
-from vinum_bt.robot.interface import ManualTask, PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.robot.interface import ClosesOnExit, ManualTask, PruneRequest, RGBDFrame, TaskStatus
 from vinum_bt.robot.profile import SectionReader
 from vinum_bt.types import Pose2D
 from vinum_bt.yamlpos import PosDict, PosList
@@ -97,7 +97,7 @@ class _FaultClock:
         return self.inner.now() + self.offset()
 
 
-class FaultyRobot:
+class FaultyRobot(ClosesOnExit):
     """A robot port that passes everything through to ``robot`` except the scripted faults.
 
     ``log`` lists ``(sim time, kind, detail)`` for every fault that struck, for tests.
@@ -215,6 +215,9 @@ class FaultyRobot:
         for task in self._stuck_tasks:
             task.cancel()
         self.robot.halt()
+
+    def close(self) -> None:
+        self.robot.close()
 
     def advance(self, dt: float) -> None:
         stuck = self._on("stuck") is not None

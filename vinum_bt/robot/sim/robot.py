@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from vinum_bt.robot.interface import ManualTask, PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.robot.interface import ClosesOnExit, ManualTask, PruneRequest, RGBDFrame, TaskStatus
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.robot.sim.base import KinematicBase
 from vinum_bt.robot.sim.camera import SimCamera
@@ -52,7 +52,7 @@ class SimClock:
         return self.t
 
 
-class SimRobot:
+class SimRobot(ClosesOnExit):
     """The simulated robot: world, camera, base, scoring, on one simulated clock."""
 
     def __init__(
@@ -172,12 +172,6 @@ class SimRobot:
     def close(self) -> None:
         """Release the pybullet client."""
         self.world.close()
-
-    def __enter__(self) -> SimRobot:
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
 
     # -- internals ----------------------------------------------------------------------
 
