@@ -81,3 +81,10 @@ def test_a_ray_worker_killed_mid_sweep_loses_no_result(cluster, tmp_path):
     assert sorted(r.key for r in rows) == sorted(short_keys()), "every combination exactly once"
     assert all(r.outcome == "success" for r in rows), "Ray ran the lost task again"
     assert str(busy[0]) not in {r.worker.rsplit(":", 1)[1] for r in rows}
+
+
+def test_an_address_where_no_cluster_answers_is_one_clear_error(tmp_path, capsys):
+    code = main(["sweep", str(SHORT), "--ray", f"127.0.0.1:{_free_port()}", "--out", str(tmp_path / "out"), "--no-progress"])
+    assert code == 2
+    assert "error: --ray: no Ray cluster answers at 127.0.0.1:" in capsys.readouterr().err
+    assert not read_rows(tmp_path / "out")

@@ -181,10 +181,26 @@ class RayExecutor:
         self.workers = workers
         self.retries = retries
 
+    def _reachable(self) -> None:
+        """A HOST:PORT address must answer: Ray itself would retry an unreachable one for minutes."""
+        import socket
+
+        if self.address in (None, "auto") or self.address.startswith("ray://"):
+            return
+        host, _, port = self.address.rpartition(":")
+        if not host or not port.isdigit():
+            raise VinumError(f"--ray: '{self.address}' is not HOST:PORT", hint="e.g. --ray 10.0.0.5:6379, --ray auto, or --ray alone for a local instance")
+        try:
+            socket.create_connection((host, int(port)), timeout=5).close()
+        except OSError as exc:
+            raise VinumError(f"--ray: no Ray cluster answers at {self.address} ({exc})",
+                             hint="start one with `ray start --head --port PORT` and check the address and the firewall") from None
+
     def _init(self, ray: Any) -> bool:
         """Connect (or start a local instance); True when this call started Ray."""
         if ray.is_initialized():
             return False
+        self._reachable()
         options: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.WARNING}
         if self.address is None:
             options.update(num_cpus=self.workers or os.cpu_count() or 1, include_dashboard=False)
