@@ -14,21 +14,11 @@ import hashlib
 import itertools
 import json
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from vinum_bt.sweep.spec import SweepSpec
 
-__all__ = ["Combination", "expand", "param_points", "format_value"]
-
-
-def format_value(value: Any) -> str:
-    """A param value for a label: floats briefly (0.03, 1.73), others as YAML would write them."""
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return str(value)
+__all__ = ["Combination", "expand", "param_points"]
 
 
 @dataclass(frozen=True)
@@ -54,14 +44,6 @@ class Combination:
         ident = {"variant": self.variant, "tree": self.tree, "params": self.params, "scenario": self.scenario,
                  "profile": self.profile, "seed": self.seed, "max_time": self.max_time}
         return hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-    @property
-    def label(self) -> str:
-        """The variant and its varied values: what the summary table groups by."""
-        return " ".join([self.variant, *(f"{k}={format_value(v)}" for k, v in self.varied.items())])
-
-    def describe(self) -> str:
-        return f"{self.label} / {Path(self.scenario).stem} / {Path(self.profile).stem} / seed {self.seed}"
 
 
 def param_points(spec: SweepSpec) -> list[dict[str, Any]]:

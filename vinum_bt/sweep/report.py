@@ -28,6 +28,7 @@ def summary_markdown(rows: Sequence[RunRow], title: str) -> str:
 def write_report(rows: Sequence[RunRow], out_dir: str | Path, title: str) -> dict[str, Path]:
     """Write the summary files into ``out_dir``; returns their paths by kind."""
     out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     paths = {"markdown": out / "summary.md", "json": out / "summary.json", "errors": out / "errors.png"}
     paths["markdown"].write_text(summary_markdown(rows, title))
     paths["json"].write_text(json.dumps({

@@ -71,9 +71,8 @@ class RunRow:
 
     @property
     def label(self) -> str:
-        from vinum_bt.sweep.grid import format_value
-
-        return " ".join([self.variant, *(f"{k}={format_value(v)}" for k, v in self.varied.items())])
+        """The variant and its varied values (``ours residual_tolerance=0.02``): what the summary groups by."""
+        return " ".join([self.variant, *(f"{k}={_brief(v)}" for k, v in self.varied.items())])
 
     def measure(self) -> dict[str, Any]:
         """The fields that make the run's result (see :data:`MEASURE_FIELDS`)."""
@@ -86,6 +85,15 @@ class RunRow:
     def from_dict(cls, data: dict[str, Any]) -> RunRow:
         known = {f.name for f in fields(cls)}
         return cls(**{k: v for k, v in data.items() if k in known})
+
+
+def _brief(value: Any) -> str:
+    """A param value for a label: floats briefly (0.03, 1.73), others as YAML would write them."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
 
 
 def error_stats(errors_m: list[float]) -> dict[str, float | None]:
