@@ -12,7 +12,9 @@ leaf runs. Two things here:
   otherwise fire every timeout at once or, backwards, none ever.
 * :class:`AwaitConfirmation` -- the autonomy level before each pruning: ``full`` goes
   straight on; ``supervised`` asks the operator and waits for ``confirm`` or ``skip``,
-  and after ``timeout`` working seconds applies ``on_timeout`` (``skip`` the vine, or
+  and after ``timeout`` seconds of the operator's time (working mission seconds over
+  the run's pace, :meth:`MissionContext.operator_seconds`: 15 s at ``--speed 5`` are
+  75 mission seconds) applies ``on_timeout`` (``skip`` the vine, or
   ``proceed``). Every answer is journalled in the ledger before the tree acts on it.
 """
 
@@ -75,7 +77,7 @@ class AwaitConfirmation(MissionLeaf):
         "vine": PortInformation(VineTrack, description="the vine about to be pruned"),
         "book": PortInformation(VineBook, description="the row's vine book (a skipped vine is marked in it)"),
         "autonomy": PortInformation(Autonomy, description="full: no confirmation; supervised: wait for the operator", default_value=Autonomy.full),
-        "timeout": PortInformation(float, description="working seconds to wait for an answer (0 waits forever)", default_value=60.0),
+        "timeout": PortInformation(float, description="seconds of the operator's time to wait for an answer (0 waits forever)", default_value=60.0),
         "on_timeout": PortInformation(TimeoutPolicy, description="without an answer in time: skip the vine, or proceed", default_value=TimeoutPolicy.skip),
     }
     OUTPUT_PORTS: dict[str, PortInformation] = {}
@@ -114,16 +116,19 @@ class AwaitConfirmation(MissionLeaf):
         if jump is not None:
             self.emit("fault", stage="clock", vine_id=vine.id, reason=f"mission clock jumped by {jump:+.1f} s; not counted")
         timeout = float(self.get_input("timeout"))
-        if timeout > 0 and self._timer.elapsed >= timeout:
+        waited = self.context.operator_seconds(self._timer.elapsed)
+        if timeout > 0 and waited >= timeout:
             operator.withdraw(vine.id)
             self._asked = None
             reason = f"no answer within {timeout:g} s"
             return self._decide(vine, "confirm" if policy == "proceed" else "skip", "timeout", reason)
-        left = f", {timeout - self._timer.elapsed:.0f} s left" if timeout > 0 else ""
+        left = f", {timeout - waited:.0f} s left" if timeout > 0 else ""
+        self.context.show("confirm", {"vine_id": vine.id, "timeout_s": timeout or None, "left_s": max(0.0, timeout - waited) if timeout > 0 else None})
         self.feedback_message = f"waiting for the operator to confirm vine {vine.id}{left}"
         return Status.RUNNING
 
     def _decide(self, vine: VineTrack, what: str, who: str, reason: str) -> Status:
+        self.context.show("confirm", None)
         self._journal(vine, who, what, reason)
         if what == "confirm":
             self.feedback_message = f"vine {vine.id} confirmed by {who}"
@@ -136,4 +141,5 @@ class AwaitConfirmation(MissionLeaf):
     def terminate(self, new_status: Status) -> None:
         if self._asked is not None:
             self.context.operator.withdraw(self._asked)
+            self.context.show("confirm", None)
         self._asked = None

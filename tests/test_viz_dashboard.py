@@ -216,6 +216,8 @@ def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
         details = page.locator("#details-body").inner_text()
         assert "Prune" in details and "SUCCESS" in details and "skipped: out of reach" in details and "Mission/Row/Vine2/Prune" in details
         # folding a subtree hides its nodes
+        page.locator("#tree-fit").click()  # the whole tree in view
+        page.wait_for_timeout(100)
         page.locator('#tree g.fold').nth(1).click()  # Row's fold button
         page.wait_for_function("document.querySelectorAll('#tree g.node').length < 16")
         assert "hidden" in page.locator("#tree").inner_html()
@@ -226,7 +228,7 @@ def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
         assert [chips.nth(i).get_attribute("data-status") for i in range(4)] == ["pruned", "pruned", "skipped", "pruned"]
         assert _pixels(page, (0x66, 0xBB, 0x6A)) > 50 and _pixels(page, (0xFF, 0xCA, 0x28)) > 15
         assert page.locator("#c-pruned").inner_text() == "3" and page.locator("#c-visited").inner_text() == "4"
-        assert "skipped vine_id=2" in page.locator("#event-list").inner_text()
+        assert "Vine 2 skipped: out of reach" in page.locator("#event-list").inner_text()
         # scrubbing back shows an earlier tick
         page.locator("#scrub").fill("10")
         page.wait_for_function("document.getElementById('scrub-label').textContent.startsWith('tick 11 ')")
@@ -273,6 +275,7 @@ def test_replay_page_plays_pauses_and_scrubs(browser, tmp_path: Path) -> None:
         assert page.locator("#c-pruned").inner_text() == "1"
         page.keyboard.press("ArrowRight")
         page.wait_for_function("document.getElementById('scrub-label').textContent.startsWith('tick 32 ')")
+        page.select_option("#speed", "1")  # slow enough that the pause below lands mid-play
         page.locator("#play").click()
         page.wait_for_function("!document.getElementById('scrub-label').textContent.startsWith('tick 32 ')")
         page.locator("#play").click()  # pause

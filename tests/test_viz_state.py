@@ -20,15 +20,16 @@ def test_replay_of_a_recorded_log_reproduces_the_live_snapshots_exactly(tmp_path
     for event in events:
         replay(event)
     live_frames, replay_frames = live.frames, replay.frames
-    assert len(live_frames) == result.ticks + 1  # the tree, then one frame per tick
-    assert [f["seq"] for f in live_frames[1:]] == list(range(1, result.ticks + 1))
+    assert len(live_frames) == result.ticks + 2  # the tree, one frame per tick, the end
+    assert [f["seq"] for f in live_frames[1:-1]] == list(range(1, result.ticks + 1))
+    assert live_frames[-1]["type"] == "ended" and live_frames[-1]["status"] == "SUCCESS" and live_frames[-1]["reason"] == "success"
     assert replay_frames == live_frames
 
 
 def _frames():
     _, events = run_trial()
     state = TrialState()
-    return [f for f in (state.feed(e) for e in events) if f is not None], state
+    return [f for f in (state.feed(e) for e in events) if f is not None and f["type"] != "ended"], state
 
 
 def test_counters_vines_and_progress_follow_the_mission() -> None:

@@ -52,7 +52,7 @@ def test_the_live_view_ends_on_the_final_state() -> None:
     assert "✔ SUCCESS" in final and f"tick {result.ticks}" in final
     assert "✘" not in final and "●" not in final
     assert "4 confirmed · 4 visited · 4 total" in final
-    assert "skipped vine_id=2 reason=out of reach" in final
+    assert "Vine 2 skipped: out of reach" in final
 
 
 def test_redraws_never_outnumber_ticks_and_happen_off_the_tick_thread() -> None:
@@ -84,7 +84,7 @@ def test_plain_lines_when_not_a_terminal() -> None:
     assert lines[0] == "tree 'test_row': 16 nodes"
     assert any("RUNNING Mission/Search" in line for line in lines)
     assert any("SUCCESS Mission/Row/Vine2/Prune — skipped: out of reach" in line for line in lines)
-    assert any(line.endswith("vine_confirmed vine_id=3 x=6.00 y=1.00") for line in lines)
+    assert any("Vine 3 confirmed at (6.00, 1.00)" in line for line in lines)
     assert lines[-2].endswith("tree SUCCESS after 85 ticks")
-    assert lines[-1].endswith("run_ended status=SUCCESS reason=success ticks=85")
+    assert lines[-1].endswith("Run ended: SUCCESS (success) after 85 ticks")
     assert not any("\x1b[" in line for line in lines)

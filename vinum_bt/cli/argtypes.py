@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
-__all__ = ["positive"]
+__all__ = ["positive", "speed"]
 
 
 def positive(kind: type = float) -> Callable[[str], float]:
@@ -22,3 +22,14 @@ def positive(kind: type = float) -> Callable[[str], float]:
         return value
 
     return parse
+
+
+def speed(text: str) -> float:
+    """An argparse ``type=`` for ``--speed``: times real time, 0 meaning as fast as possible."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be 0 (as fast as possible) or more, got {text}")
+    return value

@@ -3,8 +3,17 @@
 With no arguments it runs the main job: ``trees/vineyard_row.yaml`` on the default
 simulated vineyard with the HyQReal profile, and ends with the paper's measure (the
 arm-base arrival error per vine, mean and std). Everything a run produces goes to
-``--out`` (default ``runs/<tree>-<time>/``): the score table as JSON and a top-down
-PNG (simulator), the event log, the HTML report.
+``--out`` (default ``runs/<tree>-<time>/``): the event log (``events.jsonl``, or
+``--log FILE``), the score table as JSON and a top-down PNG (simulator), the HTML
+report.
+
+Pacing (simulator): ``--speed FACTOR`` runs the simulated robot at FACTOR times real
+time (1: real time, as in the field; 0: as fast as the computer goes). Without
+``--speed`` a run nobody watches goes as fast as possible, and a run with a person in
+the loop -- supervised autonomy, the web dashboard or Foxglove -- runs in real time.
+Operator timeouts (the confirmation's) count in the operator's time, whatever the
+pace. With the dashboard, the page keeps serving the final state after the run until
+Ctrl-C.
 
 Field use (docs/field.md): ``--ledger FILE`` records every vine in a crash-safe
 SQLite ledger; ``--resume FILE`` continues that row (vines done are never visited
@@ -22,12 +31,13 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from vinum_bt.cli.argtypes import positive
+from vinum_bt.cli.argtypes import positive, speed
 from vinum_bt.errors import VinumError
 
 __all__ = ["register", "parse_host_port"]
@@ -61,6 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--bag", type=Path, help="rosbag2 to replay (with --robot replay)")
     p.add_argument("--ros-params", type=Path, help="ROS 2 adapter parameters file (with --robot ros2)")
     p.add_argument("--rate", type=positive(float), default=10.0, help="tick rate in Hz (default 10)")
+    p.add_argument("--speed", type=speed, metavar="FACTOR", help="simulator pace, times real time (1: real time; 0: as fast as possible; default: real time with supervised autonomy, --dashboard or --foxglove, else as fast as possible)")
     p.add_argument("--max-time", type=positive(float), default=1800.0, help="stop after this many mission seconds (default 1800)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE", help="override a tree param (repeatable)")
     p.add_argument("--config", type=Path, help="YAML file of param overrides")
@@ -68,7 +79,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--view", choices=("auto", "tui", "plain", "none"), default="auto", help="live view (auto: tui on a terminal, plain lines otherwise)")
     p.add_argument("--dashboard", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT", help="serve the live web dashboard (default 127.0.0.1:8765)")
     p.add_argument("--token", help="dashboard access token (required to bind beyond loopback)")
-    p.add_argument("--log", type=Path, help="record the event stream as JSONL")
+    p.add_argument("--log", type=Path, help="record the event stream as JSONL (default: events.jsonl in the run folder)")
     p.add_argument("--record", type=Path, help="record the trial as a rosbag2 MCAP")
     p.add_argument("--ledger", type=Path, help="per-vine ledger (SQLite) to write")
     p.add_argument("--resume", type=Path, help="continue the row recorded in this ledger")
@@ -112,11 +123,24 @@ def run_command(args: argparse.Namespace) -> int:
     host_port = parse_host_port(args.dashboard) if args.dashboard is not None else None
     out_dir = args.out or Path("runs") / f"{spec.name}-{time.strftime('%Y%m%d-%H%M%S')}"
 
+    pace = _pace(args, spec.params)
     with _make_robot(args) as robot:
-        return _run_with(args, spec, robot, out_dir, host_port)
+        return _run_with(args, spec, robot, out_dir, host_port, pace)
 
 
-def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, host_port: tuple[str, int] | None) -> int:
+def _pace(args: argparse.Namespace, params: dict[str, Any]) -> float | None:
+    """Mission seconds per wall second for the run (None: as fast as possible); see the docstring."""
+    if args.robot != "sim":
+        if args.speed is not None:
+            raise VinumError(f"--speed applies to the simulator, not to --robot {args.robot}", hint="a real robot (or a replayed bag) runs in real time: drop --speed")
+        return 1.0
+    if args.speed is not None:
+        return args.speed or None
+    watched = params.get("autonomy") == "supervised" or args.dashboard is not None
+    return 1.0 if watched else None
+
+
+def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, host_port: tuple[str, int] | None, pace: float | None) -> int:
     """Run ``spec`` on ``robot`` with the run's operator, records and viewers; return the exit code."""
     from vinum_bt import __version__
     from vinum_bt.mission.operator import OperatorJournal
@@ -124,13 +148,14 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
     from vinum_bt.runner.loop import Runner
     from vinum_bt.tree import build_tree
 
-    context = MissionContext(robot=robot)  # puts the hold gate in front of the adapter
+    context = MissionContext(robot=robot, speed=pace)  # puts the hold gate in front of the adapter
     operator = context.operator
     context.events.subscribe(OperatorJournal(operator, context))
     closers: list[Callable[[], None]] = [robot.close] if hasattr(robot, "close") else []  # closed last
     events: list = []
     context.events.subscribe(events.append)
-    header = {"tree": spec.name, "source": spec.source, "version": __version__, "robot": args.robot, "profile": robot.profile.name, "params": spec.params}
+    dashboard = None
+    header = {"tree": spec.name, "source": spec.source, "version": __version__, "robot": args.robot, "profile": robot.profile.name, "params": spec.params, "speed": pace}
     if args.robot == "sim":
         header.update(scenario=args.scenario, seed=args.seed)
         robot.on_arrival(lambda arrival: context.emit("scored", source="sim", **arrival.to_dict()))
@@ -148,12 +173,12 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
         if hasattr(robot, "attach"):  # the ROS 2 adapter: operator services/topics, tree status
             robot.attach(operator, context.events)
         root = build_tree(spec, context)
-        if args.log:
-            from vinum_bt.runner.log import JsonlRecorder
+        from vinum_bt.runner.log import JsonlRecorder
 
-            recorder = JsonlRecorder(args.log, header)
-            context.events.subscribe(recorder)
-            closers.append(recorder.close)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        recorder = JsonlRecorder(args.log or out_dir / "events.jsonl", header)
+        context.events.subscribe(recorder)
+        closers.append(recorder.close)
         if args.record:
             from vinum_bt.robot.ros2.record import McapRecorder
 
@@ -166,7 +191,6 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
             dashboard = Dashboard(host=host_port[0], port=host_port[1], token=args.token, operator=operator)
             dashboard.start()
             context.events.subscribe(dashboard)
-            closers.append(dashboard.stop)
             print(f"dashboard: {dashboard.url}", file=sys.stderr)
         view = _live_view(args.view, operator)
         if view is not None:
@@ -183,15 +207,35 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
     finally:
         for close in reversed(closers):
             close()
+        if dashboard is not None and sys.exc_info()[0] is not None:
+            dashboard.stop()
     _finish(args, spec.name, robot, events, result, out_dir)
+    if dashboard is not None:
+        if result.reason == "interrupted":  # Ctrl-C already asked to quit
+            dashboard.stop()
+        else:
+            _serve_until_interrupted(dashboard)
     return result.exit_code
+
+
+def _serve_until_interrupted(dashboard: Any) -> None:
+    """Keep the dashboard serving the final state until Ctrl-C / SIGTERM."""
+    print(f"the run has ended; the dashboard still shows it at {dashboard.url} (Ctrl-C to quit)", file=sys.stderr, flush=True)
+    done = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: done.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while not done.wait(0.5):
+            pass
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        dashboard.stop()
 
 
 def _finish(args: argparse.Namespace, tree_name: str, robot: Any, events: list, result: Any, out_dir: Path) -> None:
     """Print how the run ended and write the score, plot and report to ``out_dir``."""
     from vinum_bt.mission.report import write_report
 
-    out_dir.mkdir(parents=True, exist_ok=True)
     extra: dict[str, Any] = {"result": {"status": result.status.name, "reason": result.reason, "ticks": result.ticks, "duration_s": result.duration}}
     print(f"{tree_name}: {result.status.name} ({result.reason}) after {result.ticks} ticks, {result.duration:.1f} s mission time")
     if args.robot == "sim":

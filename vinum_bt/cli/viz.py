@@ -15,19 +15,10 @@ import threading
 import time
 from pathlib import Path
 
+from vinum_bt.cli.argtypes import speed
 from vinum_bt.errors import VinumError
 
 __all__ = ["register"]
-
-
-def _speed(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 (as fast as possible) or more, got {text}")
-    return value
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -38,7 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--host", default="127.0.0.1", help="dashboard address (default 127.0.0.1; others need --token)")
     p.add_argument("--port", type=int, default=8765, help="dashboard port (default 8765; 0: any free port)")
     p.add_argument("--token", help="dashboard access token (required beyond loopback)")
-    p.add_argument("--speed", type=_speed, default=1.0, help="terminal replay speed, times real time (0: at once; default 1)")
+    p.add_argument("--speed", type=speed, default=1.0, help="terminal replay speed, times real time (0: at once; default 1)")
     p.add_argument("--btlog", type=Path, metavar="OUT.btlog",
                    help="instead of replaying, write the trial as BT.CPP's FileLogger2 .btlog file")
     p.set_defaults(func=replay_command)

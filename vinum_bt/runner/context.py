@@ -36,7 +36,10 @@ class MissionContext:
     ``shown`` the mission values viewers display (``tracks``, ``row``, ``goal``,
     ``current_vine``, ``detections``, ...), keyed by name, JSON-able after
     :func:`vinum_bt.runner.events.jsonable`; ``services`` holds optional shared
-    services by name (``ledger``, ``segmenter`` ...).
+    services by name (``ledger``, ``segmenter`` ...); ``speed`` how many mission
+    seconds pass per second of the operator's (wall-clock) time: ``1`` real time (a
+    real robot, or a paced simulator), ``None`` an unpaced simulator that no one
+    watches (the runner paces a simulator by it).
     """
 
     robot: Robot
@@ -44,6 +47,7 @@ class MissionContext:
     shown: dict[str, Any] = field(default_factory=dict)
     services: dict[str, Any] = field(default_factory=dict)
     operator: Operator = field(default_factory=Operator)
+    speed: float | None = None
     adapter: Robot = field(init=False)
 
     def __post_init__(self) -> None:
@@ -56,6 +60,10 @@ class MissionContext:
     def now(self) -> float:
         """The mission clock: the robot's (simulated or ROS time) with held time left out."""
         return self.robot.clock.now()
+
+    def operator_seconds(self, mission_seconds: float) -> float:
+        """``mission_seconds`` in the operator's time (what an operator timeout counts)."""
+        return mission_seconds / self.speed if self.speed else mission_seconds
 
     def emit(self, name: str, source: str = "", **data: Any) -> None:
         """Publish a mission event ``name`` with ``data`` at the current time."""

@@ -5,7 +5,13 @@
 * publishes the tree's structure (a ``tree`` event) before the first tick,
 * ticks the root at ``rate_hz``; between ticks it advances a simulated robot's time
   (:class:`vinum_bt.robot.interface.Steppable`) or sleeps on the wall clock,
-* publishes a ``tick`` event after every tick,
+* paces a simulated robot at ``context.speed`` times real time (``1``: real time, as
+  the field; ``None``: as fast as the computer goes): after each step it waits until the
+  wall clock has caught up with the simulated time; a simulator slower than asked
+  runs as fast as it can and is not made to catch up later,
+* publishes a ``tick`` event after every tick, its ``mission`` values with the robot's
+  ``pose`` and, under ``blackboard``, the port values that changed in the tick
+  (:class:`vinum_bt.runner.blackboard.PortValues`),
 * stops at SUCCESS or FAILURE, on :meth:`Runner.request_stop` (Ctrl-C / SIGTERM
   from the CLI), or when ``max_time`` seconds of mission time have passed; on a
   stop it terminates the running behaviours (which cancel their goals in
@@ -24,6 +30,7 @@ import py_trees
 from py_trees.common import Status
 
 from vinum_bt.robot.interface import Steppable
+from vinum_bt.runner.blackboard import PortValues
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
 
@@ -120,6 +127,7 @@ class Runner:
         self.max_time = max_time
         self._stop = threading.Event()
         self._nodes = preorder(root)
+        self._values = PortValues(_ports_of(n) for n in self._nodes)
         self.ticks = 0
 
     def request_stop(self) -> None:
@@ -130,6 +138,9 @@ class Runner:
         nodes = tuple(NodeStatus(str(n.id), n.status.name, n.feedback_message) for n in self._nodes)
         mission = dict(self.context.shown)
         mission["pose"] = self.context.robot.base_pose()
+        changed = self._values.changes()
+        if changed:
+            mission["blackboard"] = changed
         return TickEvent(self.ticks, self.context.now(), self.root.status.name, nodes, mission)
 
     def _shutdown(self) -> list[str]:
@@ -176,6 +187,9 @@ class Runner:
                     break
                 if stepped:
                     robot.advance(self.period)  # the gate steps the adapter under its lock
+                    if self.context.speed is not None:
+                        next_wall = max(next_wall + self.period / self.context.speed, time.monotonic() - self.period)
+                        self._stop.wait(max(0.0, next_wall - time.monotonic()))
                 else:
                     next_wall += self.period
                     self._stop.wait(max(0.0, next_wall - time.monotonic()))

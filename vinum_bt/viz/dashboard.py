@@ -130,6 +130,7 @@ class Dashboard:
         self.operator = operator if mode == "live" else None
         self.state = TrialState()
         self._tree_text: str | None = None
+        self._ended_text: str | None = None  # the run is over: sent after the history
         self._history: deque[str] = deque(maxlen=history)
         self._clients: set[_Client] = set()
         self._loop: asyncio.AbstractEventLoop | None = None
@@ -251,7 +252,10 @@ class Dashboard:
         text = json.dumps(frame, separators=(",", ":"), allow_nan=False)
         if frame["type"] == "tree":
             self._tree_text = text
+            self._ended_text = None
             self._history.clear()
+        elif frame["type"] == "ended":
+            self._ended_text = text
         else:
             self._history.append(text)
         for client in self._clients:
@@ -270,9 +274,13 @@ class Dashboard:
 
     @property
     def frames(self) -> list[dict[str, Any]]:
-        """The frames a browser connecting now would get (tree first), decoded."""
-        texts = self._on_loop(lambda: ([self._tree_text] if self._tree_text else []) + list(self._history))
+        """The frames a browser connecting now would get (tree first, the end last), decoded."""
+        texts = self._on_loop(self._backlog)
         return [json.loads(t) for t in texts]
+
+    def _backlog(self) -> list[str]:
+        """The tree, every kept tick frame and the end, if the run is over."""
+        return ([self._tree_text] if self._tree_text else []) + list(self._history) + ([self._ended_text] if self._ended_text else [])
 
     def client_stats(self) -> list[dict[str, int]]:
         """Per connected client: frames ``sent``, ``dropped`` and still ``queued``."""
@@ -312,10 +320,10 @@ class Dashboard:
     async def _handle(self, connection: ServerConnection) -> None:
         client = _Client(asyncio.Queue(maxsize=self.queue_size), connection)
         hello_data: dict[str, Any] = {"type": "hello", "mode": self.mode, "frames": len(self._history), "version": __version__}
-        if self.operator is not None:
+        if self.operator is not None and self._ended_text is None:  # controls only while live
             hello_data["controls"] = True
         hello = json.dumps(hello_data)
-        backlog = [hello] + ([self._tree_text] if self._tree_text else []) + list(self._history)
+        backlog = [hello] + self._backlog()
         self._clients.add(client)  # from here on new frames queue up behind the backlog
         reader = asyncio.create_task(self._read(connection))
         try:

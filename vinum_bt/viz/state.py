@@ -11,13 +11,18 @@ replay of its log give the very same *frames*:
 ``{"type": "tree", ...}``
     the tree's structure (the ``tree`` event's dict);
 ``{"type": "tick", "seq", "t", "status", "nodes", "mission", "vines", "summary",
-"new_events", "recent_events"}``
+"new_events", "recent_events", "blackboard"}``
     everything a viewer draws for one tick; self-contained, so a viewer that drops
-    frames (a slow browser) still draws a correct picture from the next one.
+    frames (a slow browser) still draws a correct picture from the next one;
+``{"type": "ended", "t", "status", "reason", "event"}``
+    the run is over (the runner's ``run_ended`` event, which no tick follows).
 
 Mission values are optional and may be partial (``pose``, ``tracks``, ``row``,
 ``goal``, ``current_vine``, ``detections``, ``vines``); whatever is missing is simply
-not drawn. Vines are merged from three sources, later ones winning: confirmed
+not drawn. A tick's ``blackboard`` value holds only the port values that changed
+(:mod:`vinum_bt.runner.blackboard`); the tree frame lists every port's key once
+(``blackboard_keys``) and a tick frame's ``blackboard`` holds, in that order, each
+key's value so far (its text, or None before any). Vines are merged from three sources, later ones winning: confirmed
 ``tracks``, mission events that name a vine (``vine_confirmed``, ``arrived``,
 ``pruned``, ``skipped``, ``failed``, ``scored``), and the ledger's ``vines`` value.
 """
@@ -26,6 +31,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 from vinum_bt.runner.events import Event
@@ -105,9 +111,70 @@ def _format_value(value: Any) -> str:
     return str(value)
 
 
+def _cm(value: Any) -> str:
+    number = _number(value)
+    return f"{number * 100:.1f} cm" if number is not None else "?"
+
+
+def _at(data: dict[str, Any]) -> str:
+    x, y = _number(data.get("x")), _number(data.get("y"))
+    return f" at ({x:.2f}, {y:.2f})" if x is not None and y is not None else ""
+
+
+def _goal(data: dict[str, Any]) -> str:
+    goal = data.get("goal")
+    if isinstance(goal, list) and len(goal) >= 2:
+        goal = {"x": goal[0], "y": goal[1]}
+    pose = goal_pose(goal)
+    return f" to ({pose['x']:.2f}, {pose['y']:.2f})" if pose else ""
+
+
+def _why(data: dict[str, Any]) -> str:
+    return f": {data['reason']}" if data.get("reason") else ""
+
+
+def _vine(data: dict[str, Any]) -> str:
+    vine = vine_id_of(data)
+    return f"vine {vine}" if vine is not None else "the row"
+
+
+# One sentence per mission event name (the data as the leaves emit it); others get the
+# generic "name key=value ..." line.
+_SENTENCES: dict[str, Callable[[dict[str, Any]], str]] = {
+    "vine_confirmed": lambda d: f"Vine {vine_id_of(d)} confirmed{_at(d)} ({d.get('hits', '?')} sightings)",
+    "goal_sent": lambda d: f"Goal sent{_goal(d)} for {_vine(d)}",
+    "staged": lambda d: f"Staged before vine {vine_id_of(d)}, {_cm(d.get('standoff_m'))} back",
+    "sighted": lambda d: f"Vine {vine_id_of(d)} " + ("in sight again" if d.get("seen") else "not in sight from here"),
+    "corrected": lambda d: f"Corrected the approach to vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} off, step {d.get('step', '?')}",
+    "residual": lambda d: f"Vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} from the goal after {d.get('tries', 0)} correction(s)",
+    "arrived": lambda d: f"Arrived at vine {vine_id_of(d)}" + (f", {_cm(arrival_error_of(d))} off" if arrival_error_of(d) is not None else ""),
+    "confirm_requested": lambda d: f"Asked the operator to confirm pruning vine {vine_id_of(d)}" + (f" ({float(d['timeout']):g} s, then {d.get('on_timeout', 'skip')})" if _number(d.get("timeout")) else ""),
+    "operator_decision": lambda d: f"Vine {vine_id_of(d)}: {d.get('decision', '?')} by {d.get('who', 'the operator')}{_why(d)}",
+    "operator": lambda d: f"Operator: {str(d.get('decision', '?')).replace('_', ' ')}",
+    "prune_started": lambda d: f"Pruning vine {vine_id_of(d)}",
+    "pruned": lambda d: f"Vine {vine_id_of(d)} pruned" + (f" in {float(d['duration']):.1f} s" if _number(d.get("duration")) is not None else ""),
+    "skipped": lambda d: f"Vine {vine_id_of(d)} skipped{_why(d)}",
+    "failed": lambda d: f"Vine {vine_id_of(d)} failed{_why(d)}",
+    "vine_failed": lambda d: f"Vine {vine_id_of(d)} failed{_why(d)}",
+    "scored": lambda d: f"Simulator: arm base {_cm(d.get('error_m'))} from where it should be at vine {vine_id_of(d)}",
+    "fault": lambda d: f"Fault in {str(d.get('stage', '?')).replace('_', ' ')}" + (f" (vine {vine_id_of(d)})" if vine_id_of(d) is not None else "") + _why(d),
+    "search_step": lambda d: f"Searching: a step{_goal(d)}",
+    "backstep": lambda d: f"Stepping back from vine {vine_id_of(d)} to look again",
+    "resumed": lambda d: f"Vine {vine_id_of(d)} already {d.get('status', 'done')} in the ledger: not visited again",
+    "row_complete": lambda d: f"Row complete: {d.get('vines', '?')} vines",
+    "run_ended": lambda d: f"Run ended: {d.get('status', '?')} ({d.get('reason', '?')}) after {d.get('ticks', '?')} ticks",
+}
+
+
 def describe_event(event: dict[str, Any]) -> str:
-    """One readable line for a mission event dict: its name and its scalar data."""
+    """One readable sentence for a mission event dict (its name and data)."""
     data = event.get("data") or {}
+    sentence = _SENTENCES.get(event.get("name", ""))
+    if sentence is not None:
+        try:
+            return sentence(data)
+        except (TypeError, ValueError, KeyError):
+            pass  # unexpected data: the generic line below still says it all
     parts = [f"{k}={_format_value(v)}" for k, v in data.items() if not isinstance(v, (list, dict)) and v is not None]
     text = event.get("name", "?")
     return f"{text} {' '.join(parts)}" if parts else text
@@ -138,7 +205,8 @@ class TrialState:
     tree order), ``statuses``/``feedback`` (id -> value), ``seq``, ``t``, ``status``,
     ``mission``, ``events`` (every mission event so far), ``path`` (robot ``[x, y]``
     per tick), ``stage_time`` (seconds spent with each running leaf, by name) and
-    ``vine_time`` (seconds spent with each vine as the current vine).
+    ``vine_time`` (seconds spent with each vine as the current vine) and ``blackboard``
+    (every port's blackboard key -> its value's text, as last reported).
     """
 
     def __init__(self, recent: int = 8) -> None:
@@ -164,6 +232,8 @@ class TrialState:
         self._stage: str | None = None
         self.vines: list[dict[str, Any]] = []
         self.summary: dict[str, Any] = {}
+        self.blackboard: dict[str, str] = {}
+        self.blackboard_keys: list[str] = []
 
     def feed(self, event: Event) -> dict[str, Any] | None:
         """:meth:`apply` for an event object."""
@@ -177,7 +247,10 @@ class TrialState:
         if kind == "tick":
             return self._tick(obj)
         if kind == "mission":
-            self._mission_event(obj)
+            event = self._mission_event(obj)
+            if event["name"] == "run_ended":
+                data = event["data"]
+                return {"type": "ended", "t": event["t"], "status": data.get("status", self.status), "reason": data.get("reason", ""), "event": event}
         return None
 
     # --- folding ------------------------------------------------------------------
@@ -194,9 +267,12 @@ class TrialState:
             self.paths[node_id] = f"{self.paths[parent]}/{self.labels[node_id]}" if parent in self.paths else self.labels[node_id]
         frame = {"type": "tree", **{k: v for k, v in obj.items() if k != "kind"}}
         frame["labels"], frame["paths"] = self.labels, self.paths
+        self.blackboard = {}
+        self.blackboard_keys = sorted({key for n in self.nodes.values() for key in (n.get("ports") or {}).values()})
+        frame["blackboard_keys"] = self.blackboard_keys
         return frame
 
-    def _mission_event(self, obj: dict[str, Any]) -> None:
+    def _mission_event(self, obj: dict[str, Any]) -> dict[str, Any]:
         event = {
             "seq": self.seq + 1,
             "t": obj.get("t", self.t),
@@ -211,7 +287,7 @@ class TrialState:
         data = event["data"]
         vine_id = vine_id_of(data)
         if vine_id is None:
-            return
+            return event
         entry = self._from_events.setdefault(vine_id, {"id": vine_id})
         if _number(data.get("x")) is not None and _number(data.get("y")) is not None:
             entry.setdefault("x", float(data["x"]))
@@ -226,6 +302,7 @@ class TrialState:
         error = arrival_error_of(data)
         if error is not None and event["name"] in ("arrived", "scored"):
             entry["error_m"] = error
+        return event
 
     def _tick(self, obj: dict[str, Any]) -> dict[str, Any]:
         t = float(obj.get("t", self.t))
@@ -246,6 +323,9 @@ class TrialState:
             self.statuses[node_id] = status
             self.feedback[node_id] = feedback
         self.mission = obj.get("mission") or {}
+        changed = self.mission.get("blackboard")
+        if isinstance(changed, dict):
+            self.blackboard.update(changed)
         pose = self.mission.get("pose")
         if isinstance(pose, dict) and _number(pose.get("x")) is not None and _number(pose.get("y")) is not None:
             point = [float(pose["x"]), float(pose["y"])]
@@ -268,6 +348,7 @@ class TrialState:
             "summary": self.summary,
             "new_events": self._new,
             "recent_events": list(self.recent),
+            "blackboard": [self.blackboard.get(key) for key in self.blackboard_keys],
         }
         self._new = []
         return frame

@@ -13,12 +13,14 @@
   const VINE_COLOUR = { pending: "#cfd8dc", reached: "#4fc3f7", pruned: "#66bb6a", skipped: "#ffca28", failed: "#ef5350" };
   const EVENT_COLOUR = { vine_confirmed: "#cfd8dc", row_fitted: "#9ccc65", goal_sent: "#ff7043", arrived: "#4fc3f7",
     pruned: "#66bb6a", skipped: "#ffca28", fault: "#ef5350", failed: "#ef5350" };
-  const BOX_W = 164, BOX_H = 40, COL_W = 196, ROW_H = 50, PAD = 16;
+  const BOX_W = 150, BOX_H = 40, GAP = 34, ROW_H = 50, PAD = 16;
+  const READABLE = 0.8; // the smallest scale follow uses: 13 px names stay above 10 px
 
   const S = {
     mode: "live", tree: null, nodes: new Map(), rootId: null, frames: [], cursor: -1,
     follow: true, playing: false, playClock: 0, collapsed: new Set(), selected: null,
     bounds: null, dirty: true, layoutDirty: true, nodeEls: new Map(), edgeEls: new Map(),
+    followTree: true, view: null, target: null, ended: null, controls: false, bbIndex: new Map(),
   };
   window.vinumDashboard = S; // for the curious (and the browser tests)
 
@@ -34,20 +36,39 @@
   }
 
   // ---------------------------------------------------------------- operator controls
+  // Shown only while the run is live and has an operator, and only the ones that apply
+  // now; the confirmation is a prompt over the page with a countdown in the operator's
+  // time (the frame's left_s, counted down on the wall clock until the next frame).
   function sendOperator(what) {
     if (!S.ws || S.ws.readyState !== 1) return;
     const vine = S.operator && S.operator.waiting_for;
     S.ws.send(JSON.stringify({ type: "operator", what, vine_id: (what === "confirm" || what === "skip") ? vine : null }));
+    if (what === "confirm" || what === "skip") S.answered = vine;
   }
 
-  function paintOperator(f) {
-    const op = (f && f.mission && f.mission.operator) || null;
+  function paintOperator() {
+    const latest = S.frames[S.frames.length - 1];
+    const m = (latest && latest.mission) || {};
+    const op = m.operator || null;
+    const live = S.mode === "live" && S.controls && !S.ended;
     S.operator = op;
+    $("controls").hidden = !live || !op;
+    const ask = m.confirm && op && op.waiting_for !== null && op.waiting_for !== undefined ? m.confirm : null;
+    const prompt = $("prompt");
+    prompt.hidden = !live || !ask || S.answered === ask.vine_id;
     if (!op) return;
+    const show = { pause: !op.paused && !op.estopped, resume: op.paused && !op.estopped, estop: !op.estopped, clear_estop: op.estopped };
+    document.querySelectorAll("#controls [data-op]").forEach((b) => { b.hidden = !show[b.dataset.op]; });
     $("op-state").textContent = op.estopped ? "E-STOPPED" : op.paused ? "paused" : "running";
-    const asking = op.waiting_for !== null && op.waiting_for !== undefined;
-    $("ask").hidden = !asking;
-    if (asking) $("ask-text").textContent = `prune vine ${op.waiting_for}?`;
+    if (prompt.hidden) return;
+    $("prompt-text").textContent = `Prune vine ${ask.vine_id}?`;
+    if (ask.left_s === null || ask.left_s === undefined) {
+      $("prompt-left").textContent = "no time limit"; $("prompt-bar").style.width = "100%";
+      return;
+    }
+    const left = Math.max(0, ask.left_s - (performance.now() - S.latestAt) / 1000);
+    $("prompt-left").textContent = `${Math.ceil(left)} s left, then ${S.policy || "skip"}`;
+    $("prompt-bar").style.width = `${(100 * left / ask.timeout_s).toFixed(1)}%`;
   }
 
   function setConnection(up) {
@@ -64,14 +85,15 @@
       $("mode").textContent = S.mode;
       $("mode").className = "badge " + S.mode;
       document.body.dataset.mode = S.mode;
-      $("controls").hidden = !frame.controls;
+      S.controls = !!frame.controls; S.ended = null;
     } else if (frame.type === "operator_error") {
       $("op-state").textContent = frame.message;
     } else if (frame.type === "tree") {
       S.tree = frame;
       S.nodes = new Map(frame.nodes.map((n) => [n.id, { ...n, label: frame.labels[n.id], shortPath: frame.paths[n.id] }]));
       S.rootId = (frame.nodes.find((n) => n.parent === null) || {}).id || null;
-      S.layoutDirty = true;
+      S.bbIndex = new Map((frame.blackboard_keys || []).map((k, i) => [k, i]));
+      S.layoutDirty = true; S.view = null; S.ended = null;
       $("tree-name").textContent = frame.tree_name;
       $("tree-name").title = frame.source || "";
       document.title = `vinum · ${frame.tree_name}`;
@@ -79,7 +101,12 @@
       S.frames.push(frame);
       growBounds(frame);
       if (S.follow || S.cursor < 0) S.cursor = S.frames.length - 1;
-      paintOperator(frame);
+      S.latestAt = performance.now();
+      for (const e of frame.new_events || []) if (e.name === "confirm_requested") S.policy = e.data.on_timeout;
+    } else if (frame.type === "ended") {
+      S.ended = frame;
+      $("ended").hidden = false;
+      $("ended").textContent = `run ended · ${frame.status}`;
     }
     S.dirty = true;
   }
@@ -105,6 +132,10 @@
   }
 
   // ---------------------------------------------------------------- tree
+  // Laid out once per tree (or fold), drawn in one <g id="viewport"> whose transform
+  // pans and zooms; every tick only changes classes and texts of nodes that changed.
+  // "follow" (on by default, off once the user pans or zooms) keeps the running leaf
+  // in view at a readable scale, like Groot2's monitor; "fit" shows the whole tree.
   function descendants(id) {
     const node = S.nodes.get(id);
     let count = 0;
@@ -112,61 +143,147 @@
     return count;
   }
 
+  const boxWidth = (node) => Math.max(BOX_W, 44 + Math.max(node.label.length * 7.8, node.type.length * 6));
+
   function layoutTree() {
-    const svg = $("tree");
-    svg.replaceChildren();
-    S.nodeEls.clear(); S.edgeEls.clear();
+    const root = $("viewport");
+    root.replaceChildren();
+    S.nodeEls.clear(); S.edgeEls.clear(); S.boxes = new Map();
     if (!S.rootId) return;
-    const pos = new Map();
-    let row = 0, maxDepth = 0;
+    const depthOf = new Map(), rowOf = new Map(), colW = [];
+    let row = 0;
     const place = (id, depth) => {
-      maxDepth = Math.max(maxDepth, depth);
-      const kids = S.collapsed.has(id) ? [] : (S.nodes.get(id).children || []).filter((c) => S.nodes.has(c));
+      const node = S.nodes.get(id);
+      colW[depth] = Math.max(colW[depth] || 0, boxWidth(node));
+      depthOf.set(id, depth);
+      const kids = S.collapsed.has(id) ? [] : (node.children || []).filter((c) => S.nodes.has(c));
       let y;
       if (!kids.length) y = row++;
       else { const ys = kids.map((k) => place(k, depth + 1)); y = (ys[0] + ys[ys.length - 1]) / 2; }
-      pos.set(id, { x: PAD + depth * COL_W, y: PAD + y * ROW_H });
+      rowOf.set(id, y);
       return y;
     };
     place(S.rootId, 0);
-    S.treeSize = { w: PAD * 2 + maxDepth * COL_W + BOX_W + 60, h: PAD * 2 + Math.max(row, 1) * ROW_H };
-    svg.setAttribute("viewBox", `0 0 ${S.treeSize.w} ${S.treeSize.h}`);
-    fitTree();
-    const edges = el("g", {}, svg), boxes = el("g", {}, svg);
-    for (const [id, p] of pos) {
-      const node = S.nodes.get(id);
-      if (node.parent && pos.has(node.parent)) {
-        const q = pos.get(node.parent);
-        const x1 = q.x + BOX_W, y1 = q.y + BOX_H / 2, x2 = p.x, y2 = p.y + BOX_H / 2, mx = (x1 + x2) / 2;
+    const colX = [PAD];
+    for (let d = 1; d < colW.length; d++) colX[d] = colX[d - 1] + colW[d - 1] + GAP;
+    S.treeSize = { w: colX[colW.length - 1] + colW[colW.length - 1] + PAD + 60, h: PAD * 2 + Math.max(row, 1) * ROW_H };
+    const edges = el("g", {}, root), boxes = el("g", {}, root);
+    for (const [id, depth] of depthOf) {
+      const node = S.nodes.get(id), w = boxWidth(node);
+      const p = { x: colX[depth], y: PAD + rowOf.get(id) * ROW_H, w };
+      S.boxes.set(id, p);
+      if (node.parent && depthOf.has(node.parent)) {
+        const q = S.boxes.get(node.parent);
+        const x1 = q.x + q.w, y1 = q.y + BOX_H / 2, x2 = p.x, y2 = p.y + BOX_H / 2, mx = (x1 + x2) / 2;
         S.edgeEls.set(id, el("path", { class: "edge", d: `M${x1},${y1} C${mx},${y1} ${mx},${y2} ${x2},${y2}` }, edges));
       }
       const g = el("g", { class: "node invalid", transform: `translate(${p.x},${p.y})`, "data-id": id, "data-name": node.label }, boxes);
-      el("title", {}, g, `${node.name}\n${node.type}`);
-      el("rect", { class: "box", width: BOX_W, height: BOX_H }, g);
+      el("title", {}, g, `${node.shortPath}\n${node.type}`);
+      el("rect", { class: "box", width: w, height: BOX_H }, g);
       const sym = el("text", { class: "sym", x: 10, y: 25 }, g, SYMBOL.INVALID);
-      el("text", { class: "name", x: 28, y: 17 }, g, clip(node.label, 18));
-      const sub = el("text", { class: "type", x: 28, y: 31 }, g, clip(node.type, 24));
+      el("text", { class: "name", x: 28, y: 17 }, g, node.label);
+      const sub = el("text", { class: "type", x: 28, y: 31 }, g, node.type);
       const kids = (node.children || []).filter((c) => S.nodes.has(c));
       if (kids.length) {
-        const fold = el("g", { class: "fold", transform: `translate(${BOX_W},${BOX_H / 2})`, "data-fold": id }, g);
+        const fold = el("g", { class: "fold", transform: `translate(${w},${BOX_H / 2})`, "data-fold": id }, g);
         el("circle", { r: 8 }, fold);
         el("text", { x: -4, y: 4 }, fold, S.collapsed.has(id) ? "+" : "−");
         fold.addEventListener("click", (e) => { e.stopPropagation(); toggleFold(id); });
-        if (S.collapsed.has(id)) el("text", { class: "hidden-count", x: BOX_W + 14, y: BOX_H / 2 + 4 }, g, `${descendants(id)} hidden`);
+        if (S.collapsed.has(id)) el("text", { class: "hidden-count", x: w + 14, y: BOX_H / 2 + 4 }, g, `${descendants(id)} hidden`);
       }
-      g.addEventListener("click", () => { S.selected = id; S.dirty = true; });
-      S.nodeEls.set(id, { g, sym, sub, type: node.type });
+      g.addEventListener("click", () => { if (!S.dragged) { S.selected = id; S.dirty = true; } });
+      S.nodeEls.set(id, { g, sym, sub, type: node.type, feedbackChars: Math.floor((w - 34) / 5.6) });
     }
     S.layoutDirty = false;
+    if (!S.view) fitView(true);
   }
 
-  // Shrink a wide tree to fit its panel, down to 70 % (then the panel scrolls).
-  function fitTree() {
+  // --- the view: translate (x, y) and scale k of the viewport group
+  function panel() { const r = $("tree-scroll"); return { w: r.clientWidth, h: r.clientHeight }; }
+  function fitScale() { const p = panel(); return S.treeSize ? Math.min(p.w / S.treeSize.w, p.h / S.treeSize.h, 1.2) : 1; }
+  function applyView() {
+    if (S.view) $("viewport").setAttribute("transform", `translate(${S.view.x.toFixed(1)},${S.view.y.toFixed(1)}) scale(${S.view.k.toFixed(4)})`);
+  }
+  function fitView(now) {
     if (!S.treeSize) return;
-    const svg = $("tree"), room = $("tree-scroll").clientWidth - 4;
-    const scale = Math.max(0.7, Math.min(1, room / S.treeSize.w));
-    svg.setAttribute("width", Math.round(S.treeSize.w * scale));
-    svg.setAttribute("height", Math.round(S.treeSize.h * scale));
+    const p = panel(), k = fitScale();
+    setTarget({ x: (p.w - S.treeSize.w * k) / 2, y: Math.max(0, (p.h - S.treeSize.h * k) / 2), k }, now);
+  }
+  function setTarget(target, now) {
+    S.target = target;
+    if (now || !S.view) { S.view = { ...target }; applyView(); }
+  }
+  // Where "follow" wants the view: the whole tree when it fits readably, else the
+  // running tips (their bounding box) centred at a readable scale.
+  function followTarget(tips) {
+    if (!S.treeSize || !S.boxes) return null;
+    const p = panel(), fit = fitScale();
+    if (fit >= READABLE || !tips.length) {
+      if (fit >= READABLE) return { x: (p.w - S.treeSize.w * fit) / 2, y: Math.max(0, (p.h - S.treeSize.h * fit) / 2), k: fit };
+      return null;
+    }
+    let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+    for (const id of tips) {
+      const b = S.boxes.get(id);
+      if (!b) continue;
+      x0 = Math.min(x0, b.x); y0 = Math.min(y0, b.y); x1 = Math.max(x1, b.x + b.w); y1 = Math.max(y1, b.y + BOX_H);
+    }
+    if (!Number.isFinite(x0)) return null;
+    const k = Math.max(READABLE, Math.min(1, (p.w - 40) / (x1 - x0), (p.h - 40) / (y1 - y0)));
+    const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+    // keep the leaf fully inside when the tips are wider than the panel: show the first
+    const left = Math.min(p.w / 2 - cx * k, 20 - x0 * k);
+    return { x: left, y: p.h / 2 - cy * k, k };
+  }
+  function animateView() {
+    if (!S.view || !S.target) return;
+    const v = S.view, t = S.target, a = 0.3;
+    if (Math.abs(v.x - t.x) < 0.5 && Math.abs(v.y - t.y) < 0.5 && Math.abs(v.k - t.k) < 1e-3) {
+      if (v.x !== t.x || v.y !== t.y || v.k !== t.k) { S.view = { ...t }; applyView(); }
+      return;
+    }
+    S.view = { x: v.x + (t.x - v.x) * a, y: v.y + (t.y - v.y) * a, k: v.k + (t.k - v.k) * a };
+    applyView();
+  }
+  function zoomAt(factor, px, py) {
+    const v = S.target || S.view;
+    if (!v) return;
+    const k = Math.max(0.1, Math.min(3, v.k * factor));
+    setFollowTree(false);
+    setTarget({ x: px - (px - v.x) * (k / v.k), y: py - (py - v.y) * (k / v.k), k }, true);
+  }
+  function setFollowTree(on) {
+    S.followTree = on;
+    $("tree-follow").classList.toggle("following", on);
+    if (on) S.dirty = true;
+  }
+  function initTreeView() {
+    const box = $("tree-scroll");
+    box.addEventListener("wheel", (e) => {
+      e.preventDefault();
+      const r = box.getBoundingClientRect();
+      zoomAt(Math.exp(-e.deltaY * 0.0015), e.clientX - r.left, e.clientY - r.top);
+    }, { passive: false });
+    let drag = null;
+    box.addEventListener("pointerdown", (e) => {
+      if (e.button !== 0 || !S.view) return;
+      drag = { x: e.clientX, y: e.clientY, vx: S.view.x, vy: S.view.y, moved: false };
+      S.dragged = false;
+    });
+    window.addEventListener("pointermove", (e) => {
+      if (!drag) return;
+      const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
+      if (!drag.moved && Math.hypot(dx, dy) < 4) return;
+      drag.moved = true; S.dragged = true;
+      box.classList.add("dragging");
+      setFollowTree(false);
+      setTarget({ x: drag.vx + dx, y: drag.vy + dy, k: S.view.k }, true);
+    });
+    window.addEventListener("pointerup", () => { drag = null; box.classList.remove("dragging"); setTimeout(() => { S.dragged = false; }, 0); });
+    $("tree-follow").addEventListener("click", () => setFollowTree(true));
+    $("tree-fit").addEventListener("click", () => { setFollowTree(false); fitView(false); });
+    $("tree-in").addEventListener("click", () => { const p = panel(); zoomAt(1.25, p.w / 2, p.h / 2); });
+    $("tree-out").addEventListener("click", () => { const p = panel(); zoomAt(0.8, p.w / 2, p.h / 2); });
   }
 
   function toggleFold(id) {
@@ -182,16 +299,29 @@
     return false;
   }
 
+  // The drawn nodes that show the running path's tips: RUNNING, no drawn child RUNNING.
+  function runningTips(statuses) {
+    const tips = [];
+    for (const id of S.nodeEls.keys()) {
+      const running = (statuses.get(id) || {}).status === "RUNNING" || (S.collapsed.has(id) && hiddenRunning(id, statuses));
+      if (!running) continue;
+      const kids = S.collapsed.has(id) ? [] : (S.nodes.get(id).children || []).filter((c) => S.nodeEls.has(c));
+      if (!kids.some((c) => (statuses.get(c) || {}).status === "RUNNING" || (S.collapsed.has(c) && hiddenRunning(c, statuses)))) tips.push(id);
+    }
+    return tips;
+  }
+
   function paintTree(statuses) {
+    const tips = new Set(runningTips(statuses));
     for (const [id, parts] of S.nodeEls) {
       let st = (statuses.get(id) || { status: "INVALID", feedback: "" });
       let status = st.status;
       if (status !== "RUNNING" && S.collapsed.has(id) && hiddenRunning(id, statuses)) status = "RUNNING";
-      const cls = `node ${status.toLowerCase()}${S.selected === id ? " selected" : ""}`;
+      const cls = `node ${status.toLowerCase()}${tips.has(id) ? " tip" : ""}${S.selected === id ? " selected" : ""}`;
       if (parts.g.getAttribute("class") !== cls) parts.g.setAttribute("class", cls);
       parts.g.dataset.status = st.status;
       parts.sym.textContent = SYMBOL[status] || "?";
-      const sub = st.feedback && st.status !== "INVALID" ? clip(st.feedback, 26) : clip(parts.type, 24);
+      const sub = st.feedback && st.status !== "INVALID" ? clip(st.feedback, parts.feedbackChars) : parts.type;
       if (parts.sub.textContent !== sub) {
         parts.sub.textContent = sub;
         parts.sub.setAttribute("class", st.feedback && st.status !== "INVALID" ? "fb" : "type");
@@ -199,6 +329,11 @@
       const edge = S.edgeEls.get(id);
       if (edge) edge.setAttribute("class", `edge ${st.status === "RUNNING" ? "running" : st.status === "INVALID" ? "" : st.status.toLowerCase()}`);
     }
+    if (S.followTree) {
+      const target = followTarget([...tips]);
+      if (target) setTarget(target, false);
+    }
+    return [...tips];
   }
 
   // ---------------------------------------------------------------- details
@@ -216,9 +351,14 @@
     const st = statuses.get(node.id) || { status: "INVALID", feedback: "" };
     const last = lastFeedback(node.id);
     const ports = Object.entries(node.ports || {});
+    const values = (frame() || {}).blackboard || [];
     const portRows = ports.length
-      ? ports.map(([k, v]) => `<tr><th>${escapeHtml(k)}</th><td><code>${escapeHtml(v)}</code></td></tr>`).join("")
-      : `<tr><td colspan="2" class="muted">no ports</td></tr>`;
+      ? ports.map(([port, key]) => {
+          const i = S.bbIndex.get(key), value = i === undefined ? null : values[i];
+          const where = key.endsWith("__const") ? "literal" : key.split("/").filter(Boolean).slice(-2).join("/");
+          return `<tr><th>${escapeHtml(port)}</th><td class="value">${escapeHtml(value ?? "–")}</td><td><code title="${escapeHtml(key)}">${escapeHtml(where)}</code></td></tr>`;
+        }).join("")
+      : `<tr><td colspan="3" class="muted">no ports</td></tr>`;
     const html = `
       <h3>${escapeHtml(SYMBOL[st.status] || "")} ${escapeHtml(node.label)}</h3>
       <table>
@@ -230,7 +370,7 @@
         <tr><th>name</th><td>${escapeHtml(node.name)}</td></tr>
         <tr><th>id</th><td><code>${escapeHtml(node.id)}</code></td></tr>
       </table>
-      <h3 class="sub">ports</h3>
+      <h3 class="sub">ports · value now · blackboard key</h3>
       <table class="ports">${portRows}</table>`;
     if (body.dataset.html !== html) { body.innerHTML = html; body.dataset.html = html; }
     body.className = "details";
@@ -374,9 +514,9 @@
     $("f-walked").textContent = fmt(s.distance_m, 1, " m");
     $("f-elapsed").textContent = fmt(s.elapsed_s, 1, " s");
     $("f-detections").textContent = s.detections ?? "–";
-    $("f-running").textContent = (s.active || []).join(", ") || "–";
+    $("f-running").textContent = (s.active || []).map((p) => p.split("/").pop()).join(", ") || "–";
     $("f-running").title = (s.active || []).join("\n");
-    const status = f ? f.status : "INVALID";
+    const status = S.ended && S.cursor === S.frames.length - 1 ? S.ended.status : f ? f.status : "INVALID";
     const pill = $("root-status");
     pill.className = `pill ${status.toLowerCase()}`;
     pill.textContent = `${SYMBOL[status] || ""} ${status}`;
@@ -386,7 +526,9 @@
 
   function paintEvents(f) {
     const list = $("event-list");
-    const events = ((f && f.recent_events) || []).slice().reverse();
+    const recent = ((f && f.recent_events) || []).slice();
+    if (S.ended && S.cursor === S.frames.length - 1) recent.push(S.ended.event);
+    const events = recent.reverse();
     const html = events.length
       ? events.map((e) => `<li class="${escapeHtml(e.name)}"><time>${fmt(e.t)}</time><span>${escapeHtml(e.text)}</span></li>`).join("")
       : `<li class="empty">no mission events yet</li>`;
@@ -453,6 +595,8 @@
       paintEvents(f);
       paintTimeline();
     }
+    paintOperator();
+    animateView();
     requestAnimationFrame(step);
   }
 
@@ -468,7 +612,7 @@
 
   function init() {
     $("play").addEventListener("click", togglePlay);
-    document.querySelectorAll("#controls [data-op]").forEach((b) => b.addEventListener("click", () => sendOperator(b.dataset.op)));
+    document.querySelectorAll("[data-op]").forEach((b) => b.addEventListener("click", () => sendOperator(b.dataset.op)));
     $("scrub").addEventListener("input", (e) => { S.playing = false; setCursor(Number(e.target.value)); });
     $("live").addEventListener("click", () => { S.playing = false; S.follow = true; S.cursor = S.frames.length - 1; S.dirty = true; });
     document.addEventListener("keydown", (e) => {
@@ -477,7 +621,8 @@
       else if (e.key === "ArrowLeft") { S.playing = false; setCursor(S.cursor - 1); }
       else if (e.key === "ArrowRight") { S.playing = false; setCursor(S.cursor + 1); }
     });
-    window.addEventListener("resize", () => { S.dirty = true; S.markersFor = -1; fitTree(); });
+    window.addEventListener("resize", () => { S.dirty = true; S.markersFor = -1; if (!S.followTree) fitView(true); });
+    initTreeView();
     connect();
     requestAnimationFrame(step);
   }
