@@ -9,6 +9,13 @@ time): (Ray's sweep time - the 2 workers' sweep time) / (runs / 2), divided by t
 mean wall time of a run. Starting the local Ray instance is timed apart (paid once
 per sweep). Every executor must give the same rows; the load average is printed
 before and after (the machine may be shared: ratios are only as steady as it is).
+
+Because the three sweeps run one after another, a change of load between them moves
+the ratios. Each sweep's *time outside runs* is measured within that sweep alone:
+its wall time less the runs' own wall times (measured in the workers) shared over
+its workers, per run - worker start-up, dispatch, results, the idle tail. Ray's
+overhead is also given as Ray's time outside runs less the local workers', against
+a run's wall time.
 """
 
 from __future__ import annotations
@@ -28,6 +35,12 @@ from vinum_bt.sweep import LocalExecutor, RayExecutor, run_sweep  # noqa: E402
 
 def _load() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg()) + f" (1/5/15 min, {os.cpu_count()} cores)"
+
+
+def _outside(run, workers: int) -> float:  # noqa: ANN001 - a SweepRun
+    """The sweep's wall time not spent inside runs, per run: (wall - sum of run walls / workers) / (runs / workers)."""
+    inside = sum(r.wall_s for r in run.rows) / workers
+    return (run.wall_s - inside) / (len(run.rows) / workers)
 
 
 def main() -> int:
@@ -52,7 +65,8 @@ def main() -> int:
         assert not run.failed, [r.error for r in run.failed]
         results[name] = run
         mean_run = sum(r.wall_s for r in run.rows) / len(run.rows)
-        print(f"{name:>13}: {run.wall_s:6.1f} s for {run.ran} runs (a run: {mean_run:.2f} s mean wall time)")
+        print(f"{name:>13}: {run.wall_s:6.1f} s for {run.ran} runs (a run: {mean_run:.2f} s mean wall time;"
+              f" outside runs: {_outside(run, 1 if name == 'sequential' else 2):.2f} s per run)")
     ray.shutdown()
 
     seq, two, on_ray = results["sequential"], results["2 workers"], results["ray (2 CPUs)"]
@@ -64,6 +78,8 @@ def main() -> int:
     print(f"2 workers vs sequential: {speedup:.2f}x faster (target >= 1.7x)")
     print(f"Ray overhead per run: {per_run:+.2f} s = {100 * per_run / mean_run:+.1f}% of a run's {mean_run:.2f} s (target <= 5%);"
           f" starting the local Ray instance: {ray_start:.1f} s once")
+    inside = (_outside(on_ray, 2) - _outside(two, 2)) / mean_run
+    print(f"Ray overhead per run from the time outside runs: {100 * inside:+.1f}% of a run's {mean_run:.2f} s (target <= 5%)")
     print(f"identical rows on all three: yes; load after: {_load()}")
     return 0
 
