@@ -45,7 +45,7 @@ __all__ = ["register", "parse_host_port"]
 DEFAULT_TREE = "vineyard_row"
 
 
-def parse_host_port(text: str, default_port: int = 8765) -> tuple[str, int]:
+def parse_host_port(text: str, default_port: int = 8765, flag: str = "--dashboard") -> tuple[str, int]:
     """``HOST:PORT``, ``HOST`` or ``:PORT`` -> (host, port); bad values are a VinumError."""
     host, _, port_text = text.rpartition(":") if ":" in text else (text, "", "")
     host = host or "127.0.0.1"
@@ -54,9 +54,9 @@ def parse_host_port(text: str, default_port: int = 8765) -> tuple[str, int]:
     try:
         port = int(port_text)
     except ValueError:
-        raise VinumError(f"--dashboard: port '{port_text}' is not a number", hint="use HOST:PORT, e.g. 127.0.0.1:8765") from None
+        raise VinumError(f"{flag}: port '{port_text}' is not a number", hint=f"use HOST:PORT, e.g. 127.0.0.1:{default_port}") from None
     if not 0 < port < 65536:
-        raise VinumError(f"--dashboard: port {port} is out of range", hint="use a port between 1 and 65535")
+        raise VinumError(f"{flag}: port {port} is out of range", hint="use a port between 1 and 65535")
     return host, port
 
 
@@ -79,6 +79,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--view", choices=("auto", "tui", "plain", "none"), default="auto", help="live view (auto: tui on a terminal, plain lines otherwise)")
     p.add_argument("--dashboard", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT", help="serve the live web dashboard (default 127.0.0.1:8765)")
     p.add_argument("--token", help="dashboard access token (required to bind beyond loopback)")
+    p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8766", metavar="HOST:PORT", help="stream the trial live to Foxglove (the --record channels; loopback only; default 127.0.0.1:8766; needs the foxglove extra)")
     p.add_argument("--log", type=Path, help="record the event stream as JSONL (default: events.jsonl in the run folder)")
     p.add_argument("--record", type=Path, help="record the trial as a rosbag2 MCAP")
     p.add_argument("--ledger", type=Path, help="per-vine ledger (SQLite) to write")
@@ -136,7 +137,7 @@ def _pace(args: argparse.Namespace, params: dict[str, Any]) -> float | None:
         return 1.0
     if args.speed is not None:
         return args.speed or None
-    watched = params.get("autonomy") == "supervised" or args.dashboard is not None
+    watched = params.get("autonomy") == "supervised" or args.dashboard is not None or args.foxglove is not None
     return 1.0 if watched else None
 
 
@@ -192,6 +193,14 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
             dashboard.start()
             context.events.subscribe(dashboard)
             print(f"dashboard: {dashboard.url}", file=sys.stderr)
+        if args.foxglove is not None:
+            from vinum_bt.viz.foxglove import FoxgloveLive
+
+            fox_host, fox_port = parse_host_port(args.foxglove, 8766, "--foxglove")
+            live = FoxgloveLive(robot, fox_host, fox_port)
+            context.events.subscribe(live)
+            closers.append(live.close)
+            print(f"foxglove: {live.url}", file=sys.stderr)
         view = _live_view(args.view, operator)
         if view is not None:
             context.events.subscribe(view)

@@ -23,6 +23,11 @@ topic                             type                           what
 Message log time is the run's clock (simulated or ROS time). Marker topics are
 written only when their content changes; each message replaces the previous one
 (DELETEALL first).
+
+:class:`TrialTopics` holds what goes on each topic, once; where it goes is a
+subclass's: :class:`McapRecorder` a file, :class:`vinum_bt.viz.foxglove.FoxgloveLive`
+the Foxglove SDK's WebSocket server (``vinum run --foxglove``), so a live view and a
+recording carry the same channels.
 """
 
 from __future__ import annotations
@@ -43,7 +48,7 @@ from vinum_bt.robot.ros2.types import TypestoreFactory
 from vinum_bt.runner.events import Event, MissionEvent, TickEvent, TreeEvent, jsonable
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
 
-__all__ = ["McapRecorder", "TOPICS"]
+__all__ = ["McapRecorder", "TOPICS", "TrialTopics"]
 
 TOPICS = {
     "image": ("/vinum/camera/image/compressed", "sensor_msgs/msg/CompressedImage"),
@@ -94,33 +99,24 @@ def _detections(value: Any) -> list[TrunkDetection]:
     return out
 
 
-class McapRecorder:
-    """Event subscriber writing the trial to ``path`` (one .mcap file); call :meth:`close` at the end.
+class TrialTopics:
+    """Event subscriber turning a trial into ROS 2 messages on :data:`TOPICS`.
 
-    ``frame_period`` is the least time (seconds) between two recorded camera frames;
-    ``map_frame`` names the fixed frame markers and tf are in.
+    Subclasses say where a message goes: :meth:`_register` a topic (its ROS 2 type and
+    ``ros2msg`` definition) and :meth:`_emit` one CDR message on it. ``frame_period`` is
+    the least time (seconds) between two camera frames; ``map_frame`` names the fixed
+    frame markers and tf are in.
     """
 
-    def __init__(self, path: str | Path, robot: Robot, *, frame_period: float = 0.5, map_frame: str = "map",
+    def __init__(self, robot: Robot, *, frame_period: float = 0.5, map_frame: str = "map",
                  base_frame: str = "base_link", jpeg_quality: int = 85) -> None:
-        self.path = Path(path)
-        if self.path.suffix != ".mcap":
-            raise VinumError(f"recording path {self.path} must end in .mcap", hint="e.g. --record trial.mcap")
-        if self.path.is_dir():
-            raise VinumError(f"recording path {self.path} is a folder", hint="give a file name ending in .mcap")
-        try:
-            self._file = self.path.open("wb")
-        except OSError as exc:
-            raise VinumError(f"cannot write {self.path}: {exc}", hint="check the folder exists and is writable") from None
         self.robot = robot
         self.make = TypestoreFactory()
         self.frame_period = frame_period
         self.map_frame = map_frame
         self.base_frame = base_frame
         self.jpeg_quality = jpeg_quality
-        self._writer = McapWriter(self._file)
-        self._writer.start(profile="ros2", library="vinum_bt")
-        self._channels: dict[str, int] = {}
+        self._channels: dict[str, Any] = {}
         self._sequence = 0
         self._tree: TreeEvent | None = None
         self._last_frame_stamp: float | None = None
@@ -132,18 +128,25 @@ class McapRecorder:
 
     # ------------------------------------------------------------ writing
 
-    def _channel(self, key: str) -> int:
+    def _register(self, topic: str, typename: str, msgdef: bytes) -> Any:
+        """Open ``topic`` for messages of ``typename``; returns the handle :meth:`_emit` takes."""
+        raise NotImplementedError
+
+    def _emit(self, channel: Any, stamp_ns: int, data: bytes, sequence: int) -> None:
+        """Send one CDR message on a registered channel."""
+        raise NotImplementedError
+
+    def _channel(self, key: str) -> Any:
         if key not in self._channels:
             topic, typename = TOPICS[key]
             msgdef, _ = self.make.store.generate_msgdef(typename, ros_version=2)
-            schema = self._writer.register_schema(name=typename, encoding="ros2msg", data=msgdef.encode())
-            self._channels[key] = self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema)
+            self._channels[key] = self._register(topic, typename, msgdef.encode())
         return self._channels[key]
 
     def _write(self, key: str, message: Any, t: float) -> None:
         channel = self._channel(key)
         stamp = max(0, int(round(t * 1e9)))
-        self._writer.add_message(channel, log_time=stamp, publish_time=stamp, data=self.make.serialize(message, TOPICS[key][1]), sequence=self._sequence)
+        self._emit(channel, stamp, self.make.serialize(message, TOPICS[key][1]), self._sequence)
         self._sequence += 1
         self.counts[key] = self.counts.get(key, 0) + 1
 
@@ -214,6 +217,32 @@ class McapRecorder:
             self._achieved.append(pose)
             self._markers("achieved", m.pose_markers(self.make, self._achieved, self.map_frame, t, "achieved"), t)
 
+
+
+class McapRecorder(TrialTopics):
+    """:class:`TrialTopics` written to ``path`` (one .mcap file); call :meth:`close` at the end."""
+
+    def __init__(self, path: str | Path, robot: Robot, **options: Any) -> None:
+        self.path = Path(path)
+        if self.path.suffix != ".mcap":
+            raise VinumError(f"recording path {self.path} must end in .mcap", hint="e.g. --record trial.mcap")
+        if self.path.is_dir():
+            raise VinumError(f"recording path {self.path} is a folder", hint="give a file name ending in .mcap")
+        try:
+            self._file = self.path.open("wb")
+        except OSError as exc:
+            raise VinumError(f"cannot write {self.path}: {exc}", hint="check the folder exists and is writable") from None
+        super().__init__(robot, **options)
+        self._writer = McapWriter(self._file)
+        self._writer.start(profile="ros2", library="vinum_bt")
+
+    def _register(self, topic: str, typename: str, msgdef: bytes) -> int:
+        schema = self._writer.register_schema(name=typename, encoding="ros2msg", data=msgdef)
+        return self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema)
+
+    def _emit(self, channel: int, stamp_ns: int, data: bytes, sequence: int) -> None:
+        self._writer.add_message(channel, log_time=stamp_ns, publish_time=stamp_ns, data=data, sequence=sequence)
+
     def close(self) -> None:
         """Finish the file (writes the MCAP summary and index); safe to call twice."""
         if self.closed:
@@ -221,4 +250,3 @@ class McapRecorder:
         self.closed = True
         self._writer.finish()
         self._file.close()
-
