@@ -52,8 +52,9 @@ def test_an_empty_grid_is_positioned(tmp_path, capsys, text, where, message):
     ("params:\n  residual_tolerance: {uniform: [low, 0.05]}\n", "3:33", "param 'residual_tolerance': uniform takes [low, high] numbers"),
     ("params:\n  row_method: [ransac, ransak]\n", "3:24", "param 'row_method' = 'ransak': the tree refuses it: port 'method' of FitRow takes one of"),
     ("variants:\n  a: {params: {nav_attempts: 2.5}}\n", "3:30", "param 'nav_attempts' takes a whole number (default 3), not 2.5"),
+    ("variants:\n  a: {params: {nav_attempts: 2}}\nparams:\n  nav_attempts: [1, 3]\n", "5:3", "param 'nav_attempts' is varied here and fixed by variant 'a'"),
 ])
-def test_a_value_of_the_wrong_type_is_positioned(tmp_path, capsys, text, where, message):
+def test_a_value_of_the_wrong_type_or_refused_is_positioned(tmp_path, capsys, text, where, message):
     err = _refuse(tmp_path, "tree: vineyard_row\n" + text, capsys)
     assert err[0].startswith(f"{tmp_path / 'spec.yaml'}:{where}: error: {message}"), err
 

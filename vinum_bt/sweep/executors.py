@@ -148,6 +148,9 @@ class LocalExecutor:
                             continue
                     else:
                         worker.process.join(5)
+                        if worker.process.is_alive():  # its pipe broke but it lives on: it must not run anything more
+                            worker.process.kill()
+                            worker.process.join()
                         if attempt <= self.retries:
                             queue.appendleft((task, attempt + 1))
                         else:

@@ -401,6 +401,9 @@ class _Checker:
                 defaults = self.tree_params(self.resolve(variant.tree), raw.pos)
                 if defaults is None or not self.known(variant, defaults, name, raw.key_pos_of(name)):
                     continue
+                if name in variant.params:
+                    self.err(raw.key_pos_of(name), f"param '{name}' is varied here and fixed by variant '{variant.name}'", "keep one of the two")
+                    continue
                 if dist is not None:
                     self.check_distribution(variant, defaults, str(name), dist, raw[name].pos_of(dist.kind))
                 for item, where in listed:
