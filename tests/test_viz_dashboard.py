@@ -265,7 +265,9 @@ def test_replay_page_plays_pauses_and_scrubs(browser, tmp_path: Path) -> None:
         assert page.locator("#scrub-label").inner_text().startswith(f"tick 1 / {result.ticks}")
         assert _node(page, "Search").get_attribute("data-status") == "RUNNING"
         assert page.locator("#live").is_hidden()
-        page.select_option("#speed", "20")
+        # a replay takes no operator input: no control shows, whatever the CSS says
+        assert page.locator("#controls").is_hidden() and page.locator("#prompt").is_hidden()
+        assert page.locator("[data-op]:visible").count() == 0
         page.locator("#play").click()
         page.wait_for_selector("#root-status.success")  # played to the end, where it stops
         assert page.locator("#play").inner_text() == "▶"
