@@ -98,6 +98,6 @@ class ClaimVine(MissionLeaf):
             self.emit("resumed", vine_id=vine.id, ledger_id=record.id, status=record.status.value, reason=record.reason)
             self.feedback_message = f"vine {vine.id} = ledger vine {record.id}, {reason}: not visited again"
             return Status.FAILURE
-        unfinished = ledger.ledger.prune_open(record.id)
+        unfinished = ledger.prune_open(vine.id)
         self.feedback_message = f"vine {vine.id} = ledger vine {record.id} ({record.status.value})" + (", finishing an interrupted pruning cycle" if unfinished else "")
         return Status.SUCCESS

@@ -12,7 +12,7 @@ import pytest
 from fixtures.viz.trial import run_trial
 from vinum_bt.cli import main
 from vinum_bt.mission.report import build_report, write_report
-from vinum_bt.runner.log import JsonlRecorder
+from vinum_bt.runner.log import JsonlRecorder, read_log
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +52,15 @@ def test_html_is_self_contained_with_table_plot_and_stages(trial, tmp_path: Path
     assert "Time per mission stage" in page and ">Approach<" in page and "mean_m" in page
     saved = json.loads((tmp_path / "r.json").read_text())
     assert saved["summary"] == numbers["summary"] and saved["vines"] == numbers["vines"] and "plot" not in saved
+
+
+def test_the_html_table_shows_every_vines_status_live_and_from_the_log(trial, tmp_path: Path) -> None:
+    log, _, events = trial  # live events carry VineStatus enums; the log carries their values
+    for name, source in (("live", events), ("log", read_log(log)[1])):
+        write_report(source, tmp_path / f"{name}.html")
+        page = (tmp_path / f"{name}.html").read_text()
+        statuses = re.findall(r"<span class='st ([^']*)'>([^<]*)</span>", page)
+        assert statuses == [("pruned", "pruned"), ("pruned", "pruned"), ("skipped", "skipped"), ("pruned", "pruned")], name
 
 
 def test_a_run_with_no_mission_values_still_reports(tmp_path: Path) -> None:

@@ -5,6 +5,10 @@ becomes a :class:`VinumError` holding one or more :class:`Diagnostic` lines of t
 form ``path:line:col: message (hint: ...)``. The CLI prints them, exits with code 2
 and never shows a traceback. Code that finds several problems in one file collects
 them all before raising, so a user fixes a file in one go.
+
+:class:`RecordError` is the other kind: a record the mission must keep (the ledger,
+the trial log, the MCAP recording) could not be written. The run holds the robot,
+stops, and ``vinum run`` exits with :data:`RECORD_EXIT_CODE` (3).
 """
 
 from __future__ import annotations
@@ -12,7 +16,10 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-__all__ = ["Diagnostic", "VinumError", "Position", "closest"]
+__all__ = ["Diagnostic", "VinumError", "Position", "RecordError", "RECORD_EXIT_CODE", "closest", "describe_os_error"]
+
+RECORD_EXIT_CODE = 3
+"""``vinum run``'s exit code when a must-deliver record failed and the mission was stopped."""
 
 
 @dataclass(frozen=True)
@@ -52,6 +59,28 @@ class VinumError(Exception):
             diagnostics = [Diagnostic(where or Position("vinum"), diagnostics, hint)]
         self.diagnostics: list[Diagnostic] = list(diagnostics)
         super().__init__("\n".join(d.format() for d in self.diagnostics))
+
+
+class RecordError(Exception):
+    """A must-deliver record could not be written: ``what`` (e.g. "the ledger") at ``path``, and why."""
+
+    def __init__(self, what: str, path: str, cause: BaseException | str) -> None:
+        self.what = what
+        self.path = str(path)
+        self.cause = cause if isinstance(cause, str) else describe_os_error(cause)
+        super().__init__(f"cannot write {what} {self.path}: {self.cause}")
+
+
+def describe_os_error(exc: BaseException) -> str:
+    """A short cause for an I/O error: ``No space left on device (ENOSPC)``, a database error's text."""
+    import errno as _errno
+
+    code = getattr(exc, "errno", None)
+    strerror = getattr(exc, "strerror", None)
+    if isinstance(code, int) and strerror:
+        name = _errno.errorcode.get(code)
+        return f"{strerror} ({name})" if name else str(strerror)
+    return str(exc) or type(exc).__name__
 
 
 def closest(name: str, candidates: Iterable[str]) -> str:

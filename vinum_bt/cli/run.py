@@ -22,8 +22,11 @@ the dashboard (buttons) or ROS 2; ``--set autonomy=supervised`` asks before each
 pruning.
 
 Exit codes: 0 when the tree ends in SUCCESS, 1 on FAILURE or timeout, 2 for bad
-input, 130 when interrupted (Ctrl-C / SIGTERM), after running behaviours have been
-terminated and their goals cancelled.
+input, 3 when a record the run must keep (the --ledger / --resume ledger, the trial log
+(--log, the run folder's events.jsonl by default), the --record MCAP) could not be written: the robot is held at once, the
+mission stops, and one line names the file and the cause (everything committed
+before the fault stays in the file); 130 when interrupted (Ctrl-C / SIGTERM), after
+running behaviours have been terminated and their goals cancelled.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from vinum_bt.cli.argtypes import positive, speed
-from vinum_bt.errors import VinumError
+from vinum_bt.errors import RECORD_EXIT_CODE, RecordError, VinumError
 
 __all__ = ["register", "parse_host_port"]
 
@@ -170,7 +173,7 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
             closers.append(ledger.close)
             row_ledger = RowLedger(ledger)
             context.services["ledger"] = row_ledger
-            context.events.subscribe(row_ledger)
+            context.events.subscribe(row_ledger, record=True)
         if hasattr(robot, "attach"):  # the ROS 2 adapter: operator services/topics, tree status
             robot.attach(operator, context.events)
         root = build_tree(spec, context)
@@ -178,13 +181,13 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
 
         out_dir.mkdir(parents=True, exist_ok=True)
         recorder = JsonlRecorder(args.log or out_dir / "events.jsonl", header)
-        context.events.subscribe(recorder)
+        context.events.subscribe(recorder, record=True)
         closers.append(recorder.close)
         if args.record:
             from vinum_bt.robot.ros2.record import McapRecorder
 
             bag = McapRecorder(args.record, robot)
-            context.events.subscribe(bag)
+            context.events.subscribe(bag, record=True)
             closers.append(bag.close)
         if host_port is not None:
             from vinum_bt.viz.dashboard import Dashboard
@@ -214,17 +217,28 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     finally:
-        for close in reversed(closers):
-            close()
+        failure = _close_all(closers, context.events.failure)
         if dashboard is not None and sys.exc_info()[0] is not None:
             dashboard.stop()
     _finish(args, spec.name, robot, events, result, out_dir)
+    if failure is not None:
+        print(f"vinum: error: {failure}; the robot was held and the mission stopped (exit {RECORD_EXIT_CODE})", file=sys.stderr)
     if dashboard is not None:
-        if result.reason == "interrupted":  # Ctrl-C already asked to quit
+        if result.reason == "interrupted" or failure is not None:  # Ctrl-C already asked to quit; a lost record ends it
             dashboard.stop()
         else:
             _serve_until_interrupted(dashboard)
-    return result.exit_code
+    return RECORD_EXIT_CODE if failure is not None else result.exit_code
+
+
+def _close_all(closers: list[Callable[[], None]], failure: RecordError | None) -> RecordError | None:
+    """Run every closer (last opened first); returns the first record failure, the run's own first."""
+    for close in reversed(closers):
+        try:
+            close()
+        except RecordError as exc:  # a record that cannot be finished is lost like one that cannot be written
+            failure = failure or exc
+    return failure
 
 
 def _serve_until_interrupted(dashboard: Any) -> None:

@@ -24,16 +24,18 @@ has acted on. Two rules make a resumed row safe:
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
 import sqlite3
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from vinum_bt.errors import Position, VinumError
+from vinum_bt.errors import Position, RecordError, VinumError
 from vinum_bt.types import VineRecord, VineStatus
 
 __all__ = ["Ledger", "RowLedger", "FINAL"]
@@ -73,8 +75,12 @@ class Ledger:
         self.run = run
 
     @classmethod
-    def open(cls, path: str | Path, *, tree: str = "", profile: str = "", resume: bool = False) -> Ledger:
-        """Open (resume) or create a ledger file; a file that is not a ledger is a VinumError."""
+    def open(cls, path: str | Path, *, tree: str = "", profile: str = "", resume: bool = False, timeout: float = 2.0) -> Ledger:
+        """Open (resume) or create a ledger file; a file that is not a ledger is a VinumError.
+
+        ``timeout`` is how long (seconds) a write waits for another process's lock on the
+        file before it fails (a :class:`~vinum_bt.errors.RecordError`).
+        """
         p = Path(path)
         if resume and not p.is_file():
             raise VinumError(f"no ledger to resume at {p}", where=Position(str(p)), hint="start with --ledger FILE first")
@@ -84,7 +90,7 @@ class Ledger:
             )
         p.parent.mkdir(parents=True, exist_ok=True)
         try:
-            db = sqlite3.connect(str(p), isolation_level=None, timeout=10.0)
+            db = sqlite3.connect(str(p), isolation_level=None, timeout=timeout)
             db.execute("PRAGMA journal_mode=WAL")
             db.execute("PRAGMA synchronous=FULL")
             db.executescript(_SCHEMA)
@@ -255,7 +261,13 @@ class _Transaction:
         self._db.execute("BEGIN IMMEDIATE")
 
     def __exit__(self, exc_type: Any, *_: Any) -> None:
-        self._db.execute("ROLLBACK" if exc_type else "COMMIT")
+        if exc_type is None:
+            self._db.execute("COMMIT")
+        elif self._db.in_transaction:
+            try:
+                self._db.execute("ROLLBACK")
+            except sqlite3.Error:
+                pass  # the error being raised says more than the failed rollback
 
 
 def _record(row: tuple) -> VineRecord:
@@ -282,6 +294,11 @@ class RowLedger:
     pending or reached, even with a pruning cycle started and never finished (the
     process was killed mid-cycle), is visited again and its cycle run to the end once,
     so the journal holds at most one ``pruned`` entry per vine.
+
+    The ledger is a must-deliver record: every method raises
+    :class:`~vinum_bt.errors.RecordError` (naming the file and the cause) when the file
+    cannot be read or written (disk full, read-only, locked by another process);
+    the runner then holds the robot and stops the mission.
     """
 
     def __init__(self, ledger: Ledger, radius: float = 0.35) -> None:
@@ -292,8 +309,19 @@ class RowLedger:
         self._ids: dict[int, int] = {}
         self._errors: dict[int, tuple[float | None, float | None]] = {}
 
+    @contextlib.contextmanager
+    def _writing(self) -> Iterator[None]:
+        try:
+            yield
+        except (sqlite3.Error, OSError) as exc:
+            raise RecordError("the ledger", str(self.ledger.path), exc) from exc
+
     def claim(self, track_id: int, x: float, y: float, t: float) -> VineRecord:
         """The ledger record of track ``track_id`` at ``(x, y)``: linked, re-associated or added."""
+        with self._writing():
+            return self._claim(track_id, x, y, t)
+
+    def _claim(self, track_id: int, x: float, y: float, t: float) -> VineRecord:
         vine_id = self._ids.get(track_id)
         if vine_id is not None:
             record = self.ledger.get(vine_id)
@@ -310,17 +338,26 @@ class RowLedger:
 
     def record(self, track_id: int, x: float, y: float, status: VineStatus, t: float, reason: str = "") -> VineRecord:
         """Commit ``status`` for the track's vine, with the arrival error known for it."""
-        vine_id = self.claim(track_id, x, y, t).id
-        error, heading = self._errors.get(track_id, (None, None))
-        return self.ledger.record(vine_id, status, t, reason, arrival_error_m=error, heading_error_rad=heading)
+        with self._writing():
+            vine_id = self._claim(track_id, x, y, t).id
+            error, heading = self._errors.get(track_id, (None, None))
+            return self.ledger.record(vine_id, status, t, reason, arrival_error_m=error, heading_error_rad=heading)
 
     def prune_started(self, track_id: int, x: float, y: float, t: float) -> None:
         """Commit the start of a pruning cycle (before the arm is asked)."""
-        self.ledger.prune_started(self.claim(track_id, x, y, t).id, t)
+        with self._writing():
+            self.ledger.prune_started(self._claim(track_id, x, y, t).id, t)
+
+    def prune_open(self, track_id: int) -> bool:
+        """True when the track's vine has a pruning cycle started and never recorded as done."""
+        vine_id = self._ids.get(track_id)
+        with self._writing():
+            return vine_id is not None and self.ledger.prune_open(vine_id)
 
     def decision(self, track_id: int | None, who: str, decision: str, t: float, reason: str = "") -> None:
         """Journal an operator decision (about a track's vine, or the mission when None)."""
-        self.ledger.decision(None if track_id is None else self._ids.get(track_id), who, decision, t, reason)
+        with self._writing():
+            self.ledger.decision(None if track_id is None else self._ids.get(track_id), who, decision, t, reason)
 
     def __call__(self, event: Any) -> None:
         """Event-stream subscriber: claim confirmed vines, remember arrival errors."""

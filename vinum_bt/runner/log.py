@@ -11,7 +11,9 @@ A trial log is a text file of JSON objects, one per line (docs/log-format.md):
 :class:`JsonlRecorder` is an ordinary event-stream subscriber: give it to
 ``EventStream.subscribe`` and close it when the run ends. Lines are flushed as they
 are written, so a run that is killed still leaves a log that replays up to its last
-complete line. :func:`read_log` turns a log back into ``(header, events)`` with
+complete line. The log is a must-deliver record: a line that cannot be written
+(disk full, read-only) raises :class:`~vinum_bt.errors.RecordError` naming the file
+and the cause, and the run stops (``vinum run`` exits 3). :func:`read_log` turns a log back into ``(header, events)`` with
 :func:`~vinum_bt.runner.events.event_from_dict`; a damaged log is a
 :class:`~vinum_bt.errors.VinumError` naming the file and line.
 """
@@ -25,7 +27,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from vinum_bt import __version__
-from vinum_bt.errors import Position, VinumError
+from vinum_bt.errors import Position, RecordError, VinumError
 from vinum_bt.runner.events import Event, TreeEvent, event_from_dict, jsonable
 
 __all__ = ["LOG_FORMAT", "LOG_VERSION", "JsonlRecorder", "iter_log", "read_log"]
@@ -67,7 +69,10 @@ class JsonlRecorder:
 
     def _write(self, obj: dict[str, Any]) -> None:
         assert self._file is not None
-        self._file.write(json.dumps(obj, separators=(",", ":"), allow_nan=False) + "\n")
+        try:
+            self._file.write(json.dumps(obj, separators=(",", ":"), allow_nan=False) + "\n")
+        except OSError as exc:
+            raise RecordError("the trial log", str(self.path), exc) from exc
 
     def _write_header(self, first: Event | None) -> None:
         if isinstance(first, TreeEvent):
@@ -91,10 +96,15 @@ class JsonlRecorder:
         """Finish the file (a run with no events still gets its header)."""
         if self._file is None:
             return
-        if not self._header_written:
-            self._write_header(None)
-        self._file.close()
-        self._file = None
+        try:
+            if not self._header_written:
+                self._write_header(None)
+        finally:
+            file, self._file = self._file, None
+            try:
+                file.close()
+            except OSError as exc:
+                raise RecordError("the trial log", str(self.path), exc) from exc
 
 
 def _bad(path: Path, line: int, message: str, hint: str) -> VinumError:

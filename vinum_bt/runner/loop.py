@@ -16,6 +16,11 @@
   from the CLI), or when ``max_time`` seconds of mission time have passed; on a
   stop it terminates the running behaviours (which cancel their goals in
   ``terminate()``) and halts the robot,
+* stops when a must-deliver record fails (the ledger, the trial log, the MCAP
+  recording: :attr:`EventStream.failure <vinum_bt.runner.events.EventStream.failure>`,
+  or a :class:`~vinum_bt.errors.RecordError` out of a leaf): the operator's e-stop
+  holds and halts the robot at once, from inside the tick, and the run ends with
+  reason ``record_failed`` (exit code 3),
 * publishes a last ``run_ended`` mission event: the status, why it ended, and the
   tips of the running path that got terminated.
 """
@@ -29,6 +34,7 @@ from dataclasses import dataclass
 import py_trees
 from py_trees.common import Status
 
+from vinum_bt.errors import RECORD_EXIT_CODE, RecordError
 from vinum_bt.robot.interface import Steppable
 from vinum_bt.runner.blackboard import PortValues
 from vinum_bt.runner.context import MissionContext
@@ -44,12 +50,13 @@ class RunResult:
     status: Status
     ticks: int
     duration: float
-    reason: str  # "success" | "failure" | "interrupted" | "timeout"
+    reason: str  # "success" | "failure" | "interrupted" | "timeout" | "record_failed"
+    error: RecordError | None = None  # the must-deliver record that failed
 
     @property
     def exit_code(self) -> int:
-        """0 on SUCCESS, 1 on FAILURE or timeout, 130 when interrupted."""
-        return {"success": 0, "interrupted": 130}.get(self.reason, 1)
+        """0 on SUCCESS, 1 on FAILURE or timeout, 3 when a record failed, 130 when interrupted."""
+        return {"success": 0, "interrupted": 130, "record_failed": RECORD_EXIT_CODE}.get(self.reason, 1)
 
 
 def node_path(node: py_trees.behaviour.Behaviour) -> str:
@@ -129,9 +136,15 @@ class Runner:
         self._nodes = preorder(root)
         self._values = PortValues(_ports_of(n) for n in self._nodes)
         self.ticks = 0
+        context.events.on_failure(self._record_failed)
 
     def request_stop(self) -> None:
         """Ask the loop to stop after the current tick (safe from a signal handler)."""
+        self._stop.set()
+
+    def _record_failed(self, _error: RecordError) -> None:
+        """A must-deliver record failed: hold the robot now, stop after this tick."""
+        self.context.operator.estop(who="runner")
         self._stop.set()
 
     def _snapshot(self) -> TickEvent:
@@ -170,9 +183,14 @@ class Runner:
         next_wall = time.monotonic()
         try:
             while not self._stop.is_set():
-                self.root.tick_once()
+                try:
+                    self.root.tick_once()
+                except RecordError as exc:  # a leaf's ledger write failed
+                    events.fail(exc)
                 self.ticks += 1
                 events.publish(self._snapshot())
+                if events.failure is not None:
+                    break
                 status = self.root.status
                 if status == Status.SUCCESS:
                     reason = "success"
@@ -198,6 +216,9 @@ class Runner:
         finally:
             final = self.root.status
             terminated = self._shutdown()
-        result = RunResult(final, self.ticks, self.context.now() - start, reason)
-        self.context.emit("run_ended", source="runner", status=final.name, reason=reason, ticks=self.ticks, terminated=terminated)
+        if events.failure is not None:
+            reason = "record_failed"
+        result = RunResult(final, self.ticks, self.context.now() - start, reason, events.failure)
+        failed = {"error": str(events.failure)} if events.failure is not None else {}
+        self.context.emit("run_ended", source="runner", status=final.name, reason=reason, ticks=self.ticks, terminated=terminated, **failed)
         return result

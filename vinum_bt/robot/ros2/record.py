@@ -28,6 +28,11 @@ written only when their content changes; each message replaces the previous one
 subclass's: :class:`McapRecorder` a file, :class:`vinum_bt.viz.foxglove.FoxgloveLive`
 the Foxglove SDK's WebSocket server (``vinum run --foxglove``), so a live view and a
 recording carry the same channels.
+
+The recording is a must-deliver record: a write that fails (disk full, read-only)
+raises :class:`~vinum_bt.errors.RecordError` naming the file and the cause, and the
+run stops (``vinum run`` exits 3); what was written before is the file's content up
+to its last complete chunk.
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ import cv2
 import numpy as np
 from mcap.writer import Writer as McapWriter
 
-from vinum_bt.errors import VinumError
+from vinum_bt.errors import RecordError, VinumError
 from vinum_bt.robot.interface import Robot
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.simbag import pose_matrix
@@ -237,16 +242,27 @@ class McapRecorder(TrialTopics):
         self._writer.start(profile="ros2", library="vinum_bt")
 
     def _register(self, topic: str, typename: str, msgdef: bytes) -> int:
-        schema = self._writer.register_schema(name=typename, encoding="ros2msg", data=msgdef)
-        return self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema)
+        try:
+            schema = self._writer.register_schema(name=typename, encoding="ros2msg", data=msgdef)
+            return self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema)
+        except OSError as exc:
+            raise RecordError("the recording", str(self.path), exc) from exc
 
     def _emit(self, channel: int, stamp_ns: int, data: bytes, sequence: int) -> None:
-        self._writer.add_message(channel, log_time=stamp_ns, publish_time=stamp_ns, data=data, sequence=sequence)
+        try:
+            self._writer.add_message(channel, log_time=stamp_ns, publish_time=stamp_ns, data=data, sequence=sequence)
+        except OSError as exc:
+            raise RecordError("the recording", str(self.path), exc) from exc
 
     def close(self) -> None:
         """Finish the file (writes the MCAP summary and index); safe to call twice."""
         if self.closed:
             return
         self.closed = True
-        self._writer.finish()
-        self._file.close()
+        try:
+            try:
+                self._writer.finish()
+            finally:
+                self._file.close()
+        except OSError as exc:
+            raise RecordError("the recording", str(self.path), exc) from exc
