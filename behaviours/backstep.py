@@ -24,9 +24,8 @@ from py_trees.ports import PortInformation
 from behaviours.base import MissionLeaf
 from vinum_bt.geometry.next_vine import back_step_pose
 from vinum_bt.geometry.vine_book import VineBook
-from vinum_bt.mission.ledger import FINAL
 from vinum_bt.runner.context import MissionContext
-from vinum_bt.types import Pose2D, RowLine, VineTrack
+from vinum_bt.types import FINAL, Pose2D, RowLine, VineTrack
 
 __all__ = ["BackStepGoal"]
 

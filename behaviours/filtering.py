@@ -2,6 +2,7 @@
 
 :func:`feed_filter` is the one place detections enter the row's clustering filter; it
 publishes a ``vine_confirmed`` mission event for each track that crosses ``min_hits``
+(in vine-number order: the filter numbers vines along the row as they are confirmed)
 and shows every track to the viewers. Each batch of detections carries the robot's
 position as its viewpoint, so a filter built with ``min_views > 1`` confirms a vine
 only once it was seen from several places. ``FilterDetections`` (after ``DetectTrunks``)
@@ -30,10 +31,9 @@ def feed_filter(leaf: MissionLeaf, cluster: ClusterFilter, detections: Sequence[
     """
     cluster.expire(leaf.context.now())
     pose = leaf.context.robot.base_pose()
-    for update in cluster.update_many(detections, viewpoint=(pose.x, pose.y)):
-        if update.confirmed_now:
-            track = cluster.track(update.track_id)
-            leaf.emit("vine_confirmed", vine_id=track.id, x=track.x, y=track.y, hits=track.hits, spread=track.spread)
+    updates = cluster.update_many(detections, viewpoint=(pose.x, pose.y))
+    for track in sorted((cluster.track(u.track_id) for u in updates if u.confirmed_now), key=lambda t: t.id):
+        leaf.emit("vine_confirmed", vine_id=track.id, x=track.x, y=track.y, hits=track.hits, spread=track.spread)
     leaf.context.show("tracks", cluster.tracks())
     return cluster.confirmed()
 

@@ -26,8 +26,7 @@ from py_trees.ports import PortInformation
 from behaviours.base import MissionLeaf
 from vinum_bt.errors import VinumError
 from vinum_bt.geometry.vine_book import VineBook
-from vinum_bt.mission.ledger import FINAL
-from vinum_bt.types import VineRecord, VineStatus, VineTrack
+from vinum_bt.types import FINAL, VineRecord, VineStatus, VineTrack
 
 __all__ = ["mark_vine", "MarkVine", "ClaimVine"]
 

@@ -207,9 +207,9 @@ def test_markers_for_tracks_detections_row_and_poses():
     back = cdr(m.marker_array(MAKE, markers, 1.0, clear=True), "visualization_msgs/msg/MarkerArray").markers
     assert back[0].action == 3  # DELETEALL first
     cylinders = {mk.id: mk for mk in back if mk.ns == "vine_tracks"}
-    assert set(cylinders) == {3, 4}
-    assert (cylinders[3].pose.position.x, cylinders[3].pose.position.y) == (1.0, 2.0)
-    assert cylinders[3].color.g > cylinders[3].color.r  # confirmed: green
+    assert set(cylinders) == {0, 1}  # marker ids by position in the message: tentative tracks have no vine number
+    assert (cylinders[0].pose.position.x, cylinders[0].pose.position.y) == (1.0, 2.0)
+    assert cylinders[0].color.g > cylinders[0].color.r  # confirmed: green
     labels = [mk.text for mk in back if mk.ns == "vine_labels"]
     assert labels == ["vine 3 (5)", "vine 4 (1)"]
     (line,) = [mk for mk in back if mk.ns == "row"]

@@ -134,8 +134,8 @@ def test_report_counts_skipped_twice_and_false_vines(tmp_path: Path) -> None:
             robot.prune(PruneRequest(k, asked.x, asked.y) if asked is not None else PruneRequest(k, 40.0, 40.0))
         report = robot.score()
         assert report.visited == 2 and report.total_vines == len(robot.layout.targets)
-        assert report.skipped == [t.id for t in robot.layout.targets[2:]]
-        assert report.visited_twice == [v1.id]
+        assert report.skipped == [t.id + 1 for t in robot.layout.targets[2:]]  # numbers along the row: #3 ...
+        assert report.visited_twice == [2] == [v1.id + 1]
         assert report.false_vines == 2
         assert len(report.errors_m) == 2  # first visits of true vines only
         table = report.table()
@@ -161,7 +161,7 @@ def test_an_arrival_is_scored_where_the_arm_truly_stands_not_where_the_request_s
         # the same spot facing back down the row: the trunk is on the arm's wrong side
         robot.base.true = Pose2D(last.x + robot.profile.arm_mount[0], last.y - robot.profile.approach_offset, math.pi)
         b = robot.scoring.arrive(1.0, PruneRequest(9, last.x, last.y), robot.true_pose(), robot.base_pose())
-        assert b.false_vine and robot.score().false_vines == 1 and robot.score().visited_twice == [last.id]
+        assert b.false_vine and robot.score().false_vines == 1 and robot.score().visited_twice == [last.id + 1]
 
 
 def test_two_rows_scores_against_the_row_on_the_robots_side() -> None:

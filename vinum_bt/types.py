@@ -23,6 +23,7 @@ __all__ = [
     "RowLine",
     "Approach",
     "VineStatus",
+    "FINAL",
     "VineRecord",
     "wrap_angle",
 ]
@@ -163,6 +164,10 @@ class VineStatus(str, enum.Enum):
     def handled(self) -> bool:
         """True once the mission must never approach this vine again."""
         return self is not VineStatus.PENDING
+
+
+FINAL = (VineStatus.PRUNED, VineStatus.SKIPPED, VineStatus.FAILED)
+"""The outcomes a vine keeps: never changed by a later mark, never visited again on a resumed row."""
 
 
 @dataclass

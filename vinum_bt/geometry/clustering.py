@@ -24,9 +24,15 @@ Interpretation choices (the paper's pseudo-code is ambiguous; each choice is our
 3. **The window is centred on the track's current mean**, which moves as detections
    merge; tracks are never merged with each other afterwards, so ids stay stable.
 4. **Confirmation is** ``hits > min_hits`` (strictly greater, as in the paper).
-5. **Ids** are consecutive integers from ``first_id`` (1) in order of creation and never
-   reused; a second filter in the same run (the other side of a row) starts after the
-   first's ``last_id`` so the ids stay unique in the run's ledger.
+5. **Ids are vine numbers, along the row.** A track's ``id`` is 0 until it is
+   confirmed; then it gets the next vine number (consecutive from ``first_id``, 1,
+   never reused). The tracks one batch of detections confirms together
+   (:meth:`ClusterFilter.update_many`, one camera frame) are numbered nearest the
+   viewpoint first, so for a robot walking the row the numbers run along the row in
+   the order a person counts the vines (#1 the first vine of the row). The filter's
+   own key of a track (:attr:`FilterUpdate.track_id`, for :meth:`ClusterFilter.track`)
+   is its creation order. A second filter in the same run (the other side of a row)
+   starts after the first's ``last_id`` so the ids stay unique in the run's ledger.
 6. **Spread** is the RMS distance of the merged detections from the track mean (the
    population standard deviation in 2-D), kept with Welford's update so it costs O(1);
    it is 0 for a single detection. A caller can distrust wide tracks.
@@ -65,7 +71,8 @@ __all__ = ["ClusterFilter", "FilterUpdate"]
 class _Track:
     """Mutable state of one track (the public view is :class:`VineTrack`)."""
 
-    id: int
+    key: int  # creation order, the filter's own handle
+    id: int  # the vine number, 0 until confirmed
     x: float
     y: float
     hits: int
@@ -78,7 +85,7 @@ class _Track:
 
 @dataclass(frozen=True)
 class FilterUpdate:
-    """What one detection did: the track it went to, and whether that track was new or just confirmed."""
+    """What one detection did: the track it went to (the filter's key), and whether that track was new or just confirmed."""
 
     track_id: int
     created: bool
@@ -112,13 +119,15 @@ class ClusterFilter:
         self._tracks: dict[int, _Track] = {}
         self._grid: dict[tuple[int, int], list[_Track]] = {}
         self._next_id = int(first_id)
+        self._next_key = 1
+        self._unnumbered: list[_Track] | None = None  # confirmed during a batch, numbered at its end
 
     def __len__(self) -> int:
         return len(self._tracks)
 
     @property
     def last_id(self) -> int:
-        """The highest id given so far (``first_id - 1`` before the first track)."""
+        """The highest vine number given so far (``first_id - 1`` before the first confirmed vine)."""
         return self._next_id - 1
 
     def _cell(self, x: float, y: float) -> tuple[int, int]:
@@ -132,7 +141,7 @@ class ClusterFilter:
             for gy in (cy - 1, cy, cy + 1):
                 for track in self._grid.get((gx, gy), ()):
                     d2 = (track.x - x) ** 2 + (track.y - y) ** 2
-                    if d2 < best_d2 or (d2 == best_d2 and (best is None or track.id < best.id)):
+                    if d2 < best_d2 or (d2 == best_d2 and (best is None or track.key < best.key)):
                         best, best_d2 = track, d2
         return best
 
@@ -149,12 +158,15 @@ class ClusterFilter:
         track = self._nearest(x, y)
         if track is None:
             cell = self._cell(x, y)
-            track = _Track(self._next_id, float(x), float(y), 1, 0.0, stamp, stamp, cell, [])
+            track = _Track(self._next_key, 0, float(x), float(y), 1, 0.0, stamp, stamp, cell, [])
             self._add_view(track, viewpoint)
-            self._next_id += 1
-            self._tracks[track.id] = track
+            self._next_key += 1
+            self._tracks[track.key] = track
             self._grid.setdefault(cell, []).append(track)
-            return FilterUpdate(track.id, created=True, confirmed_now=self._is_confirmed(track))
+            confirmed = self._is_confirmed(track)
+            if confirmed:
+                self._confirm(track)
+            return FilterUpdate(track.key, created=True, confirmed_now=confirmed)
         was_confirmed = self._is_confirmed(track)
         self._add_view(track, viewpoint)
         a = track.hits
@@ -172,7 +184,18 @@ class ClusterFilter:
                 del self._grid[track.cell]
             self._grid.setdefault(cell, []).append(track)
             track.cell = cell
-        return FilterUpdate(track.id, created=False, confirmed_now=not was_confirmed and self._is_confirmed(track))
+        confirmed_now = not was_confirmed and self._is_confirmed(track)
+        if confirmed_now:
+            self._confirm(track)
+        return FilterUpdate(track.key, created=False, confirmed_now=confirmed_now)
+
+    def _confirm(self, track: _Track) -> None:
+        """Give a newly confirmed track its vine number (at the end of the batch, in one)."""
+        if self._unnumbered is not None:
+            self._unnumbered.append(track)
+        else:
+            track.id = self._next_id
+            self._next_id += 1
 
     def transform(self, rotation: Sequence[Sequence[float]], translation: Sequence[float]) -> None:
         """Move every track by the rigid motion ``p -> rotation @ p + translation``.
@@ -193,21 +216,34 @@ class ClusterFilter:
             self._grid.setdefault(track.cell, []).append(track)
 
     def update_many(self, detections: Iterable[TrunkDetection], viewpoint: tuple[float, float] | None = None) -> list[FilterUpdate]:
-        """Feed detections (all seen from ``viewpoint``) in order; one :class:`FilterUpdate` each."""
-        return [self.update(d.x, d.y, d.stamp, viewpoint) for d in detections]
+        """Feed detections (all seen from ``viewpoint``) in order; one :class:`FilterUpdate` each.
+
+        The vines the batch confirms are numbered nearest ``viewpoint`` first (see the
+        module docstring, choice 5).
+        """
+        self._unnumbered = []
+        try:
+            updates = [self.update(d.x, d.y, d.stamp, viewpoint) for d in detections]
+        finally:
+            confirmed, self._unnumbered = self._unnumbered, None
+            if viewpoint is not None:
+                confirmed.sort(key=lambda t: (math.hypot(t.x - viewpoint[0], t.y - viewpoint[1]), t.key))
+            for track in confirmed:
+                self._confirm(track)
+        return updates
 
     def expire(self, now: float) -> list[int]:
-        """Drop unconfirmed tracks last seen more than ``stale_after`` seconds before ``now``; their ids."""
+        """Drop unconfirmed tracks last seen more than ``stale_after`` seconds before ``now``; their keys."""
         if self.stale_after <= 0:
             return []
         stale = [t for t in self._tracks.values() if not self._is_confirmed(t) and now - t.last_seen > self.stale_after]
         for track in stale:
-            del self._tracks[track.id]
+            del self._tracks[track.key]
             bucket = self._grid[track.cell]
             bucket.remove(track)
             if not bucket:
                 del self._grid[track.cell]
-        return [t.id for t in stale]
+        return [t.key for t in stale]
 
     def _is_confirmed(self, track: _Track) -> bool:
         return track.hits > self.min_hits and (self.min_views <= 1 or len(track.views) >= self.min_views)
@@ -219,13 +255,13 @@ class ClusterFilter:
         )
 
     def track(self, track_id: int) -> VineTrack:
-        """The current state of track ``track_id`` (KeyError if unknown)."""
+        """The current state of the track with key ``track_id`` (a :class:`FilterUpdate`'s; KeyError if unknown)."""
         return self._view(self._tracks[track_id])
 
     def tracks(self) -> list[VineTrack]:
-        """Every track, confirmed or not, in id order."""
-        return [self._view(t) for t in self._tracks.values()]
+        """Every track, confirmed (by vine number) first, then the unconfirmed ones (id 0) by age."""
+        return [self._view(t) for t in sorted(self._tracks.values(), key=lambda t: (t.id == 0, t.id, t.key))]
 
     def confirmed(self) -> list[VineTrack]:
-        """The confirmed vines (``hits > min_hits``), in id order."""
-        return [self._view(t) for t in self._tracks.values() if self._is_confirmed(t)]
+        """The confirmed vines (``hits > min_hits``), in vine-number order."""
+        return [self._view(t) for t in sorted(self._tracks.values(), key=lambda t: t.id) if t.id]

@@ -36,11 +36,9 @@ from pathlib import Path
 from typing import Any
 
 from vinum_bt.errors import Position, RecordError, VinumError
-from vinum_bt.types import VineRecord, VineStatus
+from vinum_bt.types import FINAL, VineRecord, VineStatus
 
-__all__ = ["Ledger", "RowLedger", "FINAL"]
-
-FINAL = (VineStatus.PRUNED, VineStatus.SKIPPED, VineStatus.FAILED)  # outcomes a resumed row keeps
+__all__ = ["Ledger", "RowLedger"]
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -151,12 +149,18 @@ class Ledger:
 
     # --- writing (each call is one committed transaction) -------------------------
 
-    def add_vine(self, x: float, y: float, t: float) -> VineRecord:
-        """Record a newly confirmed vine (pending) and return it with its ledger id."""
+    def add_vine(self, x: float, y: float, t: float, vine_id: int | None = None) -> VineRecord:
+        """Record a newly confirmed vine (pending) and return it with its ledger id.
+
+        The ledger id is ``vine_id`` (the mission's number of the vine) when no vine of
+        the ledger has it yet, so a fresh ledger names every vine as the run does;
+        otherwise (a resumed row's new vine) the next free id.
+        """
         with self._transaction():
+            taken = vine_id is None or self._db.execute("SELECT 1 FROM vines WHERE id=?", (vine_id,)).fetchone() is not None
             cur = self._db.execute(
-                "INSERT INTO vines (x, y, status, first_seen, updated, tree, profile) VALUES (?, ?, ?, ?, ?, ?, ?)",
-                (x, y, VineStatus.PENDING.value, t, t, self.tree, self.profile),
+                "INSERT INTO vines (id, x, y, status, first_seen, updated, tree, profile) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                (None if taken else vine_id, x, y, VineStatus.PENDING.value, t, t, self.tree, self.profile),
             )
             vine_id = int(cur.lastrowid)
             self._journal(vine_id, "confirmed", {"x": x, "y": y}, t, commit=False)
@@ -328,7 +332,7 @@ class RowLedger:
             if record is not None and record.status is VineStatus.PENDING:
                 self.ledger.update_position(vine_id, x, y, t)
             return self.ledger.get(vine_id)  # type: ignore[return-value]
-        record = self.ledger.associate(x, y, self.radius) or self.ledger.add_vine(x, y, t)
+        record = self.ledger.associate(x, y, self.radius) or self.ledger.add_vine(x, y, t, vine_id=track_id)
         self._ids[track_id] = record.id
         return record
 

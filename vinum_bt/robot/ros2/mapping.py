@@ -474,24 +474,25 @@ def _point(make: MessageFactory, x: float, y: float, z: float = 0.0) -> Any:
 
 
 def track_markers(make: MessageFactory, tracks: Iterable[VineTrack], frame_id: str, t: float) -> list[Any]:
-    """Vine tracks as cylinders (id = track id; green confirmed, grey tentative) plus id labels.
+    """Vine tracks as cylinders (green confirmed, grey tentative) plus labels, marker ids 0, 1, ...
 
     Each cylinder sits at the track's (x, y) with radius its spread (at least 5 cm);
-    the ``text`` of its label is ``"vine <id> (<hits>)"``.
+    the ``text`` of its label is ``"vine <id> (<hits>)"`` for a confirmed vine (its
+    vine number) and ``"? (<hits>)"`` for a tentative track (no number yet).
     """
     markers = []
-    for track in tracks:
+    for number, track in enumerate(tracks):
         colour = _GREEN if track.confirmed else _GREY
         diameter = max(0.1, 2.0 * float(track.spread))
         markers.append(
-            _marker(make, t, frame_id, "vine_tracks", track.id, "CYLINDER",
+            _marker(make, t, frame_id, "vine_tracks", number, "CYLINDER",
                     pose=_pose_msg(make, Pose2D(track.x, track.y), 0.5), scale=_vec(make, diameter, diameter, 1.0),
                     color=_colour(make, colour, 0.8))
         )
         markers.append(
-            _marker(make, t, frame_id, "vine_labels", track.id, "TEXT",
+            _marker(make, t, frame_id, "vine_labels", number, "TEXT",
                     pose=_pose_msg(make, Pose2D(track.x, track.y), 1.2), scale=_vec(make, 0.0, 0.0, 0.2),
-                    color=_colour(make, (1.0, 1.0, 1.0)), text=f"vine {track.id} ({track.hits})")
+                    color=_colour(make, (1.0, 1.0, 1.0)), text=f"vine {track.id} ({track.hits})" if track.id else f"? ({track.hits})")
         )
     return markers
 

@@ -22,6 +22,14 @@ ideal point and the heading error against the row; a clutter stake, or no object
 found either way, counts as a false vine approached. At the end
 :meth:`Scoring.report` lists vines skipped (never pruned) and visited twice.
 
+Vines are named for people as the mission names them: by **number along the row**,
+#1 the first vine of row 0 (a layout target's ``id + 1``; targets are numbered along
+row 0 first, then row 1). The mission's clustering filter numbers the vines it
+confirms the same way (:mod:`vinum_bt.geometry.clustering`, choice 5), so the
+score's "skipped 2, 4" are the vines the mission's report shows as #2 and #4. An
+:class:`Arrival` keeps both: ``requested_id`` (the mission's number) and ``vine_id``
+(the simulator's 0-based id; :attr:`Arrival.vine_number` is its number).
+
 :class:`ScoreReport` prints as a table (:meth:`ScoreReport.table`), serialises with
 :meth:`ScoreReport.to_dict` and writes ``score.json`` and a top-down ``score.png``
 (:meth:`ScoreReport.write`).
@@ -49,7 +57,8 @@ __all__ = ["Arrival", "Scoring", "ScoreReport"]
 class Arrival:
     """One scored arrival (a prune() call).
 
-    ``vine_id`` is the true vine's id (-1 for a false vine); ``requested_id`` the id the
+    ``vine_id`` is the true vine's simulator id (-1 for a false vine), ``vine_number`` its
+    number along the row (None for a false vine); ``requested_id`` the number the
     mission asked to prune; ``error_m`` the arm-base distance to where it should be;
     ``heading_error_rad`` the base's yaw against the row direction.
     """
@@ -69,8 +78,14 @@ class Arrival:
     def false_vine(self) -> bool:
         return self.vine_id < 0
 
+    @property
+    def vine_number(self) -> int | None:
+        """The true vine's number along the row (what people read), None for a false vine."""
+        return None if self.false_vine else self.vine_id + 1
+
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)
+        data["vine_number"] = self.vine_number
         data["false_vine"] = self.false_vine
         return data
 
@@ -83,8 +98,8 @@ class ScoreReport:
     profile: str
     arrivals: list[Arrival]
     total_vines: int
-    skipped: list[int]
-    visited_twice: list[int]
+    skipped: list[int]  # vine numbers along the row (simulator id + 1), like the mission's
+    visited_twice: list[int]  # vine numbers along the row
     duration: float
     vines: list[tuple[float, float]] = field(default_factory=list)
     clutter: list[tuple[float, float]] = field(default_factory=list)
@@ -307,13 +322,14 @@ class Scoring:
             if not a.false_vine:
                 counts[a.vine_id] = counts.get(a.vine_id, 0) + 1
         ids = [t.id for t in self.layout.targets]
+        number = {i: i + 1 for i in ids}  # simulator id -> number along the row
         return ScoreReport(
             scenario=self.scenario,
             profile=self.profile,
             arrivals=list(self.arrivals),
             total_vines=len(ids),
-            skipped=[i for i in ids if i not in counts],
-            visited_twice=sorted(i for i, n in counts.items() if n > 1),
+            skipped=[number[i] for i in ids if i not in counts],
+            visited_twice=sorted(number[i] for i, n in counts.items() if n > 1),
             duration=duration,
             vines=[t.xy for t in self.layout.targets],
             clutter=[s.xy for s in self.layout.stakes],
