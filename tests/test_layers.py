@@ -37,6 +37,7 @@ KNOWN = {
     ("vinum_bt.robot.sim.scoring", "vinum_bt.runner.events"),
     ("vinum_bt.robot.ros2.offline", "vinum_bt.geometry.clustering"),  # offline perception on a bag
     ("vinum_bt.robot.ros2.offline", "vinum_bt.geometry.rowfit"),
+    ("vinum_bt.viz.foxglove", "vinum_bt.robot.ros2.record"),  # the Foxglove view reuses the recorder's topics
     ("vinum_bt.robot.ros2.simserver", "rclpy"),  # the simulator's ROS 2 server is an edge too
     ("vinum_bt.robot.ros2.simserver", "rclpy.action"),
     ("vinum_bt.robot.ros2.simserver", "rclpy.callback_groups"),

@@ -65,7 +65,7 @@ def test_recording_reads_back_with_rosbags(recording):
     tracks = msgs["/vinum/tracks"]
     assert len(tracks) == counts["tracks"] < ticks  # only when they change
     cylinders = [mk for mk in tracks[-1].markers if mk.ns == "vine_tracks"]
-    assert sorted(mk.id for mk in cylinders) == [1, 2]
+    assert sorted(mk.id for mk in cylinders) == [0, 1]  # marker ids by position; the vine numbers are in the labels
     assert len(msgs["/vinum/row"]) == 1
     goal_arrows = msgs["/vinum/goals"][-1].markers
     assert goal_arrows[-1].pose.position.x == pytest.approx(1.0)
