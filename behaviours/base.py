@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 from py_trees.ports import BehaviourWithPorts
 
 from vinum_bt.robot.interface import Task
 from vinum_bt.runner.context import MissionContext
+from vinum_bt.validate import Range
 
 __all__ = ["MissionLeaf", "cancel_unfinished"]
 
@@ -24,7 +25,11 @@ class MissionLeaf(BehaviourWithPorts):
     Subclasses declare ``INPUT_PORTS``/``OUTPUT_PORTS`` (which registers them in the
     catalogue) and implement ``update()``; long work is started in ``initialise()`` or
     the first ``update()`` and polled on later ticks, and cancelled in ``terminate()``.
+    ``PORT_RANGES`` bounds numeric input ports; the loader checks the values against it,
+    so ``--set confirm_timeout=-5`` is refused before the robot moves.
     """
+
+    PORT_RANGES: ClassVar[dict[str, Range]] = {}
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name=name, **kwargs)

@@ -17,6 +17,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from vinum_bt.validate import MAX_SECONDS, Range
 
 __all__ = ["CameraHealthy"]
 
@@ -29,6 +30,7 @@ class CameraHealthy(MissionLeaf):
         "min_valid_depth": PortInformation(float, description="fraction of depth pixels that must be valid (finite)", default_value=0.01),
     }
     OUTPUT_PORTS: dict[str, PortInformation] = {}
+    PORT_RANGES = {"max_age": Range(0.0, MAX_SECONDS, positive=True), "min_valid_depth": Range(0.0, 1.0)}
 
     def _problem(self) -> str:
         frame = self.context.robot.frame()

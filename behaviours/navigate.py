@@ -36,6 +36,7 @@ from behaviours.operator import MissionTimer
 from vinum_bt.robot.interface import Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import Pose2D, VineTrack, wrap_angle
+from vinum_bt.validate import MAX_SECONDS, Range
 
 __all__ = ["NavigateTo"]
 
@@ -55,6 +56,7 @@ class NavigateTo(MissionLeaf):
         "vine": PortInformation(VineTrack, required=False, description="the vine this goal serves, named in the events (optional)"),
     }
     OUTPUT_PORTS: dict[str, PortInformation] = {}
+    PORT_RANGES = {"timeout": Range(0.0, MAX_SECONDS), "stall_timeout": Range(0.0, MAX_SECONDS), "backoff": Range(0.0, 30.0)}
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name, context, **kwargs)

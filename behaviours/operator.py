@@ -32,6 +32,7 @@ from behaviours.mark import mark_vine
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import VineStatus, VineTrack
+from vinum_bt.validate import MAX_SECONDS, Range
 
 __all__ = ["CLOCK_JUMP_S", "MissionTimer", "AwaitConfirmation", "Autonomy", "TimeoutPolicy"]
 
@@ -81,6 +82,7 @@ class AwaitConfirmation(MissionLeaf):
         "on_timeout": PortInformation(TimeoutPolicy, description="without an answer in time: skip the vine, or proceed", default_value=TimeoutPolicy.skip),
     }
     OUTPUT_PORTS: dict[str, PortInformation] = {}
+    PORT_RANGES = {"timeout": Range(0.0, MAX_SECONDS)}
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name, context, **kwargs)

@@ -97,7 +97,7 @@ def test_bad_config_file_reports_every_problem_with_positions(tmp_path):
     text = str(info.value)
     assert "did you mean 'lower_band'" in text
     assert f"{path}:6:" in text and "HSV bound" in text
-    assert f"{path}:7:14" in text and "'open_px' must be a int" in text
+    assert f"{path}:7:14" in text and "'open_px' must be a whole number" in text
 
 
 class _GatedSegmenter:

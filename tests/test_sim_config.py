@@ -81,10 +81,10 @@ def test_bad_scenario_reports_every_problem_with_its_position() -> None:
     path = str(FIX / "bad_scenario.yaml")
     assert f"{path}:2:10:" in text and "targets must be one of trunk, ball" in text and "did you mean 'trunk'" in text
     assert f"{path}:4:10:" in text and "rows.count must be >= 1" in text
-    assert f"{path}:6:17:" in text and "rows.vine_spacing must be positive" in text
+    assert f"{path}:6:17:" in text and "rows.vine_spacing must be >= 0.2" in text
     assert "beyond the row's 8 vines" in text
     assert f"{path}:8:3:" in text and "unknown key 'rows.origni'" in text and "did you mean 'origin'" in text
-    assert "trunk.colour must be an RGB triple" in text
+    assert f"{path}:10:21:" in text and "trunk.colour[2] must be <= 255" in text
     assert f"{path}:11:8:" in text and "start must be a list of 3 numbers" in text
 
 
@@ -117,6 +117,6 @@ def test_bad_profile_reports_every_problem_with_its_position() -> None:
     path = str(FIX / "bad_profile.yaml")
     assert f"{path}:6:15:" in text and "camera.resolution must be a list of 2 numbers" in text
     assert f"{path}:7:16:" in text and "camera.depth_range must be [min, max] with max > min" in text
-    assert "camera.noise.sigma_at_1m must be >= 0.0" in text
+    assert "camera.noise.sigma_at_1m must be >= 0," in text
     assert f"{path}:10:3:" in text and "unknown key 'motion.max_sped'" in text and "did you mean 'max_speed'" in text
     assert f"{path}:12:16:" in text and "errors.scale_sigma must be a number" in text

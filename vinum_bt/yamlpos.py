@@ -79,6 +79,10 @@ _MAP = "tag:yaml.org,2002:map"
 _SEQ = "tag:yaml.org,2002:seq"
 
 
+class _BadScalar(yaml.constructor.ConstructorError):
+    """A scalar YAML resolves to a type but its text cannot be that value (too many digits)."""
+
+
 class _Builder:
     """Turn a composed YAML node graph into PosDict/PosList/scalars in one pass.
 
@@ -104,7 +108,10 @@ class _Builder:
             construct = self.scalars.get(node.tag)
             if construct is None:
                 raise yaml.constructor.ConstructorError(None, None, f"unsupported tag {node.tag}", node.start_mark)
-            return construct(self.loader, node)
+            try:
+                return construct(self.loader, node)
+            except ValueError:  # e.g. an int of 5000 digits, a timestamp out of range
+                raise _BadScalar(None, None, f"cannot read the value {node.value[:20]!r}... ({len(node.value)} characters)", node.start_mark) from None
         if isinstance(node, yaml.SequenceNode):
             if node.tag != _SEQ:
                 raise yaml.constructor.ConstructorError(None, None, f"unsupported tag {node.tag}", node.start_mark)
@@ -150,6 +157,8 @@ def load_yaml_text(text: str, path: str = "<string>") -> Any:
         mark = exc.problem_mark or exc.context_mark
         where = Position(path, mark.line + 1, mark.column + 1) if mark else Position(path)
         problem = exc.problem or exc.context or "invalid YAML"
+        if isinstance(exc, _BadScalar):
+            raise VinumError([Diagnostic(where, problem, "a number has at most 12 digits; quote text that only looks like one")]) from None
         if isinstance(exc, yaml.constructor.ConstructorError):
             raise VinumError([Diagnostic(where, f"YAML error: {problem}", "only plain YAML data is allowed: no tags, unique keys")]) from None
         raise VinumError([Diagnostic(where, f"YAML syntax error: {problem}", "check indentation and quoting")]) from None

@@ -33,7 +33,6 @@ class _Parser(argparse.ArgumentParser):
     """argparse, but a bad command line exits 2 with one clear line (argparse's own rule)."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.print_usage(sys.stderr)
         self.exit(2, f"{self.prog}: error: {message} (hint: `{self.prog} --help`)\n")
 
 

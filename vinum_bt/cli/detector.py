@@ -17,7 +17,7 @@ import argparse
 import json
 from pathlib import Path
 
-from vinum_bt.cli.argtypes import positive
+from vinum_bt.cli.argtypes import SEED, number, positive
 from vinum_bt.errors import Position, VinumError
 
 __all__ = ["register"]
@@ -140,10 +140,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--epochs", type=positive(int), default=20, help="total epochs to reach (default: 20)")
     train.add_argument("--batch-size", type=positive(int), default=2)
     train.add_argument("--lr", type=positive(float), default=3e-4, help="AdamW learning rate (default: 3e-4)")
-    train.add_argument("--checkpoint-every", type=int, default=200, help="also save every N iterations (0: only at epoch ends; default 200)")
+    train.add_argument("--checkpoint-every", type=number(int, low=0, high=10**9), default=200, help="also save every N iterations (0: only at epoch ends; default 200)")
     train.add_argument("--rois-per-image", type=positive(int), default=512, help="proposals per image the heads learn from (default 512; 64-128 is far faster on a CPU)")
-    train.add_argument("--max-iterations", type=int, default=0, help="stop this call after N iterations (0: run to --epochs)")
-    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--max-iterations", type=number(int, low=0, high=10**9), default=0, help="stop this call after N iterations (0: run to --epochs)")
+    train.add_argument("--seed", type=SEED, default=0)
     train.add_argument("--no-flip", action="store_true", help="no random horizontal flips")
     _add_network_options(train)
     train.set_defaults(func=_train)
@@ -160,7 +160,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     predict.add_argument("--checkpoint", help="a Mask R-CNN checkpoint")
     predict.add_argument("--segmenter", help="a configured segmenter instead (bark, red_balls, ...)")
     predict.add_argument("-o", "--output", help="overlay PNG to write (default: IMAGE_overlay.png here)")
-    predict.add_argument("--score-threshold", type=float, default=None, help="Mask R-CNN: keep detections scoring at least this")
+    predict.add_argument("--score-threshold", type=number(float, low=0.0, high=1.0), default=None, help="Mask R-CNN: keep detections scoring at least this")
     _add_network_options(predict)
     predict.set_defaults(func=_predict)
 

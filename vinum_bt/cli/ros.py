@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from vinum_bt.cli.argtypes import number
+
 from vinum_bt.errors import VinumError
 
 __all__ = ["register", "detect_command"]
@@ -27,8 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--profile", default="hyqreal", help="robot profile (its config/ros2 file names the topics; default hyqreal)")
     p.add_argument("--ros-params", type=Path, help="another ROS 2 interface file for the topics")
     p.add_argument("--segmenter", default="bark", help="segmenter (bark, red_balls, maskrcnn; default bark)")
-    p.add_argument("--radius", type=float, default=0.3, help="clustering radius r in metres (default 0.3)")
-    p.add_argument("--min-hits", type=int, default=2, help="detections a track needs to be confirmed (default 2)")
+    p.add_argument("--radius", type=number(float, positive=True, high=10.0), default=0.3, help="clustering radius r in metres (default 0.3)")
+    p.add_argument("--min-hits", type=number(int, low=1, high=10**6), default=2, help="detections a track needs to be confirmed (default 2)")
     p.add_argument("-o", "--output", type=Path, help="write a plot of the vines and row (PNG)")
     p.set_defaults(func=detect_command)
 

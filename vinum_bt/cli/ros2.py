@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from vinum_bt.cli.argtypes import number
+
 __all__ = ["register"]
 
 
@@ -33,5 +35,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = ros2.add_subparsers(dest="ros2_command", metavar="SUBCOMMAND", parser_class=type(ros2))
     build = sub.add_parser("build-interfaces", help="generate tf2_msgs, nav2_msgs (NavigateToPose) and vinum_interfaces")
     build.add_argument("--prefix", type=Path, help="install prefix (default: inside this environment; $VINUM_ROS2_PREFIX overrides)")
-    build.add_argument("--jobs", type=int, default=2, help="parallel compile jobs (default 2)")
+    build.add_argument("--jobs", type=number(int, low=1, high=256), default=2, help="parallel compile jobs (default 2)")
     build.set_defaults(func=_build)

@@ -40,7 +40,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from vinum_bt.cli.argtypes import positive, speed
+from vinum_bt.cli.argtypes import MAX_RATE_HZ, SEED, positive, speed
 from vinum_bt.errors import RECORD_EXIT_CODE, RecordError, VinumError
 
 __all__ = ["register", "parse_host_port"]
@@ -70,10 +70,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--robot", choices=("sim", "ros2", "replay"), default="sim", help="robot adapter (default: sim)")
     p.add_argument("--scenario", default="default_row", help="simulated scenario (built-in name or YAML path)")
     p.add_argument("--profile", default="hyqreal", help="robot profile (built-in name or YAML path; default hyqreal)")
-    p.add_argument("--seed", type=int, default=0, help="simulator seed")
+    p.add_argument("--seed", type=SEED, default=0, help="simulator seed")
     p.add_argument("--bag", type=Path, help="rosbag2 to replay (with --robot replay)")
     p.add_argument("--ros-params", type=Path, help="ROS 2 adapter parameters file (with --robot ros2)")
-    p.add_argument("--rate", type=positive(float), default=10.0, help="tick rate in Hz (default 10)")
+    p.add_argument("--rate", type=positive(float, MAX_RATE_HZ), default=10.0, help="tick rate in Hz (default 10, at most 1000)")
     p.add_argument("--speed", type=speed, metavar="FACTOR", help="simulator pace, times real time (1: real time; 0: as fast as possible; default: real time with supervised autonomy, --dashboard or --foxglove, else as fast as possible)")
     p.add_argument("--max-time", type=positive(float), default=1800.0, help="stop after this many mission seconds (default 1800)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE", help="override a tree param (repeatable)")

@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from vinum_bt.cli.argtypes import positive
+from vinum_bt.cli.argtypes import SEED, positive
 from vinum_bt.errors import VinumError
 
 __all__ = ["register"]
@@ -42,7 +42,7 @@ def _count(text: str) -> int:
 def _add_world(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", default="default_row", help="scenario name in config/scenarios or a path (default: default_row)")
     parser.add_argument("--profile", default="hyqreal", help="robot profile name in config/robots or a path (default: hyqreal)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the layout jitter and the sensor noise (default: 0)")
+    parser.add_argument("--seed", type=SEED, default=0, help="seed of the layout jitter and the sensor noise (default: 0)")
 
 
 def _export(args: argparse.Namespace) -> int:

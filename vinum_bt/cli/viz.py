@@ -15,7 +15,7 @@ import threading
 import time
 from pathlib import Path
 
-from vinum_bt.cli.argtypes import speed
+from vinum_bt.cli.argtypes import number, speed
 from vinum_bt.errors import VinumError
 
 __all__ = ["register"]
@@ -27,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("log", type=Path, help="trial log (JSONL) written by `vinum run --log`")
     p.add_argument("--view", choices=("dashboard", "tui"), default="dashboard", help="where to replay (default: dashboard)")
     p.add_argument("--host", default="127.0.0.1", help="dashboard address (default 127.0.0.1; others need --token)")
-    p.add_argument("--port", type=int, default=8765, help="dashboard port (default 8765; 0: any free port)")
+    p.add_argument("--port", type=number(int, low=0, high=65535), default=8765, help="dashboard port (default 8765; 0: any free port)")
     p.add_argument("--token", help="dashboard access token (required beyond loopback)")
     p.add_argument("--speed", type=speed, default=1.0, help="terminal replay speed, times real time (0: at once; default 1)")
     p.add_argument("--btlog", type=Path, metavar="OUT.btlog",

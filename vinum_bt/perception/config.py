@@ -17,6 +17,7 @@ from vinum_bt.errors import Diagnostic, Position, VinumError, closest
 from vinum_bt.perception.colour import ColourConfig, HsvRange
 from vinum_bt.perception.trunk_point import METHODS
 from vinum_bt.resources import data_dir
+from vinum_bt.validate import Range, check_number, number_hint
 from vinum_bt.yamlpos import PosDict, PosList, load_yaml
 
 __all__ = [
@@ -81,21 +82,37 @@ def default_config_path() -> Path:
     return data_dir() / "config" / "perception.yaml"
 
 
+LIMITS: dict[str, Range] = {
+    "open_px": Range(0, 101, integer=True),
+    "close_px": Range(0, 101, integer=True),
+    "min_area_px": Range(1, 4096 * 4096, integer=True),
+    "min_size": Range(0, 4096, integer=True),
+    "max_size": Range(0, 8192, integer=True),
+    "score_threshold": Range(0.0, 1.0),
+    "mask_threshold": Range(0.0, 1.0),
+    "detections_per_img": Range(1, 1000, integer=True),
+    "band": Range(0.0, 1.0, positive=True),
+    "edge_margin_px": Range(0, 4096, integer=True),
+}
+"""The range of every numeric setting (``docs/inputs.md``): kernels and margins a 4096-pixel image can use."""
+
+
 def _convert(value: Any, kind: type, name: str, where: Position, problems: list[Diagnostic]) -> Any:
-    """``value`` as ``kind`` (bool, int, float, str), or a diagnostic and None."""
-    ok = (
-        isinstance(value, bool)
-        if kind is bool
-        else isinstance(value, int) and not isinstance(value, bool)
-        if kind is int
-        else isinstance(value, (int, float)) and not isinstance(value, bool)
-        if kind is float
-        else isinstance(value, str)
-    )
-    if not ok:
-        problems.append(Diagnostic(where, f"'{name}' must be a {kind.__name__}, got {value!r}"))
+    """``value`` as ``kind`` (bool, int, float, str) within its :data:`LIMITS`, or a diagnostic and None."""
+    if kind in (int, float):
+        limit = LIMITS.get(name, Range())
+        problem = check_number(value, low=limit.low, high=limit.high, positive=limit.positive, integer=kind is int)
+        if problem:
+            problems.append(Diagnostic(where, f"'{name}' {problem}", number_hint(value)))
+            return None
+        return kind(value)
+    if not isinstance(value, kind):
+        problems.append(Diagnostic(where, f"'{name}' must be a {kind.__name__}, got {value!r}"[:200]))
         return None
-    return kind(value)
+    if isinstance(value, str) and len(value) > 4096:
+        problems.append(Diagnostic(where, f"'{name}' is {len(value)} characters long; at most 4096"))
+        return None
+    return value
 
 
 def override(config: Any, values: dict[str, Any], where: Position, problems: list[Diagnostic]) -> Any:
@@ -122,23 +139,15 @@ def override(config: Any, values: dict[str, Any], where: Position, problems: lis
 
 
 def _check_values(config: Any, where: Position, problems: list[Diagnostic]) -> None:
+    """The checks across fields and of names (each number's own range is in :data:`LIMITS`)."""
     if isinstance(config, MaskRCNNConfig):
         if config.variant and config.variant not in VARIANTS:
             problems.append(Diagnostic(where, f"unknown Mask R-CNN variant '{config.variant}'", closest(config.variant, VARIANTS) or f"use one of {', '.join(VARIANTS)}"))
-        if not (0.0 <= config.score_threshold <= 1.0 and 0.0 <= config.mask_threshold <= 1.0):
-            problems.append(Diagnostic(where, "score_threshold and mask_threshold must be in [0, 1]"))
-        if config.min_size and (config.min_size < 32 or (config.max_size and config.max_size < config.min_size)) or config.detections_per_img < 1:
-            problems.append(Diagnostic(where, "need min_size >= 32 (or 0), max_size >= min_size (or 0) and detections_per_img >= 1"))
-    elif isinstance(config, ColourConfig):
-        if config.open_px < 0 or config.close_px < 0 or config.min_area_px < 1:
-            problems.append(Diagnostic(where, "need open_px >= 0, close_px >= 0 and min_area_px >= 1"))
+        if config.min_size and (config.min_size < 32 or (config.max_size and config.max_size < config.min_size)):
+            problems.append(Diagnostic(where, "need min_size >= 32 (or 0) and max_size >= min_size (or 0)"))
     elif isinstance(config, TrunkPointConfig):
         if config.method not in METHODS:
             problems.append(Diagnostic(where, f"unknown trunk-point method '{config.method}'", closest(config.method, METHODS) or f"use one of {', '.join(METHODS)}"))
-        if not 0.0 < config.band <= 1.0:
-            problems.append(Diagnostic(where, f"band must be in (0, 1], got {config.band}"))
-        if config.edge_margin_px < 0:
-            problems.append(Diagnostic(where, f"edge_margin_px must be >= 0, got {config.edge_margin_px}"))
 
 
 def _triple(value: Any, where: Position, problems: list[Diagnostic]) -> tuple[int, int, int] | None:

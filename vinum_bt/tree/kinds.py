@@ -28,6 +28,7 @@ from py_trees.parsers.behaviour_tree_xml import DECORATOR_NODES
 from py_trees.ports_utils import collect_type_hints, convert_str_to_type
 
 from vinum_bt.tree.btcpp_nodes import Delay, SequenceWithMemory
+from vinum_bt.validate import MAX_SECONDS, Range, check_number
 
 __all__ = [
     "CompositeKind",
@@ -41,6 +42,8 @@ __all__ = [
     "literal_text",
     "default_text",
     "convert_literal",
+    "PARAM_RANGES",
+    "range_problem",
     "type_name",
     "choices_of",
 ]
@@ -161,13 +164,40 @@ def default_text(value: Any) -> str:
 
 
 def convert_literal(text: str, target: Any) -> tuple[bool, Any]:
-    """Convert ``text`` to ``target`` exactly as py_trees does; ``(False, text)`` when it cannot."""
+    """Convert ``text`` to ``target`` exactly as py_trees does; ``(False, text)`` when it cannot.
+
+    Numbers must be finite and of at most :data:`~vinum_bt.validate.MAX_DIGITS` digits
+    (the rule of :func:`vinum_bt.validate.check_number`): no ``nan``, ``inf`` or 5000 digits.
+    """
     if target is Any or target is object:
         return True, text
+    if len(text) > 10_000:
+        return False, text
     try:
-        return convert_str_to_type(text, target)
+        ok, value = convert_str_to_type(text, target)
     except (ValueError, TypeError, ImportError, AttributeError):
         return False, text
+    items = value if isinstance(value, (list, tuple)) else [value]
+    if ok and any(isinstance(v, (int, float)) and not isinstance(v, bool) and check_number(v) for v in items):
+        return False, text
+    return ok, value
+
+
+PARAM_RANGES: dict[tuple[str, str], Range] = {
+    ("retry", "num_failures"): Range(1, 1000, integer=True),
+    ("repeat", "num_success"): Range(-1, 1_000_000, integer=True),
+    ("timeout", "duration"): Range(0.0, MAX_SECONDS, positive=True),
+    ("delay", "duration"): Range(0.0, MAX_SECONDS),
+}
+"""The range of each numeric decorator parameter (``-1`` repeats for ever)."""
+
+
+def range_problem(limits: dict[Any, Range], key: Any, value: Any) -> str:
+    """Why ``value`` is outside ``limits[key]`` ('' when it is inside, or there is no limit)."""
+    limit = limits.get(key)
+    if limit is None or isinstance(value, (str, bool)) or not isinstance(value, (int, float)):
+        return ""
+    return limit.problem(value)
 
 
 def choices_of(tp: Any) -> list[str]:

@@ -173,13 +173,16 @@ def _resolve_params(
     loader: _Loader, main_pos: Position, config: str | Path | None, params: dict | None
 ) -> dict[str, Any]:
     resolved = dict(loader.defaults)
-    if config is not None:
-        resolved.update(load_config_params(config))
-    for name in params or {}:
-        if name not in resolved:
-            hint = closest(name, resolved) or "the tree declares no such param under params:"
-            loader.report.error(Position("--set"), f"unknown param '{name}' for {main_pos.path}", hint)
-    resolved.update(params or {})
+    for given in (load_config_params(config) if config is not None else None, params):
+        for name in given or {}:
+            where = given.key_pos_of(name) if isinstance(given, PosDict) else Position("--set")
+            if name not in loader.defaults:
+                hint = closest(name, loader.defaults) or "the tree declares no such param under params:"
+                loader.report.error(where, f"unknown param '{name}' for {main_pos.path}", hint)
+                continue
+            resolved[name] = given[name]
+            if isinstance(given, PosDict):
+                loader.report.origins[name] = given.pos_of(name)
     return resolved
 
 
@@ -207,7 +210,7 @@ def load_tree(
     for _, data in loader.docs:
         for key in ("name", "description", "imports", "subtrees", "tree"):
             if key in data:
-                data[key] = substitute(data[key], resolved, loader.report.add, data.pos_of(key))
+                data[key] = substitute(data[key], resolved, loader.report.add, data.pos_of(key), loader.report.origins, loader.report.uses)
     loader.report.check()
     templates = loader.templates()
     root = loader.parser.parse(main["tree"], main.pos_of("tree"))

@@ -22,12 +22,15 @@ from vinum_bt.tree.kinds import (
     PARALLEL_POLICIES,
     LiteralError,
     ParamInfo,
+    PARAM_RANGES,
     convert_literal,
+    range_problem,
     literal_text,
     type_name,
 )
 from vinum_bt.tree.report import Report
 from vinum_bt.tree.spec import NodeSpec
+from vinum_bt.validate import short_repr
 from vinum_bt.yamlpos import PosDict, PosList, position_of
 
 __all__ = ["NodeParser", "key_name", "KEY_NAME"]
@@ -45,6 +48,11 @@ def key_name(value: Any) -> str | None:
     except ValueError:
         return None
     return match.group(1) if match and KEY_NAME.match(match.group(1)) else None
+
+
+def finite_name(expected: str) -> str:
+    """A type name as a message states it: ``float`` values must be finite."""
+    return f"a finite {expected}" if expected == "float" else expected
 
 
 def _empty(pos: Position) -> PosDict:
@@ -129,7 +137,11 @@ class NodeParser:
             if not ok:
                 expected = " or ".join(PARALLEL_POLICIES) if pname == "policy" and node.type == "parallel" else ""
                 expected = expected or type_name(info.type)
-                self.report.error(where, f"parameter '{pname}' of {what} must be {expected}, not {value!r}")
+                self.report.error(where, f"parameter '{pname}' of {what} must be {finite_name(expected)}, not {short_repr(value)}")
+                continue
+            problem = range_problem(PARAM_RANGES, (node.type, pname), converted)
+            if problem:
+                self.report.error(where, f"parameter '{pname}' of {what} {problem}")
                 continue
             node.args[pname] = converted
 

@@ -6,6 +6,11 @@ mapping of names to values, optionally under a ``params:`` key) overrides them, 
 file may contain ``${name}``; a string that is exactly ``${name}`` becomes the param's
 own value (keeping its type: ``retries: ${n}`` is an int), otherwise the param is
 formatted into the string.
+
+Values given from outside the file keep where they were given (the config file's
+line, or the ``--set NAME=VALUE`` argument itself): :func:`substitute` records each
+place such a value lands in ``uses``, and the tree's report moves an error found
+there to where the user wrote the value.
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ __all__ = ["parse_set", "yaml_scalar", "load_config_params", "substitute", "PARA
 
 PARAM_PATTERN = re.compile(r"\$\{([^}]*)\}")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+MAX_SET_LENGTH = 1000
+"""The longest value a ``--set`` argument may carry."""
 
 
 def yaml_scalar(text: str, where: str = "<value>") -> Any:
@@ -30,9 +37,13 @@ def yaml_scalar(text: str, where: str = "<value>") -> Any:
     return "" if value is None and not text.strip() else value
 
 
-def parse_set(items: list[str]) -> dict:
-    """``["a=1", "b=x"]`` from ``--set`` options -> ``{"a": 1, "b": "x"}`` (YAML-typed values)."""
-    result: dict[str, Any] = {}
+def parse_set(items: list[str]) -> PosDict:
+    """``["a=1", "b=x"]`` from ``--set`` options -> ``{"a": 1, "b": "x"}`` (YAML-typed values).
+
+    The result is a :class:`PosDict` whose positions are the ``--set`` arguments.
+    """
+    result = PosDict()
+    result.pos, result.key_pos, result.value_pos = Position("--set"), {}, {}
     for item in items:
         name, sep, text = item.partition("=")
         name = name.strip()
@@ -42,30 +53,38 @@ def parse_set(items: list[str]) -> dict:
                 where=Position("--set"),
                 hint="e.g. --set nav_retries=3",
             )
-        result[name] = yaml_scalar(text, f"--set {name}")
+        where = Position(f"--set {item if len(item) <= 60 else item[:60] + '...'}")
+        if len(text) > MAX_SET_LENGTH:
+            raise VinumError(f"the value of --set {name} is {len(text)} characters long; at most {MAX_SET_LENGTH}", where=Position(f"--set {name}"), hint="pass long values in a --config file")
+        result[name] = yaml_scalar(text, where.path)
+        result.key_pos[name] = result.value_pos[name] = where
     return result
 
 
-def load_config_params(path: str | Path) -> dict[str, Any]:
-    """The param values of a config file (a mapping, optionally under ``params:``)."""
+def load_config_params(path: str | Path) -> PosDict:
+    """The param values of a config file (a mapping, optionally under ``params:``), positioned."""
     data = load_yaml(path)
     if isinstance(data, PosDict) and set(data) == {"params"} and isinstance(data["params"], PosDict):
         data = data["params"]
     if data is None:
-        return {}
+        empty = PosDict()
+        empty.pos, empty.key_pos, empty.value_pos = Position(str(path)), {}, {}
+        return empty
     if not isinstance(data, PosDict):
         where = getattr(data, "pos", Position(str(path)))
         raise VinumError([Diagnostic(where, "a config file must be a mapping of param names to values")])
     bad = [Diagnostic(data.key_pos_of(k), f"param name {k!r} is not a valid name") for k in data if not isinstance(k, str)]
     if bad:
         raise VinumError(bad)
-    return dict(data)
+    return data
 
 
-def _substitute_text(text: str, params: dict[str, Any], where: Position, report: Callable[[Diagnostic], None]) -> Any:
+def _substitute_text(text: str, params: dict[str, Any], where: Position, report: Callable[[Diagnostic], None], origins: dict[str, Position], uses: dict[Position, Position]) -> Any:
     whole = PARAM_PATTERN.fullmatch(text)
     names = PARAM_PATTERN.findall(text)
     for name in names:
+        if name in origins:
+            uses[where] = origins[name]
         if name not in params:
             hint = closest(name, params) or (f"params: {', '.join(sorted(params))}" if params else "add it under params:")
             report(Diagnostic(where, f"undefined param '${{{name}}}'", hint))
@@ -76,14 +95,27 @@ def _substitute_text(text: str, params: dict[str, Any], where: Position, report:
     return PARAM_PATTERN.sub(lambda m: str(params[m.group(1)]), text)
 
 
-def substitute(data: Any, params: dict[str, Any], report: Callable[[Diagnostic], None], where: Position) -> Any:
-    """Replace ``${name}`` in every string of ``data`` (in place for mappings and lists)."""
+def substitute(
+    data: Any,
+    params: dict[str, Any],
+    report: Callable[[Diagnostic], None],
+    where: Position,
+    origins: dict[str, Position] | None = None,
+    uses: dict[Position, Position] | None = None,
+) -> Any:
+    """Replace ``${name}`` in every string of ``data`` (in place for mappings and lists).
+
+    ``origins`` maps the params given from outside the file to where they were given;
+    each place one of them is used is recorded in ``uses`` (use -> origin).
+    """
+    origins = {} if origins is None else origins
+    uses = {} if uses is None else uses
     if isinstance(data, str):
-        return _substitute_text(data, params, where, report) if "${" in data else data
+        return _substitute_text(data, params, where, report, origins, uses) if "${" in data else data
     if isinstance(data, PosDict):
         for key in list(data):
-            data[key] = substitute(data[key], params, report, data.pos_of(key))
+            data[key] = substitute(data[key], params, report, data.pos_of(key), origins, uses)
     elif isinstance(data, PosList):
         for i, item in enumerate(data):
-            data[i] = substitute(item, params, report, data.pos_of(i))
+            data[i] = substitute(item, params, report, data.pos_of(i), origins, uses)
     return data

@@ -13,9 +13,15 @@ class Report:
     def __init__(self) -> None:
         self.errors: list[Diagnostic] = []
         self.warnings: list[Diagnostic] = []
+        self.origins: dict[str, Position] = {}  # param -> where --config/--set gave it
+        self.uses: dict[Position, Position] = {}  # where such a param is used -> where it was given
 
     def error(self, where: Position, message: str, hint: str = "") -> None:
-        """Record an error at ``where``."""
+        """Record an error at ``where``, or where the user gave the value when it came from --config/--set."""
+        origin = self.uses.get(where)
+        if origin is not None:
+            hint = "; ".join(h for h in (hint, f"the value is used at {where}") if h)
+            where = origin
         self.errors.append(Diagnostic(where, message, hint))
 
     def warning(self, where: Position, message: str, hint: str = "") -> None:

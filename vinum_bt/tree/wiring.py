@@ -41,8 +41,8 @@ from py_trees.ports import CONST_PREFIX, decode_const_value
 from py_trees.ports_utils import generate_node_name
 
 from vinum_bt.errors import Position, closest
-from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, choices_of, convert_literal, literal_text, type_name
-from vinum_bt.tree.nodes import key_name
+from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, PARAM_RANGES, choices_of, convert_literal, literal_text, range_problem, type_name
+from vinum_bt.tree.nodes import finite_name, key_name
 from vinum_bt.tree.report import Report
 from vinum_bt.tree.spec import NodePlan, NodeSpec, SubtreeEntry, Template
 
@@ -158,11 +158,12 @@ class Expander:
                     continue
                 text = decode_const_value(resolved)
                 converted, value = convert_literal(text, kind.params[pname].type)
-                if not converted:
+                problem = range_problem(PARAM_RANGES, (node.type, pname), value) if converted else ""
+                if not converted or problem:
                     self.report.error(
                         self.const_origin.get(resolved, where),
-                        f"parameter '{pname}' of decorator '{node.type}' must be "
-                        f"{type_name(kind.params[pname].type)}, not {text!r}",
+                        f"parameter '{pname}' of decorator '{node.type}' "
+                        + (problem or f"must be {type_name(kind.params[pname].type)}, not {text[:60]!r}"),
                     )
                     ok = False
                     continue
@@ -206,7 +207,14 @@ class Expander:
                     self.reads.append((key, node, port))
                 continue
             text = decode_const_value(key)
-            if not convert_literal(text, info.data_type)[0]:
+            converted, value = convert_literal(text, info.data_type)
+            problem = range_problem(getattr(cls, "PORT_RANGES", {}), port, value) if converted else ""
+            if problem:
+                given_here = not key_name(node.ports[port])
+                where = node.port_pos[port] if given_here else self.const_origin.get(key, node.port_pos[port])
+                self.report.error(where, f"port '{port}' of {node.type} {problem}")
+                ok = False
+            elif not converted:
                 given_here = not key_name(node.ports[port])
                 where = node.port_pos[port] if given_here else self.const_origin.get(key, node.port_pos[port])
                 source = "" if given_here else f" (given as {node.ports[port]} through a subtree port)"
@@ -215,10 +223,10 @@ class Expander:
                     expected = f"one of {', '.join(choices)}"
                     hint = closest(text, choices) or f"write {expected}"
                 elif _scalar_type(info.data_type):
-                    expected, hint = type_name(info.data_type), f"write a {type_name(info.data_type)} literal"
+                    expected, hint = type_name(info.data_type), f"write a {finite_name(type_name(info.data_type))} literal"
                 else:
                     expected, hint = type_name(info.data_type), "a value of another type must be wired with a {key}"
-                self.report.error(where, f"port '{port}' of {node.type} takes {expected}, not {text!r}{source}", hint)
+                self.report.error(where, f"port '{port}' of {node.type} takes {expected}, not {text[:60]!r}{source}", hint)
                 ok = False
         if not ok:
             return None

@@ -20,6 +20,7 @@ from typing import Any
 from vinum_bt.errors import Diagnostic, Position, VinumError, closest
 from vinum_bt.resources import config_path
 from vinum_bt.robot.ros2.mapping import COLOUR_ENCODINGS, DEPTH_ENCODINGS
+from vinum_bt.validate import Range, number_hint
 from vinum_bt.yamlpos import PosDict, load_yaml
 
 __all__ = ["SCHEMA", "QOS_PROFILES", "Ros2Config", "load_ros2_config"]
@@ -56,6 +57,15 @@ SCHEMA: dict[str, type] = {
     "qos_depth": int,
 }
 """Every parameter of the interface file and its type (dotted names)."""
+
+LIMITS: dict[str, Range] = {
+    "camera.sync_slop": Range(0.0, 10.0, positive=True),
+    "navigation.arrive_tolerance": Range(0.0, 10.0, positive=True),
+    "navigation.server_timeout": Range(0.0, 3600.0, positive=True),
+    "prune.server_timeout": Range(0.0, 3600.0, positive=True),
+    "qos_depth": Range(1, 10_000, integer=True),
+}
+"""The range of every numeric parameter (``docs/inputs.md``)."""
 
 QOS_PROFILES = ("sensor_data", "reliable", "latched")
 """QoS names a ``*qos`` parameter may take: best-effort/volatile, reliable/volatile, reliable/transient-local."""
@@ -111,8 +121,14 @@ def load_ros2_config(name_or_path: str | Path) -> Ros2Config:
             continue
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             params[name] = value = float(value)
-        if not isinstance(value, expected) or isinstance(value, bool):
-            problems.append(Diagnostic(where[name], f"'{name}' must be a {expected.__name__}, got {value!r}"))
+        if name in LIMITS:
+            problem = LIMITS[name].problem(value)
+            if problem:
+                problems.append(Diagnostic(where[name], f"'{name}' {problem}", number_hint(value)))
+        elif not isinstance(value, expected) or isinstance(value, bool):
+            problems.append(Diagnostic(where[name], f"'{name}' must be a {expected.__name__}, got {value!r}"[:200]))
+        elif len(value) > 1000:
+            problems.append(Diagnostic(where[name], f"'{name}' is {len(value)} characters long; at most 1000"))
     for name in SCHEMA:
         if name not in params:
             problems.append(Diagnostic(Position(str(path)), f"missing parameter '{name}'", "copy it from config/ros2/hyqreal.yaml"))

@@ -50,8 +50,8 @@ import numpy as np
 
 from vinum_bt.errors import Diagnostic
 from vinum_bt.robot.interface import ClosesOnExit, ManualTask, PruneRequest, RGBDFrame, TaskStatus
-from vinum_bt.robot.profile import SectionReader
 from vinum_bt.types import Pose2D
+from vinum_bt.validate import MAX_EXTENT, MAX_SECONDS, SectionReader
 from vinum_bt.yamlpos import PosDict, PosList
 
 __all__ = ["Fault", "FaultyRobot", "FAULT_KINDS", "read_faults"]
@@ -248,13 +248,13 @@ def read_faults(value: Any, problems: list[Diagnostic], where: Any) -> tuple[Fau
             continue
         r = SectionReader(item, f"faults[{i}]", problems, pos)
         kind = r.choice("kind", FAULT_KINDS)
-        region = r.vector("region", 4, None) if r.has("region") else None
+        region = r.vector("region", 4, None, low=-MAX_EXTENT, high=MAX_EXTENT) if r.has("region") else None
         fault = dict(
-            at=r.number("at", 0.0, low=0.0),
-            duration=r.number("duration", math.inf, positive=True),
-            count=r.integer("count", 1, low=1),
-            jump=r.number("jump", 0.0),
-            density=r.number("density", 2.0, low=0.0),
+            at=r.number("at", 0.0, low=0.0, high=MAX_SECONDS),
+            duration=r.number("duration", math.inf, positive=True, high=MAX_SECONDS),
+            count=r.integer("count", 1, low=1, high=1000),
+            jump=r.number("jump", 0.0, low=-MAX_SECONDS, high=MAX_SECONDS),
+            density=r.number("density", 2.0, low=0.0, high=10.0),
             dropout=r.number("dropout", 1.0, low=0.0, high=1.0),
         )
         r.check_unknown()

@@ -5,7 +5,8 @@ spacing, position jitter, missing vines, an optional curvature), the trunks and 
 cordon wire, the posts, the ground, trunk-like clutter, the lab's red balls (when the
 targets are balls, not trunks), the weather (fog, light) and where the robot starts.
 :func:`load_scenario` validates every field and reports all problems of a file at
-once as ``path:line:col`` (through :class:`vinum_bt.robot.profile.SectionReader`).
+once as ``path:line:col`` (through :class:`vinum_bt.validate.SectionReader`), with the
+limits of ``docs/inputs.md`` (a block of at most 50 rows of 500 vines, ...).
 
 Colours are 0-255 RGB triples, exactly as the perception colour segmenter reads them.
 Where each object ends up (with jitter and missing vines drawn from the run's seed) is
@@ -14,15 +15,16 @@ computed by :mod:`vinum_bt.robot.sim.layout`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from vinum_bt.errors import Diagnostic, Position, VinumError
 from vinum_bt.resources import config_path
-from vinum_bt.robot.profile import SectionReader
 from vinum_bt.robot.sim.faults import Fault, read_faults
 from vinum_bt.types import Pose2D
+from vinum_bt.validate import MAX_EXTENT, SectionReader, check_number
 from vinum_bt.yamlpos import PosDict, PosList, load_yaml
 
 __all__ = [
@@ -39,6 +41,15 @@ __all__ = [
 ]
 
 Colour = tuple[int, int, int]
+
+MAX_ROWS = 50
+"""Rows in one scenario: a vineyard block the simulator builds in seconds."""
+MAX_VINES = 500
+"""Vines per row: a 300 m row at 0.6 m spacing."""
+MAX_TOTAL_VINES = 5000
+"""Vines in the whole scenario (rows x vines)."""
+MAX_CLUTTER = 1000
+"""Trunk-like clutter objects."""
 
 
 @dataclass(frozen=True)
@@ -153,15 +164,13 @@ class Scenario:
 
 
 def _colour(r: SectionReader, key: str, default: Colour) -> Colour:
-    value = r.vector(key, 3, default, low=0.0)
-    if any(v > 255 for v in value):
-        r.bad(key, f"must be an RGB triple of 0-255 values, got {list(value)}")
+    value = r.vector(key, 3, default, low=0.0, high=255.0)
     return (int(value[0]), int(value[1]), int(value[2]))
 
 
 def _int_list(r: SectionReader, key: str) -> tuple[int, ...]:
     value = r.raw(key, [])
-    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value):
+    if not isinstance(value, list) or len(value) > MAX_VINES or any(check_number(v, low=0, high=MAX_VINES, integer=True) for v in value):
         r.bad(key, f"must be a list of vine indices (whole numbers >= 0), got {value!r}", "e.g. missing: [2, 5]")
         return ()
     return tuple(value)
@@ -170,11 +179,11 @@ def _int_list(r: SectionReader, key: str) -> tuple[int, ...]:
 def _points(r: SectionReader, key: str) -> tuple[tuple[float, float], ...]:
     value = r.raw(key, [])
     points = []
-    if not isinstance(value, list):
-        r.bad(key, f"must be a list of [x, y] points, got {value!r}")
+    if not isinstance(value, list) or len(value) > MAX_CLUTTER:
+        r.bad(key, f"must be a list of at most {MAX_CLUTTER} [x, y] points", f"e.g. {key}: [[1.0, 0.5]]")
         return ()
     for i, item in enumerate(value):
-        if isinstance(item, list) and len(item) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in item):
+        if isinstance(item, list) and len(item) == 2 and not any(check_number(v, low=-MAX_EXTENT, high=MAX_EXTENT) for v in item):
             points.append((float(item[0]), float(item[1])))
         else:
             where = value.pos_of(i) if isinstance(value, PosList) else r.data.pos_of(key)
@@ -185,17 +194,19 @@ def _points(r: SectionReader, key: str) -> tuple[tuple[float, float], ...]:
 def _read_rows(r: SectionReader) -> RowsSpec:
     d = RowsSpec()
     spec = RowsSpec(
-        count=r.integer("count", d.count, low=1),
-        spacing=r.number("spacing", d.spacing, positive=True),
-        vines=r.integer("vines", d.vines, low=1),
-        vine_spacing=r.number("vine_spacing", d.vine_spacing, positive=True),
+        count=r.integer("count", d.count, low=1, high=MAX_ROWS),
+        spacing=r.number("spacing", d.spacing, low=0.5, high=10.0),
+        vines=r.integer("vines", d.vines, low=1, high=MAX_VINES),
+        vine_spacing=r.number("vine_spacing", d.vine_spacing, low=0.2, high=5.0),
         jitter=r.number("jitter", d.jitter, low=0.0, high=0.5),
-        origin=r.vector("origin", 2, d.origin),  # type: ignore[arg-type]
-        heading=r.number("heading", d.heading),
+        origin=r.vector("origin", 2, d.origin, low=-MAX_EXTENT, high=MAX_EXTENT),  # type: ignore[arg-type]
+        heading=r.number("heading", d.heading, low=-math.tau, high=math.tau),
         curvature=r.number("curvature", d.curvature, low=-0.5, high=0.5),
         missing=_int_list(r, "missing"),
         missing_probability=r.number("missing_probability", d.missing_probability, low=0.0, high=1.0),
     )
+    if spec.count * spec.vines > MAX_TOTAL_VINES:
+        r.bad("vines", f"gives {spec.count} x {spec.vines} = {spec.count * spec.vines} vines; a scenario holds at most {MAX_TOTAL_VINES}", "simulate fewer rows or shorter rows")
     bad = [i for i in spec.missing if i >= spec.vines]
     if bad:
         r.bad("missing", f"indices {bad} are beyond the row's {spec.vines} vines (0..{spec.vines - 1})")
@@ -206,10 +217,10 @@ def _read_rows(r: SectionReader) -> RowsSpec:
 def _read_trunk(r: SectionReader) -> TrunkSpec:
     d = TrunkSpec()
     spec = TrunkSpec(
-        diameter=r.number("diameter", d.diameter, positive=True),
-        height=r.number("height", d.height, positive=True),
+        diameter=r.number("diameter", d.diameter, positive=True, high=1.0),
+        height=r.number("height", d.height, positive=True, high=5.0),
         colour=_colour(r, "colour", d.colour),
-        colour_jitter=r.integer("colour_jitter", d.colour_jitter, low=0),
+        colour_jitter=r.integer("colour_jitter", d.colour_jitter, low=0, high=255),
     )
     r.check_unknown()
     return spec
@@ -218,8 +229,8 @@ def _read_trunk(r: SectionReader) -> TrunkSpec:
 def _read_ball(r: SectionReader) -> BallSpec:
     d = BallSpec()
     spec = BallSpec(
-        radius=r.number("radius", d.radius, positive=True),
-        height=r.number("height", d.height, low=0.0),
+        radius=r.number("radius", d.radius, positive=True, high=0.5),
+        height=r.number("height", d.height, low=0.0, high=5.0),
         colour=_colour(r, "colour", d.colour),
     )
     r.check_unknown()
@@ -232,9 +243,9 @@ def _read_posts(r: SectionReader) -> PostSpec | None:
         return None
     d = PostSpec()
     spec = PostSpec(
-        every=r.integer("every", d.every, low=1),
-        height=r.number("height", d.height, positive=True),
-        width=r.number("width", d.width, positive=True),
+        every=r.integer("every", d.every, low=1, high=MAX_VINES),
+        height=r.number("height", d.height, positive=True, high=5.0),
+        width=r.number("width", d.width, positive=True, high=1.0),
         colour=_colour(r, "colour", d.colour),
     )
     r.check_unknown()
@@ -245,8 +256,8 @@ def _read_wire(r: SectionReader) -> WireSpec:
     d = WireSpec()
     spec = WireSpec(
         enabled=r.boolean("enabled", d.enabled),
-        height=r.number("height", d.height, positive=True),
-        diameter=r.number("diameter", d.diameter, positive=True),
+        height=r.number("height", d.height, positive=True, high=5.0),
+        diameter=r.number("diameter", d.diameter, positive=True, high=0.1),
         colour=_colour(r, "colour", d.colour),
     )
     r.check_unknown()
@@ -255,15 +266,15 @@ def _read_wire(r: SectionReader) -> WireSpec:
 
 def _read_clutter(r: SectionReader) -> ClutterSpec:
     d = ClutterSpec()
-    low, high = r.vector("offset", 2, d.offset, low=0.0)
+    low, high = r.vector("offset", 2, d.offset, low=0.0, high=20.0)
     if high < low:
         r.bad("offset", f"must be [min, max] with max >= min, got {[low, high]}")
     spec = ClutterSpec(
-        count=r.integer("count", d.count, low=0),
+        count=r.integer("count", d.count, low=0, high=MAX_CLUTTER),
         offset=(low, high),
         at=_points(r, "at"),
-        diameter=r.number("diameter", d.diameter, positive=True),
-        height=r.number("height", d.height, positive=True),
+        diameter=r.number("diameter", d.diameter, positive=True, high=1.0),
+        height=r.number("height", d.height, positive=True, high=5.0),
         colour=_colour(r, "colour", d.colour),
     )
     r.check_unknown()
@@ -274,7 +285,7 @@ def _read_weather(r: SectionReader) -> tuple[FogSpec, float]:
     fog = r.section("fog")
     d = FogSpec()
     spec = FogSpec(
-        density=fog.number("density", d.density, low=0.0),
+        density=fog.number("density", d.density, low=0.0, high=10.0),
         colour=_colour(fog, "colour", d.colour),
         dropout=fog.number("dropout", d.dropout, low=0.0, high=1.0),
     )
@@ -285,7 +296,9 @@ def _read_weather(r: SectionReader) -> tuple[FogSpec, float]:
 
 
 def _read_start(r: SectionReader) -> Pose2D:
-    x, y, yaw = r.vector("start", 3, (-1.5, -1.0, 0.0))
+    x, y, yaw = r.vector("start", 3, (-1.5, -1.0, 0.0), low=-MAX_EXTENT, high=MAX_EXTENT)
+    if abs(yaw) > math.tau:
+        r.bad("start", f"yaw must be within +-{math.tau:.4f} rad, got {yaw}")
     return Pose2D(x, y, yaw)
 
 
