@@ -30,6 +30,9 @@ class MissionLeaf(BehaviourWithPorts):
     """
 
     PORT_RANGES: ClassVar[dict[str, Range]] = {}
+    MAY_READ_UNSET: ClassVar[frozenset[str]] = frozenset()
+    """Required input ports this leaf checks before reading (it fails or waits while the
+    key is unset): the loader only warns when nothing writes their key."""
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name=name, **kwargs)

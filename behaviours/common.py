@@ -99,6 +99,7 @@ class CheckValue(MissionLeaf):
         "expected": PortInformation(Scalar, required=True, description="what it must equal"),
     }
     OUTPUT_PORTS: dict[str, PortInformation] = {}
+    MAY_READ_UNSET = frozenset({"value"})
 
     def update(self) -> Status:
         if not self.blackboard_client.exists("value"):

@@ -92,3 +92,54 @@ def test_installed_command_finds_built_in_trees_from_any_folder(tmp_path) -> Non
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     assert "vineyard_row" in out
+
+
+BUGGY_LEAF = '''\
+from py_trees.common import Status
+from py_trees.ports import PortInformation
+
+from behaviours.base import MissionLeaf
+
+
+class Buggy(MissionLeaf):
+    """A leaf with a bug: it raises on its second tick."""
+
+    INPUT_PORTS = {"divisor": PortInformation(int, default_value=0)}
+    OUTPUT_PORTS = {}
+
+    def initialise(self):
+        self.ticked = 0
+
+    def update(self):
+        self.ticked += 1
+        if self.ticked == 2:
+            return Status.SUCCESS if 1 / self.get_input("divisor") else Status.FAILURE
+        return Status.RUNNING
+'''
+
+
+def test_a_leaf_that_raises_ends_the_run_with_exit_1_its_path_and_the_report(tmp_path, capsys) -> None:
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "buggy.py").write_text(BUGGY_LEAF)
+    tree = tmp_path / "t.yaml"
+    tree.write_text("tree:\n  sequence:\n    name: Root\n    children:\n      - Wait: {name: First, ports: {duration: 0.2}}\n      - Buggy: {name: Oops}\n")
+    out, log = tmp_path / "out", tmp_path / "trial.jsonl"
+    assert main(["run", str(tree), "--behaviours", str(tmp_path / "mine"), "--view", "none", "--out", str(out), "--log", str(log), "--max-time", "30"]) == 1
+    stdout, stderr = capsys.readouterr()
+    errors = [line for line in stderr.splitlines() if "error:" in line]
+    assert len(errors) == 1 and errors[0].startswith("vinum: error: Root/Root.Oops: ZeroDivisionError: division by zero"), stderr
+    assert "t: FAILURE (error)" in stdout
+    report = json.loads((out / "report.json").read_text())
+    assert report["extra"]["result"]["error"] == "Root/Root.Oops: ZeroDivisionError: division by zero"
+    assert (out / "report.html").is_file()
+    ended = _events(log)[-1]
+    assert ended["name"] == "run_ended" and ended["data"]["reason"] == "error" and ended["data"]["error"].startswith("Root/Root.Oops:")
+
+
+def test_a_required_input_nobody_writes_is_refused_before_the_run(tmp_path, capsys) -> None:
+    tree = tmp_path / "t.yaml"
+    tree.write_text("tree:\n  sequence:\n    name: Root\n    children:\n      - SetValue: {name: Copy, ports: {value: '{nobody}', output: '{copy}'}}\n")
+    assert main(["run", str(tree), "--view", "none", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{tree}:5:47: error: port 'value' of SetValue reads {{nobody}}") and "Traceback" not in err
+    assert not (tmp_path / "out").exists()

@@ -155,3 +155,51 @@ def test_a_broken_subscriber_is_dropped_and_the_run_goes_on() -> None:
     result = Runner(root, context).run()
     assert result.status == Status.SUCCESS
     assert len(context.events.errors) == 1 and "viewer bug" in context.events.errors[0]
+
+
+class Crash(MissionLeaf, register=False):
+    """RUNNING for two ticks, then a bug: raises (in update, or in terminate when stopped)."""
+
+    INPUT_PORTS: dict[str, PortInformation] = {}
+    OUTPUT_PORTS: dict[str, PortInformation] = {}
+
+    def __init__(self, name: str, context: MissionContext, in_terminate: bool = False) -> None:
+        super().__init__(name=name, context=context)
+        self.in_terminate, self.ticked = in_terminate, 0
+
+    def update(self) -> Status:
+        self.ticked += 1
+        if self.ticked == 3 and not self.in_terminate:
+            raise KeyError("no such vine")
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if self.in_terminate and new_status == Status.INVALID:
+            raise RuntimeError("cannot cancel")
+
+
+def test_a_leaf_that_raises_ends_the_run_naming_it_and_stops_what_runs() -> None:
+    robot = StepRobot(task_time=100.0)
+    root, context, seen = _built(1, robot)
+    crash = Crash("Crash", context)
+    crash.setup_ports()
+    root = py_trees.composites.Parallel("Both", policy=py_trees.common.ParallelPolicy.SuccessOnAll(), children=[root, crash])
+    result = Runner(root, context, rate_hz=10).run()
+    assert result.reason == "error" and result.exit_code == 1 and result.status == Status.FAILURE
+    assert result.fault == "Both/Crash: KeyError: 'no such vine'"
+    assert robot.tasks[0][1].status() == TaskStatus.CANCELLED and robot.halted == 1  # Walk0 was terminated
+    ended = [e for e in seen if isinstance(e, MissionEvent) and e.name == "run_ended"]
+    assert ended[-1].data["reason"] == "error" and ended[-1].data["error"] == result.fault
+
+
+def test_a_leaf_that_raises_while_terminated_still_halts_the_robot() -> None:
+    robot = StepRobot(task_time=100.0)
+    context = MissionContext(robot=robot)
+    crash = Crash("Crash", context, in_terminate=True)
+    crash.setup_ports()
+    root = py_trees.composites.Sequence("Mission", memory=True, children=[crash])
+    runner = Runner(root, context, rate_hz=10)
+    robot.on_advance = lambda t: runner.request_stop() if t >= 0.5 else None
+    result = runner.run()
+    assert result.reason == "error" and result.fault == "Mission/Crash: RuntimeError: cannot cancel"
+    assert robot.halted == 1

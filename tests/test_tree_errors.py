@@ -35,6 +35,8 @@ CORPUS = [
      "unknown parameter 'num_failure' of decorator 'retry' (hint: did you mean 'num_failures'?)", 3, 5),
     ("undefined_param.yaml", "undefined_param.yaml", "undefined param '${wiat}' (hint: did you mean 'wait'?)", 5, 23),
     ("duplicate_names.yaml", "duplicate_names.yaml", "duplicate node name 'Root.Same'", 6, 9),
+    ("unwritten_key.yaml", "unwritten_key.yaml", "port 'value' of SetValue reads {never_written} (blackboard key '/never_written') but no node writes it", 6, 47),
+    ("laughs.yaml", "laughs.yaml", "YAML error: aliases expand to more than 100000 values", 8, 4),
 ]
 
 
@@ -51,10 +53,23 @@ def test_error_has_message_and_position(fixture: str, in_file: str, words: str, 
     assert any(f.startswith(expected_prefix) and words in f for f in formatted), formatted
 
 
-def test_unwritten_key_is_a_warning_with_position() -> None:
-    spec = load_tree(BAD / "unwritten_key.yaml")
-    assert [(w.where.line, w.where.col, w.severity) for w in spec.warnings] == [(6, 49, "warning")]
+def test_a_check_of_an_unwritten_key_is_only_a_warning(tmp_path: Path) -> None:
+    (tmp_path / "t.yaml").write_text("tree:\n  CheckValue: {name: Read, ports: {value: '{never_written}', expected: 1}}\n")
+    spec = load_tree(tmp_path / "t.yaml")  # CheckValue fails while its value is unset: a tree may rely on that
+    assert [(w.where.line, w.where.col, w.severity) for w in spec.warnings] == [(2, 43, "warning")]
     assert "reads {never_written}" in spec.warnings[0].message and "no node writes it" in spec.warnings[0].message
+
+
+def test_a_key_written_inside_an_imported_subtree_is_not_unwritten(tmp_path: Path) -> None:
+    (tmp_path / "parts.yaml").write_text(
+        "subtrees:\n  raise:\n    tree: {SetValue: {name: Raise, ports: {value: 1, output: '{shared}'}}}\n"
+    )
+    (tmp_path / "main.yaml").write_text(
+        "imports: [parts.yaml]\ntree:\n  sequence:\n    name: Root\n    children:\n"
+        "      - subtree: {id: raise, name: Up, ports: {shared: '{shared}'}}\n"
+        "      - CheckValue: {name: Read, ports: {value: '{shared}', expected: 1}}\n"
+    )
+    assert load_tree(tmp_path / "main.yaml").warnings == []
 
 
 def test_all_errors_of_a_file_are_reported_at_once() -> None:
@@ -73,11 +88,13 @@ def test_cli_prints_positioned_errors_and_exits_2(fixture: str, capsys: pytest.C
     assert all(line.split(":")[1].isdigit() for line in err.strip().splitlines()), err
 
 
-def test_cli_validate_prints_warnings_and_ok(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["validate", str(BAD / "unwritten_key.yaml")]) == 0
+def test_cli_validate_prints_warnings_and_ok(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "parts.yaml").write_text("tree: Succeed\n")
+    (tmp_path / "main.yaml").write_text("imports: [parts.yaml]\ntree: Succeed\n")
+    assert main(["validate", str(tmp_path / "main.yaml")]) == 0
     out, err = capsys.readouterr()
     assert out.startswith("OK ") and "1 warning" in out
-    assert "unwritten_key.yaml:6:49: warning:" in err
+    assert f"{tmp_path / 'parts.yaml'}:1:1: warning: the `tree:` of imported file parts.yaml is ignored" in err
 
 
 def test_bad_set_item_and_unknown_param_are_user_errors(capsys: pytest.CaptureFixture[str]) -> None:

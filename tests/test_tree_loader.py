@@ -54,7 +54,7 @@ def test_subtree_instances_get_their_own_namespace_and_remappings() -> None:
     assert plan["Root.A.Tries"].namespace == "/A" and plan["Root.B.Tries"].namespace == "/B"
     assert plan["Root.A.Tries"].kwargs == {"num_failures": 3}  # wired to the instance's literal
     assert plan["Root.B.Tries"].kwargs == {"num_failures": 2}  # the template's default
-    assert [w.where.line for w in spec.warnings] == [10]  # B reads {other}: nobody writes it
+    assert spec.warnings == []
     assert [e.name for e in plan["Root.A.Tries"].entered] == ["A"]
 
 

@@ -7,6 +7,12 @@ ordinary ``dict`` / ``list`` objects that also know the line and column of
 themselves, of each key and of each value, so any later check can report
 ``path:line:col``.
 
+Aliases are bounded before anything is built: a few hundred bytes of nested aliases
+(a "billion laughs" file) would otherwise expand to billions of values downstream, so
+a file may use at most :data:`MAX_ALIASES` aliases, which may add at most
+:data:`MAX_ALIAS_VALUES` values, nested at most :data:`MAX_DEPTH` deep; a recursive
+alias is refused. Each is a positioned :class:`VinumError`.
+
     >>> data = load_yaml_text("a:\\n  b: 1\\n", "x.yaml")
     >>> data["a"].pos_of("b")
     Position(path='x.yaml', line=2, col=6)
@@ -24,6 +30,13 @@ from vinum_bt.errors import Diagnostic, Position, VinumError
 __all__ = ["PosDict", "PosList", "load_yaml", "load_yaml_text", "position_of", "read_text"]
 
 _Composer = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+MAX_ALIASES = 1_000
+"""The most aliases (``*name``) one file may use."""
+MAX_ALIAS_VALUES = 100_000
+"""The most values that a file's aliases may add to it when expanded."""
+MAX_DEPTH = 200
+"""The deepest a file's mappings and sequences may nest."""
 
 
 class PosDict(dict):
@@ -77,6 +90,58 @@ _MERGE = "tag:yaml.org,2002:merge"
 _STR = "tag:yaml.org,2002:str"
 _MAP = "tag:yaml.org,2002:map"
 _SEQ = "tag:yaml.org,2002:seq"
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.SequenceNode):
+        return node.value
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
+
+
+def _check_limits(root: yaml.Node, path: str) -> None:
+    """Refuse a composed graph whose aliases expand too far, recurse or nest too deep.
+
+    One depth-first pass over the graph, each node visited once: a node met again is an
+    alias, adding its whole expanded size (known by then, or it is an ancestor: a
+    recursive alias). The position is that of the mapping or sequence using the alias.
+    """
+
+    def refuse(node: yaml.Node, message: str, hint: str) -> VinumError:
+        return VinumError([Diagnostic(_mark(path, node), f"YAML error: {message}", hint)])
+
+    size: dict[int, int] = {}  # id(node) -> expanded size, once finished
+    on_path: set[int] = {id(root)}
+    aliases = added = 0
+    stack: list[list[Any]] = [[root, iter(_children(root)), 1]]  # node, children left, expanded size so far
+    while stack:
+        top = stack[-1]
+        child = next(top[1], None)
+        if child is None:
+            stack.pop()
+            on_path.discard(id(top[0]))
+            size[id(top[0])] = top[2]
+            if stack:
+                stack[-1][2] += top[2]
+        elif id(child) in size:
+            aliases += 1
+            added += size[id(child)]
+            top[2] += size[id(child)]
+            if aliases > MAX_ALIASES:
+                raise refuse(top[0], f"more than {MAX_ALIASES} aliases in one file", "write the values out, or use fewer aliases")
+            if added > MAX_ALIAS_VALUES:
+                raise refuse(top[0], f"aliases expand to more than {MAX_ALIAS_VALUES} values", "write the values out, or nest fewer aliases (a 'billion laughs' file?)")
+        elif id(child) in on_path:
+            raise refuse(top[0], "a recursive alias (a value that contains itself)", "write the value out instead of the alias")
+        elif len(stack) >= MAX_DEPTH:
+            raise refuse(top[0], f"nested more than {MAX_DEPTH} deep", "flatten the structure")
+        elif isinstance(child, yaml.ScalarNode):
+            size[id(child)] = 1
+            top[2] += 1
+        else:
+            on_path.add(id(child))
+            stack.append([child, iter(_children(child)), 1])
 
 
 class _BadScalar(yaml.constructor.ConstructorError):
@@ -152,7 +217,10 @@ def load_yaml_text(text: str, path: str = "<string>") -> Any:
     """Parse YAML ``text`` safely; syntax errors become a positioned :class:`VinumError`."""
     try:
         node = yaml.compose(text, Loader=_Composer)
-        return None if node is None else _Builder(path).build(node)
+        if node is None:
+            return None
+        _check_limits(node, path)
+        return _Builder(path).build(node)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         where = Position(path, mark.line + 1, mark.column + 1) if mark else Position(path)

@@ -21,7 +21,9 @@ again). The operator pauses, e-stops and confirms from the terminal view (keys),
 the dashboard (buttons) or ROS 2; ``--set autonomy=supervised`` asks before each
 pruning.
 
-Exit codes: 0 when the tree ends in SUCCESS, 1 on FAILURE or timeout, 2 for bad
+Exit codes: 0 when the tree ends in SUCCESS, 1 on FAILURE or timeout or when a leaf
+raised an unexpected error (one line names the leaf's path and the error; the report
+is still written), 2 for bad
 input, 3 when a record the run must keep (the --ledger / --resume ledger, the trial log
 (--log, the run folder's events.jsonl by default), the --record MCAP) could not be written: the robot is held at once, the
 mission stops, and one line names the file and the cause (everything committed
@@ -260,6 +262,8 @@ def _finish(args: argparse.Namespace, tree_name: str, robot: Any, events: list, 
     from vinum_bt.mission.report import write_report
 
     extra: dict[str, Any] = {"result": {"status": result.status.name, "reason": result.reason, "ticks": result.ticks, "duration_s": result.duration}}
+    if result.fault:
+        extra["result"]["error"] = result.fault
     print(f"{tree_name}: {result.status.name} ({result.reason}) after {result.ticks} ticks, {result.duration:.1f} s mission time")
     if args.robot == "sim":
         score = robot.score()
@@ -268,3 +272,5 @@ def _finish(args: argparse.Namespace, tree_name: str, robot: Any, events: list, 
         print(score.table())
     write_report(events, out_dir / "report.html", out_dir / "report.json", extra=extra)
     print(f"report: {out_dir / 'report.html'}")
+    if result.fault:
+        print(f"vinum: error: {result.fault} (the mission was stopped; a bug in that leaf, not in the tree file)", file=sys.stderr)

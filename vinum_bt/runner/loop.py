@@ -21,20 +21,25 @@
   or a :class:`~vinum_bt.errors.RecordError` out of a leaf): the operator's e-stop
   holds and halts the robot at once, from inside the tick, and the run ends with
   reason ``record_failed`` (exit code 3),
-* publishes a last ``run_ended`` mission event: the status, why it ended, and the
-  tips of the running path that got terminated.
+* ends the run when a node raises an unexpected exception (a leaf's bug, not a
+  :class:`~vinum_bt.errors.VinumError`, which is the user's to fix and propagates):
+  the reason is ``error`` and :attr:`RunResult.fault` names the node's path and the
+  message, so the caller still writes its report and exits 1 without a traceback,
+* publishes a last ``run_ended`` mission event: the status, why it ended, the
+  tips of the running path that got terminated (and the error, if any).
 """
 
 from __future__ import annotations
 
 import threading
 import time
+import traceback
 from dataclasses import dataclass
 
 import py_trees
 from py_trees.common import Status
 
-from vinum_bt.errors import RECORD_EXIT_CODE, RecordError
+from vinum_bt.errors import RECORD_EXIT_CODE, RecordError, VinumError
 from vinum_bt.robot.interface import Steppable
 from vinum_bt.runner.blackboard import PortValues
 from vinum_bt.runner.context import MissionContext
@@ -50,12 +55,13 @@ class RunResult:
     status: Status
     ticks: int
     duration: float
-    reason: str  # "success" | "failure" | "interrupted" | "timeout" | "record_failed"
+    reason: str  # "success" | "failure" | "interrupted" | "timeout" | "record_failed" | "error"
     error: RecordError | None = None  # the must-deliver record that failed
+    fault: str = ""  # reason "error": "<node path>: <exception type>: <message>"
 
     @property
     def exit_code(self) -> int:
-        """0 on SUCCESS, 1 on FAILURE or timeout, 3 when a record failed, 130 when interrupted."""
+        """0 on SUCCESS, 1 on FAILURE, timeout or a node's error, 3 when a record failed, 130 when interrupted."""
         return {"success": 0, "interrupted": 130, "record_failed": RECORD_EXIT_CODE}.get(self.reason, 1)
 
 
@@ -67,6 +73,17 @@ def node_path(node: py_trees.behaviour.Behaviour) -> str:
         names.append(current.name)
         current = current.parent
     return "/".join(reversed(names))
+
+
+def _raising_node(exc: BaseException, nodes: list[py_trees.behaviour.Behaviour]) -> py_trees.behaviour.Behaviour | None:
+    """The innermost node of the tree whose method is on ``exc``'s traceback."""
+    ids = {id(n) for n in nodes}
+    found = None
+    for frame, _ in traceback.walk_tb(exc.__traceback__):
+        candidate = frame.f_locals.get("self")
+        if id(candidate) in ids:
+            found = candidate
+    return found
 
 
 def preorder(root: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Behaviour]:
@@ -156,21 +173,32 @@ class Runner:
             mission["blackboard"] = changed
         return TickEvent(self.ticks, self.context.now(), self.root.status.name, nodes, mission)
 
-    def _shutdown(self) -> list[str]:
+    def _shutdown(self) -> tuple[list[str], str]:
         """Terminate what still runs (leaves cancel their tasks), halt the robot.
 
         Returns the tips of the running path: the RUNNING nodes none of whose children
-        runs (usually leaves; a decorator such as ``repeat`` between two iterations).
+        runs (usually leaves; a decorator such as ``repeat`` between two iterations),
+        and the error of a node that raised while terminating ("" when none did).
         """
         running = [
             node_path(n)
             for n in self._nodes
             if n.status == Status.RUNNING and not any(c.status == Status.RUNNING for c in n.children)
         ]
-        if self.root.status == Status.RUNNING:
-            self.root.stop(Status.INVALID)
-        self.context.robot.halt()
-        return running
+        error = ""
+        try:
+            if self.root.status == Status.RUNNING:
+                self.root.stop(Status.INVALID)
+        except Exception as exc:
+            error = self._describe(exc)
+        finally:
+            self.context.robot.halt()
+        return running, error
+
+    def _describe(self, exc: Exception) -> str:
+        """``<path of the node that raised>: <exception type>: <message>``."""
+        node = _raising_node(exc, self._nodes)
+        return f"{node_path(node) if node is not None else self.tree_name}: {type(exc).__name__}: {exc}"
 
     def run(self, max_ticks: int | None = None) -> RunResult:
         """Tick until the root ends (or a stop/timeout); returns how it ended."""
@@ -179,7 +207,7 @@ class Runner:
         start = self.context.now()
         events = self.context.events
         events.publish(TreeEvent(self.tree_name, self.source, describe_tree(self.root), self.meta))
-        reason = "interrupted"
+        reason, fault = "interrupted", ""
         next_wall = time.monotonic()
         try:
             while not self._stop.is_set():
@@ -187,6 +215,11 @@ class Runner:
                     self.root.tick_once()
                 except RecordError as exc:  # a leaf's ledger write failed
                     events.fail(exc)
+                except VinumError:
+                    raise
+                except Exception as exc:  # a node's bug: end the run, name the node, keep the records
+                    reason, fault = "error", self._describe(exc)
+                    break
                 self.ticks += 1
                 events.publish(self._snapshot())
                 if events.failure is not None:
@@ -215,10 +248,14 @@ class Runner:
             reason = "interrupted"
         finally:
             final = self.root.status
-            terminated = self._shutdown()
+            terminated, stop_fault = self._shutdown()
+        if stop_fault and not fault:
+            reason, fault = "error", stop_fault
+        if fault:
+            final = Status.FAILURE
         if events.failure is not None:
             reason = "record_failed"
-        result = RunResult(final, self.ticks, self.context.now() - start, reason, events.failure)
-        failed = {"error": str(events.failure)} if events.failure is not None else {}
+        result = RunResult(final, self.ticks, self.context.now() - start, reason, events.failure, fault)
+        failed = {"error": str(events.failure)} if events.failure is not None else {"error": fault} if fault else {}
         self.context.emit("run_ended", source="runner", status=final.name, reason=reason, ticks=self.ticks, terminated=terminated, **failed)
         return result

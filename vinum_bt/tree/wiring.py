@@ -19,8 +19,13 @@ tree means the same whether written in YAML or in BT.CPP XML:
   ``_autoremap``). py_trees' parser has no such form; this is BT.CPP's meaning.
 
 It also finds what only the whole tree shows: unknown and recursive subtrees,
-duplicate node names, decorator parameters wired to non-constant keys, and
-(warnings) required inputs reading a key that nothing writes.
+duplicate node names, decorator parameters wired to non-constant keys, and required
+inputs reading a key that no node of the expanded tree writes (vinum writes the
+blackboard only through output ports and the keys ``status_to_blackboard`` and
+``for_each`` set, so the expanded tree, imported subtrees included, shows every
+writer): such a read fails when the leaf runs, so it is a load error -- or a warning
+for a port its leaf lists in ``MAY_READ_UNSET`` (it checks before reading, as
+``CheckValue`` fails while its value is unset).
 """
 
 from __future__ import annotations
@@ -73,7 +78,7 @@ class Expander:
         self.catalogue = catalogue
         self.report = report
         self.const_origin: dict[str, Position] = {}
-        self.reads: list[tuple[str, NodeSpec, str]] = []
+        self.reads: list[tuple[str, NodeSpec, str, bool]] = []  # key, node, port, may the key be unset
         self.writes: set[str] = set()
         self._template_elems: dict[str, ET.Element] = {}
 
@@ -98,10 +103,11 @@ class Expander:
                 )
 
     def _check_reads(self) -> None:
-        for key, node, port in self.reads:
+        for key, node, port, may_be_unset in self.reads:
             if key not in self.writes:
                 ref = node.ports[port]
-                self.report.warning(
+                report = self.report.warning if may_be_unset else self.report.error
+                report(
                     node.port_pos[port],
                     f"port '{port}' of {node.type} reads {ref} (blackboard key '{key}') but no node writes it",
                     f"wire an output port to {ref}, or pass a value into the subtree",
@@ -197,6 +203,7 @@ class Expander:
             self.report.error(node.pos, f"cannot wire the ports of {node.type}: {exc}")
             return None
         inputs, ok = cls.input_ports(), True
+        may_read_unset = getattr(cls, "MAY_READ_UNSET", frozenset())
         for port, key in remappings.items():
             if port not in inputs:
                 self.writes.add(key)
@@ -204,7 +211,7 @@ class Expander:
             info = inputs[port]
             if CONST_PREFIX not in key:
                 if info.required and not info.has_default:
-                    self.reads.append((key, node, port))
+                    self.reads.append((key, node, port, port in may_read_unset))
                 continue
             text = decode_const_value(key)
             converted, value = convert_literal(text, info.data_type)
