@@ -21,7 +21,7 @@ import py_trees
 from py_trees.common import ParallelPolicy
 
 from vinum_bt.runner.context import MissionContext
-from vinum_bt.tree.spec import NodePlan, TreeSpec
+from vinum_bt.tree.spec import Catalogue, NodePlan, TreeSpec
 
 __all__ = ["build_tree", "node_factories", "blackboard_condition"]
 
@@ -37,10 +37,10 @@ _OPS: dict[str, Callable[[Any, Any], bool]] = {
 
 @functools.lru_cache(maxsize=None)
 def _takes_context(cls: type) -> bool:
-    return "context" in inspect.signature(cls.__init__).parameters
+    return "context" in inspect.signature(cls).parameters
 
 
-def node_factories(catalogue: dict[str, type], context: MissionContext) -> dict[str, Callable[..., Any]]:
+def node_factories(catalogue: Catalogue, context: MissionContext) -> dict[str, Callable[..., Any]]:
     """``{type: class or partial(class, context=...)}``: the node registry py_trees' XML parser takes."""
     return {
         name: functools.partial(cls, context=context) if _takes_context(cls) else cls

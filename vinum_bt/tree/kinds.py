@@ -116,7 +116,7 @@ def _decorator_params(cls: type) -> dict[str, ParamInfo]:
         return {"condition": ParamInfo(dict, None, True, "{key, op, value}: a blackboard comparison")}
     hints = collect_type_hints(cls)
     params: dict[str, ParamInfo] = {}
-    for pname, param in inspect.signature(cls.__init__).parameters.items():
+    for pname, param in inspect.signature(cls).parameters.items():
         if pname in ("self", "name", "child") or param.kind in (param.VAR_POSITIONAL, param.VAR_KEYWORD):
             continue
         has_default = param.default is not inspect.Parameter.empty

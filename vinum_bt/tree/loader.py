@@ -22,7 +22,7 @@ from vinum_bt.tree.nodes import NodeParser
 from vinum_bt.tree.params import load_config_params, substitute
 from vinum_bt.tree.registry import catalogue as behaviour_catalogue
 from vinum_bt.tree.report import Report
-from vinum_bt.tree.spec import NodeSpec, Template, TreeSpec
+from vinum_bt.tree.spec import Catalogue, NodeSpec, Template, TreeSpec
 from vinum_bt.tree.wiring import Expander
 from vinum_bt.tree.xmlread import read_xml_tree
 from vinum_bt.yamlpos import PosDict, PosList, load_yaml_text, read_text
@@ -47,7 +47,7 @@ def _kind_of(value: Any) -> str:
 
 
 class _Loader:
-    def __init__(self, catalogue: dict[str, type]) -> None:
+    def __init__(self, catalogue: Catalogue) -> None:
         self.report = Report()
         self.parser = NodeParser(catalogue, self.report)
         self.catalogue = catalogue
@@ -174,7 +174,9 @@ def _resolve_params(
 ) -> dict[str, Any]:
     resolved = dict(loader.defaults)
     for given in (load_config_params(config) if config is not None else None, params):
-        for name in given or {}:
+        if not given:
+            continue
+        for name in given:
             where = given.key_pos_of(name) if isinstance(given, PosDict) else Position("--set")
             if name not in loader.defaults:
                 hint = closest(name, loader.defaults) or "the tree declares no such param under params:"

@@ -29,7 +29,7 @@ from vinum_bt.tree.kinds import (
     type_name,
 )
 from vinum_bt.tree.report import Report
-from vinum_bt.tree.spec import NodeSpec
+from vinum_bt.tree.spec import Catalogue, LeafClass, NodeSpec
 from vinum_bt.validate import short_repr
 from vinum_bt.yamlpos import PosDict, PosList, position_of
 
@@ -64,7 +64,7 @@ def _empty(pos: Position) -> PosDict:
 class NodeParser:
     """Turns raw node data into NodeSpecs against a behaviour catalogue, reporting problems."""
 
-    def __init__(self, catalogue: dict[str, type], report: Report) -> None:
+    def __init__(self, catalogue: Catalogue, report: Report) -> None:
         self.catalogue = catalogue
         self.report = report
         self.all_types = sorted([*COMPOSITES, *DECORATORS, "subtree", *catalogue])
@@ -267,7 +267,7 @@ class NodeParser:
                 self.report.error(pos, f"missing required port '{port}' of {node_type}", f"add `ports: {{{port}: ...}}`")
         return node
 
-    def ports_of(self, body: PosDict, node: NodeSpec, cls: type | None) -> None:
+    def ports_of(self, body: PosDict, node: NodeSpec, cls: LeafClass | None) -> None:
         """Read ``ports:`` of a leaf (checked against ``cls``) or of a subtree instance/template."""
         ports = body.get("ports")
         if ports is None:

@@ -27,6 +27,7 @@ from types import ModuleType
 from py_trees.ports import PortsMixin
 
 from vinum_bt.errors import Position, VinumError
+from vinum_bt.tree.spec import Catalogue, LeafClass
 
 __all__ = ["catalogue", "ENTRY_POINT_GROUP", "first_doc_line"]
 
@@ -43,11 +44,11 @@ def _is_leaf_class(obj: object) -> bool:
     )
 
 
-def _classes_of(module: ModuleType) -> list[type]:
+def _classes_of(module: ModuleType) -> list[LeafClass]:
     return [obj for obj in vars(module).values() if _is_leaf_class(obj) and obj.__module__ == module.__name__]
 
 
-def _add(found: dict[str, type], classes: Iterable[type], origin: str) -> None:
+def _add(found: Catalogue, classes: Iterable[LeafClass], origin: str) -> None:
     for cls in classes:
         other = found.get(cls.__name__)
         if other is not None and other is not cls:
@@ -67,8 +68,8 @@ def _import(name: str) -> ModuleType:
 
 
 @lru_cache(maxsize=1)
-def _installed() -> dict[str, type]:
-    found: dict[str, type] = {}
+def _installed() -> Catalogue:
+    found: Catalogue = {}
     package = _import("behaviours")
     for info in sorted(pkgutil.walk_packages(package.__path__, "behaviours."), key=lambda m: m.name):
         _add(found, _classes_of(_import(info.name)), info.name)
@@ -110,7 +111,7 @@ def _load_file(path: Path) -> ModuleType:
     return module
 
 
-def catalogue(behaviour_dirs: Sequence[Path | str] = ()) -> dict[str, type]:
+def catalogue(behaviour_dirs: Sequence[Path | str] = ()) -> Catalogue:
     """All registered behaviour classes by type name (shipped, entry points, ``--behaviours`` dirs)."""
     found = dict(_installed())
     for folder in behaviour_dirs:

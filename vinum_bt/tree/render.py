@@ -8,7 +8,7 @@ entered and which namespace it opened.
 
 from __future__ import annotations
 
-from py_trees.ports import CONST_PREFIX, decode_const_value
+from py_trees.ports import CONST_PREFIX, PortsMixin, decode_const_value
 from py_trees.ports_utils import strip_trailing_uuid4
 
 from vinum_bt.tree.kinds import default_text
@@ -34,6 +34,8 @@ def _label(plan: NodePlan) -> str:
 def port_lines(plan: NodePlan) -> list[str]:
     """One line per port of a leaf: ``name → /key``, ``name = literal`` or ``name (default ...)``."""
     cls = plan.cls
+    if not issubclass(cls, PortsMixin):  # composites and decorators have no ports
+        return []
     lines = []
     for port, info in {**cls.input_ports(), **cls.output_ports()}.items():
         arrow = "←" if port in cls.output_ports() else "→"

@@ -15,6 +15,7 @@ from typing import Any, get_args, get_origin
 from vinum_bt.tree.kinds import COMPOSITES, CONDITION_OPS, DECORATORS, PARALLEL_POLICIES, ParamInfo, choices_of, type_name
 from vinum_bt.tree.loader import TOP_LEVEL_KEYS
 from vinum_bt.tree.registry import first_doc_line
+from vinum_bt.tree.spec import Catalogue, LeafClass
 
 __all__ = ["tree_schema"]
 
@@ -73,7 +74,7 @@ def _node_schema(node_type: str, body: dict[str, Any], description: str = "", nu
     }
 
 
-def _leaf_schema(name: str, cls: type) -> dict:
+def _leaf_schema(name: str, cls: LeafClass) -> dict:
     ports = {
         port: _value_schema(info.data_type, f"{type_name(info.data_type)}: {info.description}".rstrip(": "))
         for port, info in cls.input_ports().items()
@@ -90,7 +91,7 @@ def _leaf_schema(name: str, cls: type) -> dict:
     return _node_schema(name, body, first_doc_line(cls), nullable=not required)
 
 
-def tree_schema(catalogue: dict[str, type]) -> dict[str, Any]:
+def tree_schema(catalogue: Catalogue) -> dict[str, Any]:
     """The JSON Schema (draft 2020-12) of a YAML tree file for this behaviour catalogue."""
     variants = []
     for name, kind in COMPOSITES.items():

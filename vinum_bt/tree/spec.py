@@ -21,9 +21,16 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+from py_trees.ports import PortsMixin
+
 from vinum_bt.errors import Diagnostic, Position
 
-__all__ = ["NodeSpec", "Template", "NodePlan", "SubtreeEntry", "TreeSpec"]
+__all__ = ["Catalogue", "LeafClass", "NodeSpec", "Template", "NodePlan", "SubtreeEntry", "TreeSpec"]
+
+LeafClass = type[PortsMixin]
+"""A leaf type of the catalogue: a py_trees behaviour class with declared ports."""
+Catalogue = dict[str, LeafClass]
+"""Leaf types by the name a tree file uses."""
 
 
 @dataclass
@@ -117,7 +124,7 @@ class TreeSpec:
     root: NodeSpec
     plan: NodePlan
     subtrees: dict[str, Template] = field(default_factory=dict)
-    catalogue: dict[str, type] = field(default_factory=dict, repr=False)
+    catalogue: Catalogue = field(default_factory=dict, repr=False)
     warnings: list[Diagnostic] = field(default_factory=list)
     files: list[str] = field(default_factory=list)  # every file read: the main file, then its imports
 

@@ -39,6 +39,7 @@ from py_trees.parsers.behaviour_tree_xml import (
     add_new_key_to_remapping_table,
     build_port_remappings,
     build_subtree_remapping,
+    get_absolute_reference,
     is_key,
     resolve_key_remapping,
 )
@@ -49,7 +50,7 @@ from vinum_bt.errors import Position, closest
 from vinum_bt.tree.kinds import COMPOSITES, DECORATORS, PARAM_RANGES, choices_of, convert_literal, literal_text, range_problem, type_name
 from vinum_bt.tree.nodes import finite_name, key_name
 from vinum_bt.tree.report import Report
-from vinum_bt.tree.spec import NodePlan, NodeSpec, SubtreeEntry, Template
+from vinum_bt.tree.spec import Catalogue, NodePlan, NodeSpec, SubtreeEntry, Template
 
 __all__ = ["Expander", "port_texts"]
 
@@ -69,7 +70,7 @@ class Expander:
     def __init__(
         self,
         templates: dict[str, Template],
-        catalogue: dict[str, type],
+        catalogue: Catalogue,
         report: Report,
         broken: set[str] = frozenset(),  # type: ignore[assignment]
     ) -> None:
@@ -131,6 +132,7 @@ class Expander:
         name = generate_node_name(node.name, kind.xml_tag, prefix)
         child_prefix = generate_node_name(node.name, "", prefix, no_uuid=True)
         children = [self._expand(c, table, namespace, child_prefix, stack, ()) for c in node.children]
+        kwargs: dict[str, Any] | None
         if node.kind == "composite":
             kwargs = {p: node.args.get(p, info.default) for p, info in kind.params.items()}
         else:
@@ -203,7 +205,7 @@ class Expander:
             self.report.error(node.pos, f"cannot wire the ports of {node.type}: {exc}")
             return None
         inputs, ok = cls.input_ports(), True
-        may_read_unset = getattr(cls, "MAY_READ_UNSET", frozenset())
+        may_read_unset: frozenset[str] = getattr(cls, "MAY_READ_UNSET", frozenset())
         for port, key in remappings.items():
             if port not in inputs:
                 self.writes.add(key)
@@ -269,7 +271,7 @@ class Expander:
             return None
         name = node.name or str(uuid.uuid4())
         autoremap = bool(node.args.get("autoremap"))
-        new_namespace = namespace if autoremap else py_trees.parsers.behaviour_tree_xml.get_absolute_reference(name, namespace)
+        new_namespace = namespace if autoremap else get_absolute_reference(name, namespace)
         element = ET.Element("SubTree", {"ID": template.id, "name": name, **port_texts(node.ports)})
         template_element = ET.Element("BehaviorTree", {"ID": template.id}) if autoremap else self._template_element(template)
         try:

@@ -59,7 +59,8 @@ class _Element:
     __slots__ = ("tag", "attrib", "children", "pos")
 
     def __init__(self, tag: str, attrib: dict[str, str], pos: Position) -> None:
-        self.tag, self.attrib, self.children, self.pos = tag, attrib, [], pos
+        self.tag, self.attrib, self.pos = tag, attrib, pos
+        self.children: list[_Element] = []
 
 
 def _parse(text: str, path: str) -> _Element:
@@ -213,10 +214,10 @@ class _BtcppReader:
             return _mapping(element.pos, [(BUILTIN_LEAVES[tag], _mapping(element.pos, name), element.pos)])
         else:
             ports = [(k, v, element.pos) for k, v in self._attributes(element, tag, set(element.attrib)).items()]
-            fields = [("ports", _mapping(element.pos, ports), element.pos)] if ports else []
+            leaf: list[tuple[str, Any, Position]] = [("ports", _mapping(element.pos, ports), element.pos)] if ports else []
             if children:
-                fields.append(("children", _sequence(element.pos, children), element.pos))
-            return _mapping(element.pos, [(tag, _mapping(element.pos, name + fields), element.pos)])
+                leaf.append(("children", _sequence(element.pos, children), element.pos))
+            return _mapping(element.pos, [(tag, _mapping(element.pos, name + leaf), element.pos)])
         if fields is None:
             return None
         vinum_type, items = fields
