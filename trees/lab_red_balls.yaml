@@ -1,9 +1,11 @@
 # The paper's lab experiment: red balls about 0.8 m apart stand in for trunks, found by
 # colour segmentation; the robot (Aliengo in the paper) approaches each ball in turn,
 # pauses for an automated task and re-detects, until the row is finished.
-# Run with the lab scenario and robot: `vinum run lab_red_balls --scenario lab_red_balls --robot aliengo`.
+# `vinum run lab_red_balls` runs it in the lab's world with the Aliengo (the defaults
+# below); `--scenario` and `--profile` choose others.
 name: lab_red_balls
 description: The lab trial - approach five red balls about 0.8 m apart, one after another.
+defaults: {scenario: lab_red_balls, profile: aliengo}
 imports:
   - subtrees/row_mission.yaml
 # Our method by default (docs/accuracy.md): closed-loop arrival to 1 cm on the ball's

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from vinum_bt.errors import Position, VinumError, closest
 
-__all__ = ["data_dir", "tree_path", "config_path", "list_names"]
+__all__ = ["data_dir", "tree_path", "config_path", "list_names", "subtree_path"]
 
 _REPO = Path(__file__).resolve().parent.parent
 
@@ -54,6 +54,11 @@ def list_names(folder: Path, suffixes: tuple[str, ...] = (".yaml",)) -> list[str
 def tree_path(name: str | Path) -> Path:
     """A tree file: a path, or the name of a built-in tree in ``trees/``."""
     return _resolve(name, data_dir() / "trees", (".yaml", ".yml", ".xml"), "tree")
+
+
+def subtree_path(name: str) -> Path:
+    """A built-in subtree file by name (``row_mission`` -> ``trees/subtrees/row_mission.yaml``)."""
+    return _resolve(name, data_dir() / "trees" / "subtrees", (".yaml", ".yml", ".xml"), "built-in subtree")
 
 
 def config_path(kind: str, name: str | Path) -> Path:

@@ -70,8 +70,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("run", help="run a mission tree (default: the simulated vineyard row)", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("tree", nargs="?", default=DEFAULT_TREE, help="tree file or built-in tree name (default: vineyard_row)")
     p.add_argument("--robot", choices=("sim", "ros2", "replay"), default="sim", help="robot adapter (default: sim)")
-    p.add_argument("--scenario", default="default_row", help="simulated scenario (built-in name or YAML path)")
-    p.add_argument("--profile", default="hyqreal", help="robot profile (built-in name or YAML path; default hyqreal)")
+    p.add_argument("--scenario", help="simulated scenario (built-in name or YAML path; default: the tree's `defaults: scenario`, else default_row)")
+    p.add_argument("--profile", help="robot profile (built-in name or YAML path; default: the tree's `defaults: profile`, else hyqreal)")
     p.add_argument("--seed", type=SEED, default=0, help="simulator seed")
     p.add_argument("--bag", type=Path, help="rosbag2 to replay (with --robot replay)")
     p.add_argument("--ros-params", type=Path, help="ROS 2 adapter parameters file (with --robot ros2)")
@@ -126,6 +126,8 @@ def run_command(args: argparse.Namespace) -> int:
     spec = load_tree(path, params=parse_set(args.sets), config=args.config, behaviour_dirs=args.behaviour_dirs)
     for warning in spec.warnings:
         print(warning.format(), file=sys.stderr)
+    args.scenario = args.scenario or spec.defaults.get("scenario") or "default_row"
+    args.profile = args.profile or spec.defaults.get("profile") or "hyqreal"
     host_port = parse_host_port(args.dashboard) if args.dashboard is not None else None
     out_dir = args.out or Path("runs") / f"{spec.name}-{time.strftime('%Y%m%d-%H%M%S')}"
 

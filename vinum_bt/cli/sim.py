@@ -121,7 +121,7 @@ def _serve(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum sim export-dataset`` and ``vinum sim show``."""
-    sim = subparsers.add_parser("sim", help="the simulated vineyard: show scenarios, export training data", description=__doc__)
+    sim = subparsers.add_parser("sim", help="the simulated vineyard: show scenarios, export training data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", parser_class=type(sim))
     export = sub.add_parser("export-dataset", help="render COCO instance-segmentation data (trunks, balls)")
     _add_world(export)

@@ -140,16 +140,28 @@ def _schema(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add validate, show, convert, behaviours and schema to ``vinum``."""
-    validate = subparsers.add_parser("validate", help="check a tree file; print OK and warnings, or every error")
+    validate = subparsers.add_parser(
+        "validate", help="check a tree file; print OK and warnings, or every error",
+        description="Load TREE as `vinum run` would (imports, params, --set, --config, every port and type) "
+                    "without running it. Prints OK and any warnings, or every problem as FILE:LINE:COL: error: ... "
+                    "and exits 2. Example: vinum validate trees/my_row.yaml --set autonomy=supervised")
     add_tree_arguments(validate)
     validate.set_defaults(func=_validate)
 
-    show = subparsers.add_parser("show", help="print the expanded tree with its ports and blackboard keys")
+    show = subparsers.add_parser(
+        "show", help="print the expanded tree with its ports and blackboard keys",
+        description="Print TREE as it will run: subtrees expanded, params substituted, each leaf with its ports "
+                    "and the blackboard key (or literal value) each one reads or writes. --dot FILE also writes "
+                    "it for Graphviz (dot -Tpng FILE -o tree.png). Example: vinum show vineyard_row")
     add_tree_arguments(show)
     show.add_argument("--dot", metavar="FILE", help="also write the tree as a Graphviz dot file")
     show.set_defaults(func=_show)
 
-    convert = subparsers.add_parser("convert", help="convert a tree between YAML and XML (BT.CPP v4 or py_trees)")
+    convert = subparsers.add_parser(
+        "convert", help="convert a tree between YAML and XML (BT.CPP v4 or py_trees)",
+        description="Write TREE to OUT in the format OUT's extension names: .yaml (vinum's format) or .xml "
+                    "(BehaviorTree.CPP v4 by default, loadable by BT.CPP 4.x; --dialect py_trees for py_trees' "
+                    "XML parser). The tree is validated first. Example: vinum convert vineyard_row row.xml")
     add_tree_arguments(convert)
     convert.add_argument("output", metavar="OUT", help="the file to write: .xml or .yaml")
     convert.add_argument("--dialect", choices=DIALECTS, default=None,

@@ -1,11 +1,4 @@
-"""``vinum replay`` and ``vinum report``: look at a recorded trial again.
-
-``vinum replay LOG`` serves the web dashboard on the trial log written by
-``vinum run --log LOG`` (play, pause, scrub and speed are on the page), or plays it
-in the terminal view with ``--view tui`` at ``--speed`` times real time, or writes it
-as BehaviorTree.CPP's FileLogger2 file with ``--btlog OUT.btlog``.
-``vinum report LOG`` writes the HTML report of the trial (and its numbers as JSON).
-"""
+"""``vinum replay`` and ``vinum report``: look at a recorded trial again (see REPLAY and REPORT)."""
 
 from __future__ import annotations
 
@@ -20,11 +13,29 @@ from vinum_bt.errors import VinumError
 
 __all__ = ["register"]
 
+REPLAY = """Replay a recorded trial. LOG is the event log every `vinum run` writes
+(runs/<tree>-<time>/events.jsonl, or --log FILE). By default it serves the web
+dashboard on the log (play, pause, scrub and speed are on the page; Ctrl-C stops);
+--view tui plays it in the terminal view at --speed times real time; --btlog OUT
+writes it as BehaviorTree.CPP's FileLogger2 file (Groot2's replay format) instead.
+
+  vinum replay runs/vineyard_row-20260101-120000/events.jsonl
+  vinum replay trial.jsonl --view tui --speed 4
+"""
+
+REPORT = """Write the HTML report of a recorded trial: the summary, the row from above,
+every vine with its status and arrival error, the time per mission stage, the run's
+facts; and its numbers as JSON. `vinum run` writes it at the end of every run; this
+makes it again from the log (runs/<tree>-<time>/events.jsonl, or --log FILE).
+
+  vinum report trial.jsonl -o trial.html
+"""
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum replay`` and ``vinum report``."""
-    p = subparsers.add_parser("replay", help="replay a trial log in the dashboard or the terminal", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("log", type=Path, help="trial log (JSONL) written by `vinum run --log`")
+    p = subparsers.add_parser("replay", help="replay a trial log in the dashboard or the terminal", description=REPLAY, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("log", type=Path, help="trial log (JSONL) written by `vinum run` (its run folder's events.jsonl, or --log)")
     p.add_argument("--view", choices=("dashboard", "tui"), default="dashboard", help="where to replay (default: dashboard)")
     p.add_argument("--host", default="127.0.0.1", help="dashboard address (default 127.0.0.1; others need --token)")
     p.add_argument("--port", type=number(int, low=0, high=65535), default=8765, help="dashboard port (default 8765; 0: any free port)")
@@ -34,8 +45,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="instead of replaying, write the trial as BT.CPP's FileLogger2 .btlog file")
     p.set_defaults(func=replay_command)
 
-    r = subparsers.add_parser("report", help="write the HTML (and JSON) report of a trial log", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    r.add_argument("log", type=Path, help="trial log (JSONL) written by `vinum run --log`")
+    r = subparsers.add_parser("report", help="write the HTML (and JSON) report of a trial log", description=REPORT, formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("log", type=Path, help="trial log (JSONL) written by `vinum run` (its run folder's events.jsonl, or --log)")
     r.add_argument("-o", "--out", type=Path, help="HTML file to write (default: the log's name with .html)")
     r.add_argument("--json", type=Path, help="JSON file for the numbers (default: the HTML's name with .json)")
     r.set_defaults(func=report_command)
@@ -58,7 +69,7 @@ def replay_command(args: argparse.Namespace) -> int:
         return _replay_tui(events, args.speed)
     from vinum_bt.viz.dashboard import Dashboard
 
-    dashboard = Dashboard(args.host, args.port, args.token, mode="replay", history=None)
+    dashboard = Dashboard(args.host, args.port, args.token, mode="replay", history=None, port_flag="--port PORT")
     for event in events:
         dashboard(event)
     dashboard.start()

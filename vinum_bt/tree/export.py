@@ -201,6 +201,8 @@ def to_yaml(spec: TreeSpec) -> str:
     doc: dict[str, Any] = {"name": spec.name}
     if spec.description:
         doc["description"] = spec.description
+    if spec.defaults:
+        doc["defaults"] = dict(spec.defaults)
     if spec.subtrees:
         doc["subtrees"] = {}
         for template in spec.subtrees.values():

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from vinum_bt.errors import Diagnostic, Position, VinumError, closest
-from vinum_bt.resources import tree_path
+from vinum_bt.resources import subtree_path, tree_path
 from vinum_bt.tree.nodes import NodeParser
 from vinum_bt.tree.params import load_config_params, substitute
 from vinum_bt.tree.registry import catalogue as behaviour_catalogue
@@ -29,7 +29,8 @@ from vinum_bt.yamlpos import PosDict, PosList, load_yaml_text, read_text
 
 __all__ = ["load_tree", "read_tree_file", "TOP_LEVEL_KEYS"]
 
-TOP_LEVEL_KEYS = ("name", "description", "imports", "params", "subtrees", "tree")
+TOP_LEVEL_KEYS = ("name", "description", "defaults", "imports", "params", "subtrees", "tree")
+DEFAULT_KEYS = ("scenario", "profile")  # what `defaults:` may choose for `vinum run` (the simulated world, the robot)
 
 
 def read_tree_file(path: Path) -> Any:
@@ -88,7 +89,7 @@ class _Loader:
             return read_tree_file(path)
         except VinumError as exc:
             if not path.is_file():
-                self.report.error(where, f"import not found: {path}", "imports are relative to the importing file")
+                self.report.error(where, f"import not found: {path}", "imports are relative to the importing file; a bare name (row_mission) imports a built-in subtree file")
             else:
                 for diagnostic in exc.diagnostics:
                     self.report.add(diagnostic)
@@ -106,7 +107,13 @@ class _Loader:
             if not isinstance(item, str) or not item:
                 self.report.error(where, f"an import must be a file path, not {item!r}")
                 continue
-            target = (path.parent / item)
+            target = path.parent / item
+            if "/" not in item and not Path(item).suffix:  # a bare name: a built-in subtree file
+                try:
+                    target = subtree_path(item)
+                except VinumError as exc:
+                    self.report.error(where, f"no built-in subtree file '{item}'", exc.diagnostics[0].hint)
+                    continue
             if target.resolve() in chain:
                 cycle = " -> ".join(p.name for p in (*chain[chain.index(target.resolve()):], target.resolve()))
                 self.report.error(where, f"import cycle: {cycle}", "remove one of the imports")
@@ -188,6 +195,24 @@ def _resolve_params(
     return resolved
 
 
+def _run_defaults(main: PosDict) -> dict[str, str]:
+    """The main file's ``defaults:`` (scenario and profile names for ``vinum run``); an imported file's are not read."""
+    data = main.get("defaults")
+    if data is None:
+        return {}
+    if not isinstance(data, PosDict):
+        raise VinumError([Diagnostic(main.pos_of("defaults"), "`defaults` must be a mapping, e.g. {scenario: lab_red_balls, profile: aliengo}")])
+    problems = []
+    for key, value in data.items():
+        if key not in DEFAULT_KEYS:
+            problems.append(Diagnostic(data.key_pos_of(key), f"unknown default '{key}'", closest(str(key), DEFAULT_KEYS) or f"defaults: {', '.join(DEFAULT_KEYS)}"))
+        elif not isinstance(value, str) or not value:
+            problems.append(Diagnostic(data.pos_of(key), f"default {key} must be a name or a path, not {value!r}"))
+    if problems:
+        raise VinumError(problems)
+    return dict(data)
+
+
 def load_tree(
     path: str | Path,
     *,
@@ -210,7 +235,7 @@ def load_tree(
         raise VinumError(f"cannot read the tree {file}", where=Position(str(file)))
     resolved = _resolve_params(loader, main.pos, config, params)
     for _, data in loader.docs:
-        for key in ("name", "description", "imports", "subtrees", "tree"):
+        for key in ("name", "description", "imports", "subtrees", "tree", "defaults"):
             if key in data:
                 data[key] = substitute(data[key], resolved, loader.report.add, data.pos_of(key), loader.report.origins, loader.report.uses)
     loader.report.check()
@@ -221,6 +246,7 @@ def load_tree(
     loader.report.check()
     if root is None or plan is None:  # every cause was reported above
         raise VinumError(f"cannot build the tree {file}", where=Position(str(file)))
+    defaults = _run_defaults(main)
     name, description = main.get("name") or file.stem, main.get("description") or ""
     for key, value in (("name", name), ("description", description)):
         if not isinstance(value, str):
@@ -230,6 +256,7 @@ def load_tree(
         description=description,
         source=str(file),
         params=resolved,
+        defaults=defaults,
         root=root,
         plan=plan,
         subtrees=templates,

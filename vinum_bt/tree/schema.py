@@ -121,6 +121,7 @@ def tree_schema(catalogue: Catalogue) -> dict[str, Any]:
     top = {
         "name": {"type": "string"},
         "description": {"type": "string"},
+        "defaults": {"type": "object", "properties": {"scenario": {"type": "string"}, "profile": {"type": "string"}}, "additionalProperties": False},
         "imports": {"type": "array", "items": {"type": "string"}},
         "params": {"type": "object"},
         "subtrees": {

@@ -121,6 +121,7 @@ class TreeSpec:
     description: str
     source: str
     params: dict[str, Any]
+    defaults: dict[str, str]  # `defaults:` of the file: the scenario and profile `vinum run` uses unless told
     root: NodeSpec
     plan: NodePlan
     subtrees: dict[str, Template] = field(default_factory=dict)

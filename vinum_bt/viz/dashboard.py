@@ -99,7 +99,8 @@ class Dashboard:
     """Serve the live (or replayed) trial page; see the module docstring.
 
     ``history`` is how many tick frames are kept for late clients and scrubbing
-    (``None``: all of them, for replay); ``queue_size`` bounds each client's queue.
+    (``None``: all of them, for replay); ``queue_size`` bounds each client's queue;
+    ``port_flag`` is how the user picks the port, for the hint when it is busy.
     """
 
     def __init__(
@@ -112,6 +113,7 @@ class Dashboard:
         history: int | None = 3000,
         queue_size: int = 64,
         operator: Any = None,
+        port_flag: str = "--dashboard HOST:PORT",
     ) -> None:
         if mode not in ("live", "replay"):
             raise ValueError("mode must be 'live' or 'replay'")
@@ -127,6 +129,7 @@ class Dashboard:
         self.token = token or None
         self.mode = mode
         self.queue_size = queue_size
+        self.port_flag = port_flag
         self.operator = operator if mode == "live" else None
         self.state = TrialState()
         self._tree_text: str | None = None
@@ -167,7 +170,7 @@ class Dashboard:
             error = self._failure
             raise VinumError(
                 f"cannot serve the dashboard on {self.host}:{self.port}: {getattr(error, 'strerror', None) or error}",
-                hint="choose another port with --dashboard HOST:PORT, or stop what is using it",
+                hint=f"choose another port with {self.port_flag}, or stop what is using it",
             ) from error
         return self
 

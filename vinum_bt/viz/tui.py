@@ -177,10 +177,10 @@ class TerminalView:
         self.state.feed(event)
         state = self.state
         if event.kind == "tree":
-            self.console.print(f"tree {state.tree['tree_name']!r}: {len(state.nodes)} nodes", markup=False, highlight=False)
+            self.console.print(f"tree {state.tree['tree_name']!r}: {len(state.nodes)} nodes", markup=False, highlight=False, soft_wrap=True)
             return
         if event.kind == "mission":
-            self.console.print(f"[{state.events[-1]['t']:8.2f}] {state.events[-1]['text']}", markup=False, highlight=False)
+            self.console.print(f"[{state.events[-1]['t']:8.2f}] {state.events[-1]['text']}", markup=False, highlight=False, soft_wrap=True)
             return
         for node_id, info in state.nodes.items():
             status = state.statuses.get(node_id, "INVALID")
@@ -191,9 +191,9 @@ class TerminalView:
             if status != "INVALID":
                 feedback = state.feedback.get(node_id) or ""
                 tail = f" — {feedback}" if feedback else ""
-                self.console.print(f"[{state.t:8.2f}] {status:<7} {state.paths[node_id]}{tail}", markup=False, highlight=False)
+                self.console.print(f"[{state.t:8.2f}] {status:<7} {state.paths[node_id]}{tail}", markup=False, highlight=False, soft_wrap=True)
         if state.status in ("SUCCESS", "FAILURE"):
-            self.console.print(f"[{state.t:8.2f}] tree {state.status} after {state.seq} ticks", markup=False, highlight=False)
+            self.console.print(f"[{state.t:8.2f}] tree {state.status} after {state.seq} ticks", markup=False, highlight=False, soft_wrap=True)
 
     # --- drawing ------------------------------------------------------------------
 
@@ -209,7 +209,7 @@ class TerminalView:
             (f"   tick {state.seq}   t {state.t:.1f} s", "grey70"),
         )
         op = state.mission.get("operator")
-        if self.operator is not None and isinstance(op, dict):
+        if self.operator is not None and isinstance(op, dict) and state.status not in ("SUCCESS", "FAILURE"):
             mode = "E-STOPPED" if op.get("estopped") else "PAUSED" if op.get("paused") else "running"
             ask = f"  prune vine {op['waiting_for']}? y/n" if op.get("waiting_for") is not None else ""
             title.append(f"   [{mode}{ask}]  keys: p pause r resume e e-stop c clear y confirm n skip  {self._key_note}", style="bold magenta" if mode != "running" or ask else "grey50")
@@ -272,7 +272,8 @@ class TerminalView:
         table.add_row("walked", _fmt(s.get("distance_m"), " m"))
         table.add_row("detections", str(s.get("detections", 0)))
         active = s.get("active") or []
-        table.add_row("running", Text(", ".join(active) or "–", style="bold yellow" if active else ""))
+        leaves = ", ".join(path.rsplit("/", 1)[-1] for path in active)  # the leaf's name first: a long path would hide it
+        table.add_row("running", Text(leaves or "–", style="bold yellow" if active else ""))
         return table
 
     def _progress(self) -> Table:

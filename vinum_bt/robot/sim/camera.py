@@ -25,7 +25,10 @@ import math
 
 import cv2
 import numpy as np
-import pybullet
+from vinum_bt.robot.sim.quiet import c_stdout_quiet
+
+with c_stdout_quiet():
+    import pybullet  # prints its build time from C
 
 from vinum_bt.robot.interface import RGBDFrame
 from vinum_bt.robot.profile import CameraSpec

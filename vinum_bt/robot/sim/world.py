@@ -17,7 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet
+from vinum_bt.robot.sim.quiet import c_stdout_quiet
+
+with c_stdout_quiet():
+    import pybullet  # prints its build time from C
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
@@ -50,7 +53,8 @@ class World:
         self.scenario = scenario
         self.layout = layout
         self.body_spec = body
-        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        with c_stdout_quiet():  # pybullet prints argv[0]= on connect
+            self.client = BulletClient(connection_mode=pybullet.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.labels: dict[int, Label] = {}
         self._build()
