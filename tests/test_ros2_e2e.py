@@ -44,7 +44,7 @@ def _serve(procs, scenario: str, *extra: str):
 
 
 def _goals(procs) -> list[dict]:
-    return json.loads((procs.folder / "serve" / "goals.json").read_text())
+    return json.loads((procs.folder / "serve" / "served.json").read_text())["goals"]
 
 
 def test_a_short_row_over_dds_succeeds_retrying_an_aborted_goal_and_a_third_process_sees_the_tree(procs, listener):

@@ -96,3 +96,31 @@ def test_bad_recording_paths_are_user_errors(tmp_path):
         McapRecorder(tmp_path / "trial.bag", robot=None)
     with pytest.raises(VinumError, match="cannot write"):
         McapRecorder(tmp_path / "missing" / "trial.mcap", robot=None)
+
+
+def test_a_raw_trial_replays_through_the_mission_and_detect(tmp_path, capsys):
+    """--record-raw keeps every frame raw: the trial replays through vinum run --robot replay and vinum detect --bag."""
+    from vinum_bt.cli import main
+
+    bag = tmp_path / "trial.mcap"
+    scenario = str(__import__("pathlib").Path(__file__).parent / "fixtures" / "ros2" / "three_vines.yaml")
+    assert main(["run", "--scenario", scenario, "--view", "none", "--out", str(tmp_path / "live"), "--record", str(bag), "--record-raw"]) == 0
+    with AnyReader([bag]) as reader:
+        topics = {c.topic: c.msgtype for c in reader.connections}
+    assert topics["/zed/zed_node/left/image_rect_color"] == "sensor_msgs/msg/Image"
+    assert topics["/zed/zed_node/depth/depth_registered"] == "sensor_msgs/msg/Image"
+    capsys.readouterr()
+    assert main(["detect", "--bag", str(bag)]) == 0
+    assert "3 vines confirmed" in capsys.readouterr().out
+    # the replayed mission walks the recorded robot's path: it finds the same three vines and
+    # every goal it sends is one the recorded robot reached
+    assert main(["run", "--robot", "replay", "--bag", str(bag), "--view", "none", "--out", str(tmp_path / "replay")]) == 0
+    report = json.loads((tmp_path / "replay" / "report.json").read_text())
+    assert report["status"] == "SUCCESS" and report["summary"]["vines"] == 3
+
+
+def test_record_raw_needs_record(tmp_path, capsys):
+    from vinum_bt.cli import main
+
+    assert main(["run", "--record-raw", "--view", "none", "--out", str(tmp_path)]) == 2
+    assert "--record-raw needs --record" in capsys.readouterr().err

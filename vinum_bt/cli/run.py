@@ -87,6 +87,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8766", metavar="HOST:PORT", help="stream the trial live to Foxglove (the --record channels; loopback only; default 127.0.0.1:8766; needs the foxglove extra)")
     p.add_argument("--log", type=Path, help="record the event stream as JSONL (default: events.jsonl in the run folder)")
     p.add_argument("--record", type=Path, help="record the trial as a rosbag2 MCAP")
+    p.add_argument("--record-raw", action="store_true", help="with --record: also every raw camera, depth, camera_info and tf message, so the trial replays (--robot replay, vinum detect --bag)")
     p.add_argument("--ledger", type=Path, help="per-vine ledger (SQLite) to write")
     p.add_argument("--resume", type=Path, help="continue the row recorded in this ledger")
     p.add_argument("--out", type=Path, help="folder for the score, plot and report (default runs/<tree>-<time>)")
@@ -168,6 +169,8 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
         header.update(scenario=args.scenario, seed=args.seed)
         robot.on_arrival(lambda arrival: context.emit("scored", source="sim", **arrival.to_dict()))
     try:
+        if args.record_raw and not args.record:
+            raise VinumError("--record-raw needs --record FILE.mcap", hint="vinum run --record trial.mcap --record-raw")
         if args.ledger and args.resume:
             raise VinumError("--ledger and --resume are both given", hint="--ledger FILE starts a new ledger, --resume FILE continues one: pass one of them")
         if args.ledger or args.resume:
@@ -190,7 +193,12 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
         if args.record:
             from vinum_bt.robot.ros2.record import McapRecorder
 
-            bag = McapRecorder(args.record, robot)
+            raw = None
+            if args.record_raw:
+                from vinum_bt.robot.ros2.config import load_ros2_config
+
+                raw = load_ros2_config(args.ros_params or robot.profile.name)
+            bag = McapRecorder(args.record, robot, raw=raw)
             context.events.subscribe(bag, record=True)
             closers.append(bag.close)
         if host_port is not None:

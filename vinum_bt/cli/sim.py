@@ -11,7 +11,8 @@ with ``--frame``, saves what the robot's camera sees from there (colour and dept
 ``serve --ros2`` runs the vineyard as a ROS 2 robot (camera, tf, odom, /clock, Nav2's
 NavigateToPose and the PruneVine action; docs/ros2.md) for ``vinum run --robot ros2``
 in another terminal; when that mission ends (or on Ctrl-C) it prints the paper's
-measure from the true poses and writes score.json, score.png and goals.json to --out.
+measure from the true poses and writes score.json, score.png and served.json (every
+goal the servers saw, with how it ended, and the frames published) to --out.
 Exit codes: 0 when the mission ended in SUCCESS, 1 otherwise, 130 on Ctrl-C/SIGTERM.
 """
 
@@ -103,7 +104,9 @@ def _serve(args: argparse.Namespace) -> int:
         score = robot.score()
         out_dir.mkdir(parents=True, exist_ok=True)
         score.write(out_dir)
-        (out_dir / "goals.json").write_text(json.dumps(server.goals, indent=1) + "\n")
+        served = {"ended": reason, "tree_status": server.tree_status, "sim_time_s": robot.clock.now(),
+                  "frames_published": server.frames_published, "goals": server.goals}
+        (out_dir / "served.json").write_text(json.dumps(served, indent=1) + "\n")
     finally:
         robot.close()
     ended = {"navigate": {}, "prune": {}}
@@ -139,5 +142,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     serve.add_argument("--rate-factor", type=positive(float), default=1.0, help="simulated seconds per wall second (default 1)")
     serve.add_argument("--max-time", type=positive(float), help="stop after this many simulated seconds")
     serve.add_argument("--ros-params", type=Path, help="ROS 2 interface file (default config/ros2/<profile>.yaml)")
-    serve.add_argument("--out", type=Path, help="folder for score.json, score.png, goals.json (default runs/serve-<time>)")
+    serve.add_argument("--out", type=Path, help="folder for score.json, score.png, served.json (default runs/serve-<time>)")
     serve.set_defaults(func=_serve)

@@ -193,7 +193,8 @@ class Ros2Robot(ClosesOnExit):
         self._nav_tasks: list[ManualTask] = []
         self._prune_tasks: list[ManualTask] = []
         self._topic_goal: tuple[ManualTask, Pose2D] | None = None
-        self.dropped_frames = 0
+        self.dropped_frames = 0  # synced frames dropped for want of tf at their stamp
+        self.frames_received = 0  # synced frames placed in map
         cam_qos = _qos(rclpy_qos, p["camera.qos"], depth)
         cls = self.make.message_class
         node.create_subscription(cls("sensor_msgs/msg/Image"), p["camera.colour_topic"], lambda msg: self._on_camera("colour", msg), cam_qos)
@@ -271,6 +272,7 @@ class Ros2Robot(ClosesOnExit):
             self.node.get_logger().error(str(exc), throttle_duration_sec=5.0)
             return
         with self._lock:
+            self.frames_received += 1
             if self._frame is None or frame.stamp > self._frame.stamp:
                 self._frame = frame
 

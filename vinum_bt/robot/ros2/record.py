@@ -33,6 +33,13 @@ The recording is a must-deliver record: a write that fails (disk full, read-only
 raises :class:`~vinum_bt.errors.RecordError` naming the file and the cause, and the
 run stops (``vinum run`` exits 3); what was written before is the file's content up
 to its last complete chunk.
+
+With ``raw`` (``vinum run --record trial.mcap --record-raw``) the trial also keeps
+**every** frame as the robot's own camera driver publishes it, on the robot's topics
+and in its encodings (``config/ros2/<robot>.yaml``: colour Image, aligned depth Image,
+CameraInfo), with ``map -> camera`` on ``/tf`` at each frame's stamp. Such a trial,
+simulated or from the robot, replays through the mission (``vinum run --robot replay
+--bag trial.mcap``) and the offline tools (``vinum detect --bag trial.mcap``).
 """
 
 from __future__ import annotations
@@ -48,7 +55,8 @@ from mcap.writer import Writer as McapWriter
 from vinum_bt.errors import RecordError, VinumError
 from vinum_bt.robot.interface import Robot
 from vinum_bt.robot.ros2 import mapping as m
-from vinum_bt.robot.ros2.simbag import pose_matrix
+from vinum_bt.robot.ros2.config import Ros2Config
+from vinum_bt.robot.ros2.simbag import absolute, pose_matrix
 from vinum_bt.robot.ros2.types import TypestoreFactory
 from vinum_bt.runner.events import Event, MissionEvent, TickEvent, TreeEvent, jsonable
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
@@ -109,12 +117,13 @@ class TrialTopics:
 
     Subclasses say where a message goes: :meth:`_register` a topic (its ROS 2 type and
     ``ros2msg`` definition) and :meth:`_emit` one CDR message on it. ``frame_period`` is
-    the least time (seconds) between two camera frames; ``map_frame`` names the fixed
-    frame markers and tf are in.
+    the least time (seconds) between two JPEG camera frames; ``map_frame`` names the fixed
+    frame markers and tf are in; ``raw`` (the robot's ROS 2 interface) also sends every
+    frame raw on the robot's camera topics.
     """
 
     def __init__(self, robot: Robot, *, frame_period: float = 0.5, map_frame: str = "map",
-                 base_frame: str = "base_link", jpeg_quality: int = 85) -> None:
+                 base_frame: str = "base_link", jpeg_quality: int = 85, raw: Ros2Config | None = None) -> None:
         self.robot = robot
         self.make = TypestoreFactory()
         self.frame_period = frame_period
@@ -122,6 +131,15 @@ class TrialTopics:
         self.base_frame = base_frame
         self.jpeg_quality = jpeg_quality
         self._channels: dict[str, Any] = {}
+        self.raw = raw
+        self._topics = dict(TOPICS)
+        if raw is not None:
+            self._topics.update({
+                "raw_colour": (absolute(raw["camera.colour_topic"]), "sensor_msgs/msg/Image"),
+                "raw_depth": (absolute(raw["camera.depth_topic"]), "sensor_msgs/msg/Image"),
+                "raw_info": (absolute(raw["camera.info_topic"]), "sensor_msgs/msg/CameraInfo"),
+            })
+        self._last_raw_stamp: float | None = None
         self._sequence = 0
         self._tree: TreeEvent | None = None
         self._last_frame_stamp: float | None = None
@@ -143,7 +161,7 @@ class TrialTopics:
 
     def _channel(self, key: str) -> Any:
         if key not in self._channels:
-            topic, typename = TOPICS[key]
+            topic, typename = self._topics[key]
             msgdef, _ = self.make.store.generate_msgdef(typename, ros_version=2)
             self._channels[key] = self._register(topic, typename, msgdef.encode())
         return self._channels[key]
@@ -151,7 +169,7 @@ class TrialTopics:
     def _write(self, key: str, message: Any, t: float) -> None:
         channel = self._channel(key)
         stamp = max(0, int(round(t * 1e9)))
-        self._emit(channel, stamp, self.make.serialize(message, TOPICS[key][1]), self._sequence)
+        self._emit(channel, stamp, self.make.serialize(message, self._topics[key][1]), self._sequence)
         self._sequence += 1
         self.counts[key] = self.counts.get(key, 0) + 1
 
@@ -195,6 +213,9 @@ class TrialTopics:
 
     def _tap_frame(self) -> None:
         frame = self.robot.frame()
+        if frame is not None and self.raw is not None and frame.stamp != self._last_raw_stamp:
+            self._last_raw_stamp = frame.stamp
+            self._write_raw(frame)
         if frame is None or frame.stamp == self._last_frame_stamp:
             return
         if self._last_frame_stamp is not None and frame.stamp - self._last_frame_stamp < self.frame_period:
@@ -211,6 +232,16 @@ class TrialTopics:
         self._write("info", m.intrinsics_to_camera_info(make, frame.K, frame.distortion, width, height, t, frame.frame_id), t)
         cam_tf = m.transform_stamped_msg(make, frame.T_map_camera, self.map_frame, frame.frame_id, t)
         self._write("tf", make("tf2_msgs/msg/TFMessage", transforms=[cam_tf]), t)
+
+    def _write_raw(self, frame: Any) -> None:
+        c, make, t = self.raw, self.make, frame.stamp
+        assert c is not None
+        cam_tf = m.transform_stamped_msg(make, frame.T_map_camera, self.map_frame, frame.frame_id, t)
+        self._write("tf", make("tf2_msgs/msg/TFMessage", transforms=[cam_tf]), t)  # before the images: replay places them at once
+        height, width = frame.shape
+        self._write("raw_colour", m.rgb_to_image(make, frame.rgb, c["camera.colour_encoding"], t, frame.frame_id), t)
+        self._write("raw_depth", m.depth_to_image(make, frame.depth, c["camera.depth_encoding"], t, frame.frame_id), t)
+        self._write("raw_info", m.intrinsics_to_camera_info(make, frame.K, frame.distortion, width, height, t, frame.frame_id), t)
 
     def _on_mission(self, event: MissionEvent) -> None:
         t = event.t

@@ -24,7 +24,8 @@ has (``config/ros2/<robot>.yaml``):
 * a ``vinum_interfaces/PruneVine`` action server with the profile's pruning duration
   and failures (each goal is the simulator's arrival, scored from the true pose).
 
-Every goal is journalled (:attr:`SimServer.goals`). The run ends when the executive's
+Every goal is journalled (:attr:`SimServer.goals`), and the camera frames published while
+someone subscribed counted (:attr:`SimServer.frames_published`). The run ends when the executive's
 tree status (``tree_status``) reports SUCCESS or FAILURE, at ``max_time``, or when
 :meth:`SimServer.stop` is called (SIGINT/SIGTERM); the CLI then prints the paper's
 measure and writes score.json/score.png.
@@ -85,6 +86,7 @@ class SimServer:
         self.progress_radius, self.progress_time = progress_radius, progress_time
         self.make = RclpyFactory()
         self.goals: list[dict[str, Any]] = []
+        self.frames_published = 0
         self.tree_status = ""
         self._calls: queue.SimpleQueue = queue.SimpleQueue()
         self._stop = threading.Event()
@@ -198,6 +200,8 @@ class SimServer:
         self._pub["colour"].publish(m.rgb_to_image(make, frame.rgb, c["camera.colour_encoding"], t, camera))
         self._pub["depth"].publish(m.depth_to_image(make, frame.depth, c["camera.depth_encoding"], t, camera))
         self._pub["info"].publish(m.intrinsics_to_camera_info(make, frame.K, frame.distortion, width, height, t, camera))
+        if self._pub["colour"].get_subscription_count():
+            self.frames_published += 1  # published to someone: what a subscriber could have received
 
     # ------------------------------------------------------------ executor threads
 
