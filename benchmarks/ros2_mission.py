@@ -5,12 +5,14 @@ Over ROS 2: ``vinum sim serve --ros2`` in its own process (camera, tf, odom, /cl
 NavigateToPose, PruneVine over DDS on a private domain) and the same tree here, on
 the rclpy adapter with ``use_sim_time``, its tree status published so the server ends
 with the mission. Printed per run: vines visited, arrival error mean/std (the paper's
-measure, from the true poses), wall time, frames published/received/dropped, and the
-camera-to-detection latency (simulated seconds from a frame's stamp to the tick whose
-detector first sees it: DDS transport, tf placement and tick phase together).
+measure, from the true poses), wall time, camera frames published (while the executive
+subscribed), received (synced and placed by tf), dropped (for want of tf) and seen (new
+frames the mission read), and the camera-to-detection latency (simulated seconds from
+a frame's stamp to the tick whose detector first sees it: DDS transport, tf placement
+and tick phase together; in-process the simulator renders on demand, so it is 0).
 Target (issue 12): all vines, mean error within 1.25x of in-process.
 
-    .venv/bin/python benchmarks/ros2_mission.py [--seed 0] [--scenario default_row] [--profile hyqreal]
+    .venv/bin/python benchmarks/ros2_mission.py [--seed 0] [--scenario default_row] [--profile hyqreal] [--camera-qos reliable]
 """
 
 from __future__ import annotations
@@ -75,7 +77,7 @@ def in_process(args: argparse.Namespace) -> dict[str, Any]:
         score = robot.score().to_dict()
     finally:
         robot.close()
-    return {"result": result.reason, "score": score, "wall": wall, "ages": tap.ages, "published": None, "received": len(tap.ages), "dropped": 0}
+    return {"result": result.reason, "score": score, "wall": wall, "ages": tap.ages, "published": None, "received": None, "dropped": 0}
 
 
 def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
@@ -88,7 +90,8 @@ def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
                                "--seed", str(args.seed), "--out", str(folder / "serve")], stdout=open(folder / "serve.log", "w"),
                               stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        rclpy.init(args=["ros2_mission", "--ros-args", "-p", "use_sim_time:=true"], signal_handler_options=SignalHandlerOptions.NO)
+        overrides = ["-p", "use_sim_time:=true"] + (["-p", f"camera.qos:={args.camera_qos}"] if args.camera_qos else [])
+        rclpy.init(args=["ros2_mission", "--ros-args", *overrides], signal_handler_options=SignalHandlerOptions.NO)
         robot = make_ros2_robot(args.profile)
         try:
             tap = FrameTap(robot)
@@ -111,9 +114,9 @@ def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
 def _row(name: str, r: dict[str, Any]) -> str:
     s, ages = r["score"], r["ages"]
     latency = f"{1000 * statistics.mean(ages):6.0f} / {1000 * max(ages):5.0f}" if ages else "     -"
-    published = "-" if r["published"] is None else str(r["published"])
+    published, received = ("-" if r[k] is None else str(r[k]) for k in ("published", "received"))
     return (f"{name:<11s} {r['result']:>8s} {s['visited']:>3d}/{s['total_vines']:<2d} {100 * s['mean_m']:6.2f} {100 * s['std_m']:6.2f}"
-            f" {r['wall']:7.1f} {published:>6s} {r['received']:>6d} {r['dropped']:>5d}   {latency}")
+            f" {r['wall']:7.1f} {published:>6s} {received:>6s} {r['dropped']:>5d} {len(ages):>5d}   {latency}")
 
 
 def main() -> int:
@@ -122,14 +125,15 @@ def main() -> int:
     parser.add_argument("--tree", default="vineyard_row")
     parser.add_argument("--scenario", default="default_row")
     parser.add_argument("--profile", default="hyqreal")
+    parser.add_argument("--camera-qos", choices=("sensor_data", "reliable"), help="the adapter's camera QoS (default: the interface file's)")
     args = parser.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    print(f"{args.tree} on {args.scenario} / {args.profile}, seed {args.seed}", flush=True)
+    print(f"{args.tree} on {args.scenario} / {args.profile}, seed {args.seed}, camera QoS {args.camera_qos or 'from the interface file'}", flush=True)
     local = in_process(args)
     with tempfile.TemporaryDirectory(prefix="vinum-ros2-bench-") as tmp:
         ros = over_ros2(args, Path(tmp))
-    print(f"{'':<11s} {'result':>8s} {'vines':>5s} {'mean':>6s} {'std':>6s} {'wall s':>7s} {'pub':>6s} {'recv':>6s} {'drop':>5s}   latency ms mean / max")
+    print(f"{'':<11s} {'result':>8s} {'vines':>5s} {'mean':>6s} {'std':>6s} {'wall s':>7s} {'pub':>6s} {'recv':>6s} {'drop':>5s} {'seen':>5s}   latency ms mean / max")
     print(_row("in-process", local))
     print(_row("ROS 2", ros))
     ratio = ros["score"]["mean_m"] / local["score"]["mean_m"] if local["score"]["mean_m"] else float("nan")

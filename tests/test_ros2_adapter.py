@@ -170,3 +170,34 @@ def test_a_frame_newer_than_tf_waits_for_it():
     finally:
         robot.close()
         node.destroy_node()
+
+
+def test_estop_and_pause_topics_reach_the_runs_operator():
+    """The e-stop and pause topics only drive the Operator (the run's hold gate acts on it)."""
+    from rclpy import qos
+    from std_msgs.msg import Bool
+
+    from vinum_bt.mission.operator import Operator
+    from vinum_bt.runner.events import EventStream
+
+    if not rclpy.ok():
+        rclpy.init()
+    node = rclpy.create_node("operator_panel")
+    reliable = qos.QoSProfile(depth=10, reliability=qos.ReliabilityPolicy.RELIABLE)
+    estop, pause = node.create_publisher(Bool, "estop", reliable), node.create_publisher(Bool, "pause", reliable)
+    robot = make_ros2_robot(RobotProfile("hyqreal", 1.0, (0.0, 0.3)))
+    operator = Operator()
+    try:
+        robot.attach(operator, EventStream())
+        assert _wait(lambda: estop.get_subscription_count() and pause.get_subscription_count())
+        estop.publish(Bool(data=True))
+        assert _wait(lambda: operator.estopped)
+        estop.publish(Bool(data=False))
+        assert _wait(lambda: not operator.estopped)
+        pause.publish(Bool(data=True))
+        assert _wait(lambda: operator.paused)
+        pause.publish(Bool(data=False))
+        assert _wait(lambda: not operator.paused)
+    finally:
+        robot.close()
+        node.destroy_node()

@@ -175,6 +175,7 @@ class Ros2Robot(ClosesOnExit):
     def __init__(self, node: Any, profile: RobotProfile, config: Ros2Config) -> None:
         from rclpy import qos as rclpy_qos
         from rclpy.action import ActionClient
+        from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 
         self.node = node
         self.profile = profile
@@ -196,14 +197,16 @@ class Ros2Robot(ClosesOnExit):
         self.dropped_frames = 0  # synced frames dropped for want of tf at their stamp
         self.frames_received = 0  # synced frames placed in map
         cam_qos = _qos(rclpy_qos, p["camera.qos"], depth)
+        # images take long to convert: tf, odometry and /clock (the node's default group) run beside them
+        camera, poses = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
         cls = self.make.message_class
-        node.create_subscription(cls("sensor_msgs/msg/Image"), p["camera.colour_topic"], lambda msg: self._on_camera("colour", msg), cam_qos)
-        node.create_subscription(cls("sensor_msgs/msg/Image"), p["camera.depth_topic"], lambda msg: self._on_camera("depth", msg), cam_qos)
-        node.create_subscription(cls("sensor_msgs/msg/CameraInfo"), p["camera.info_topic"], lambda msg: self._on_camera("info", msg), cam_qos)
+        node.create_subscription(cls("sensor_msgs/msg/Image"), p["camera.colour_topic"], lambda msg: self._on_camera("colour", msg), cam_qos, callback_group=camera)
+        node.create_subscription(cls("sensor_msgs/msg/Image"), p["camera.depth_topic"], lambda msg: self._on_camera("depth", msg), cam_qos, callback_group=camera)
+        node.create_subscription(cls("sensor_msgs/msg/CameraInfo"), p["camera.info_topic"], lambda msg: self._on_camera("info", msg), cam_qos, callback_group=camera)
         tf_qos = rclpy_qos.QoSProfile(depth=100, reliability=rclpy_qos.ReliabilityPolicy.RELIABLE)
-        node.create_subscription(cls("tf2_msgs/msg/TFMessage"), p["tf_topic"], lambda msg: self._on_tf(msg, False), tf_qos)
-        node.create_subscription(cls("tf2_msgs/msg/TFMessage"), p["tf_static_topic"], lambda msg: self._on_tf(msg, True), _qos(rclpy_qos, "latched", depth))
-        node.create_subscription(cls("nav_msgs/msg/Odometry"), p["odom_topic"], self._on_odom, _qos(rclpy_qos, p["odom_qos"], depth))
+        node.create_subscription(cls("tf2_msgs/msg/TFMessage"), p["tf_topic"], lambda msg: self._on_tf(msg, False), tf_qos, callback_group=poses)
+        node.create_subscription(cls("tf2_msgs/msg/TFMessage"), p["tf_static_topic"], lambda msg: self._on_tf(msg, True), _qos(rclpy_qos, "latched", depth), callback_group=poses)
+        node.create_subscription(cls("nav_msgs/msg/Odometry"), p["odom_topic"], self._on_odom, _qos(rclpy_qos, p["odom_qos"], depth), callback_group=poses)
         self._nav_client = None
         self._goal_pub = None
         if p["navigation.goal_topic"]:
@@ -392,7 +395,7 @@ class Ros2Robot(ClosesOnExit):
             self._status_pub.publish(m.string_msg(self.make, m.tree_snapshot(self._tree, event)))
 
     def close(self) -> None:
-        """Cancel the active goals, stop the executor thread, then destroy the node; idempotent."""
+        """Cancel the active goals, let the last tree status be delivered, stop the executor thread, destroy the node; idempotent."""
         if self._closed:
             return
         self._closed = True
@@ -401,6 +404,9 @@ class Ros2Robot(ClosesOnExit):
         end = time.monotonic() + CLOSE_WAIT
         while self._spin is not None and time.monotonic() < end and not all(t.status().done for t in tasks):
             time.sleep(0.02)  # the servers confirm the cancels on the executor thread
+        from rclpy.duration import Duration
+
+        self._status_pub.wait_for_all_acked(Duration(seconds=1.0))  # the final tree status reaches its readers
         if self._executor is not None:
             self._executor.shutdown(timeout_sec=CLOSE_WAIT)
         if self._spin is not None:
@@ -450,6 +456,9 @@ def make_ros2_robot(profile: RobotProfile | str | Path, params_file: str | Path 
     robot._executor.add_node(node)
     robot._spin = threading.Thread(target=robot._executor.spin, name="vinum-ros2", daemon=True)
     robot._spin.start()
+    if not node.get_parameter("use_sim_time").value and node.count_publishers("/clock"):
+        node.get_logger().warning("something publishes /clock (a simulator?) but use_sim_time is off: frames will look stale; "
+                                  "run with --ros-args -p use_sim_time:=true")
     if node.get_parameter("use_sim_time").value:
         end = time.monotonic() + float(robot.params["navigation.server_timeout"])
         while robot.clock.now() == 0.0 and time.monotonic() < end:

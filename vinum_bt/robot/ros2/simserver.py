@@ -96,7 +96,7 @@ class SimServer:
             rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)  # vinum handles SIGINT/SIGTERM
         node = self.node = rclpy.create_node("vinum_sim")
         c, cls, depth = config, self.make.message_class, int(config["qos_depth"])
-        cam_qos = _qos(qos, c["camera.qos"], depth)
+        cam_qos = _qos(qos, "reliable", depth)  # as the ZED and RealSense drivers publish; best-effort readers match too
         self._pub = {
             "clock": node.create_publisher(cls("rosgraph_msgs/msg/Clock"), "/clock", 10),
             "tf": node.create_publisher(cls("tf2_msgs/msg/TFMessage"), c["tf_topic"], qos.QoSProfile(depth=100, reliability=qos.ReliabilityPolicy.RELIABLE)),
