@@ -31,7 +31,6 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from vinum_bt.mission.operator import Operator  # noqa: E402
 from vinum_bt.runner.context import MissionContext  # noqa: E402
 from vinum_bt.runner.loop import Runner  # noqa: E402
 from vinum_bt.tree import build_tree, load_tree  # noqa: E402
@@ -58,9 +57,8 @@ class FrameTap:
 
 def _mission(robot: Any, tree: str, attach: bool) -> tuple[Any, float]:
     context = MissionContext(robot=robot)
-    context.services["operator"] = Operator()
     if attach:
-        robot.attach(context.services["operator"], context.events)
+        robot.attach(context.operator, context.events)
     root = build_tree(load_tree(tree), context)
     start = time.perf_counter()
     result = Runner(root, context, rate_hz=10.0, max_time=1800.0).run()

@@ -177,7 +177,7 @@ def test_estop_and_pause_topics_reach_the_runs_operator():
     from rclpy import qos
     from std_msgs.msg import Bool
 
-    from vinum_bt.mission.operator import Operator
+    from vinum_bt.runner.operator import Operator
     from vinum_bt.runner.events import EventStream
 
     if not rclpy.ok():

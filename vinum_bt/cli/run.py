@@ -160,7 +160,7 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
     context = MissionContext(robot=robot, speed=pace)  # puts the hold gate in front of the adapter
     operator = context.operator
     context.events.subscribe(OperatorJournal(operator, context))
-    closers: list[Callable[[], None]] = [robot.close] if hasattr(robot, "close") else []  # closed last
+    closers: list[Callable[[], None]] = []
     events: list = []
     context.events.subscribe(events.append)
     dashboard = None

@@ -61,7 +61,7 @@ from vinum_bt.types import Pose2D
 
 __all__ = ["RclpyFactory", "RosClock", "Ros2Robot", "make_ros2_robot"]
 
-TF_WAIT = 0.5
+TF_WAIT = 2.0
 """ROS seconds a synced frame may wait for tf at its stamp before it is dropped."""
 CLOSE_WAIT = 3.0
 """Wall seconds :meth:`Ros2Robot.close` waits for the servers to confirm the cancels."""
@@ -416,12 +416,6 @@ class Ros2Robot(ClosesOnExit):
             import rclpy
 
             rclpy.try_shutdown()
-
-    def __enter__(self) -> Ros2Robot:
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
 
 
 def make_ros2_robot(profile: RobotProfile | str | Path, params_file: str | Path | None = None, *, node_name: str = "vinum") -> Ros2Robot:
