@@ -20,6 +20,14 @@ has acted on. Two rules make a resumed row safe:
 * vines seen in an earlier run are re-associated with new detections by position
   (:meth:`Ledger.associate`), so a vine already pruned is never approached again even
   though the new run's clustering filter numbers tracks afresh.
+
+A ledger knows its row: ``meta`` records the format, the tree, the robot profile and
+the row (the operator's ``--row`` id, or the simulated scenario). ``--resume`` checks
+the file *read-only* before anything is written: a SQLite file with vinum's three
+tables and format marker, ``PRAGMA integrity_check`` ok, every status known and every
+coordinate a finite number, writable, and of the same tree, profile and row (another
+row's ledger only with ``force=True``, ``--force-resume``). A refused file is left
+byte-for-byte as it was.
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ import csv
 import io
 import json
 import math
+import os
 import sqlite3
 import time
 from collections.abc import Iterator
@@ -60,44 +69,90 @@ CREATE TABLE IF NOT EXISTS history (
 """
 
 _COLUMNS = "id, x, y, status, reason, arrival_error_m, heading_error_rad, attempts, prune_open, first_seen, updated"
+_FORMAT = "vinum-ledger/1"
+_IDENTITY = ("tree", "profile", "row")
+_SQLITE_MAGIC = b"SQLite format 3\x00"
+_TABLES = {"meta": {"key", "value"}, "vines": set(_COLUMNS.replace(" ", "").split(",")) | {"tree", "profile"}, "history": {"seq", "wall", "t", "run", "vine_id", "kind", "detail"}}
 
 
 class Ledger:
     """A crash-safe record of every vine of a row (see the module docstring)."""
 
-    def __init__(self, connection: sqlite3.Connection, path: Path, tree: str, profile: str, run: int) -> None:
+    def __init__(self, connection: sqlite3.Connection, path: Path, tree: str, profile: str, run: int, row: str = "") -> None:
         self._db = connection
         self.path = path
         self.tree = tree
         self.profile = profile
+        self.row = row
         self.run = run
 
     @classmethod
-    def open(cls, path: str | Path, *, tree: str = "", profile: str = "", resume: bool = False, timeout: float = 2.0) -> Ledger:
-        """Open (resume) or create a ledger file; a file that is not a ledger is a VinumError.
+    def open(
+        cls,
+        path: str | Path,
+        *,
+        tree: str = "",
+        profile: str = "",
+        row: str | None = None,
+        resume: bool = False,
+        force: bool = False,
+        timeout: float = 2.0,
+    ) -> Ledger:
+        """Open (resume) or create a ledger file; a file that is not this row's ledger is a VinumError.
 
+        ``tree``, ``profile`` and ``row`` are recorded in a new ledger and, on resume,
+        must match what the ledger recorded (``row=None`` and empty names are not
+        compared; ``force`` resumes another row's ledger, journalling that it did).
         ``timeout`` is how long (seconds) a write waits for another process's lock on the
         file before it fails (a :class:`~vinum_bt.errors.RecordError`).
         """
         p = Path(path)
-        if resume and not p.is_file():
-            raise VinumError(f"no ledger to resume at {p}", where=Position(str(p)), hint="start with --ledger FILE first")
-        if not resume and p.is_file():
-            raise VinumError(
-                f"ledger {p} already exists", where=Position(str(p)), hint="use --resume to continue it, or choose a new file"
-            )
-        p.parent.mkdir(parents=True, exist_ok=True)
+        identity = {"tree": tree, "profile": profile, "row": row}
+        adopted = cls.check(p, tree=tree, profile=profile, row=row, resume=resume, force=force)
+        if not resume:
+            p.parent.mkdir(parents=True, exist_ok=True)
         try:
             db = sqlite3.connect(str(p), isolation_level=None, timeout=timeout)
             db.execute("PRAGMA journal_mode=WAL")
             db.execute("PRAGMA synchronous=FULL")
-            db.executescript(_SCHEMA)
+            if not resume:
+                db.executescript(_SCHEMA)
+                with _Transaction(db):
+                    db.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [("format", _FORMAT)] + [(k, identity[k] or "") for k in _IDENTITY])
             run = int(db.execute("SELECT COUNT(*) FROM history WHERE kind='run_started'").fetchone()[0]) + 1
         except sqlite3.DatabaseError as exc:
-            raise VinumError(f"{p} is not a vinum ledger ({exc})", where=Position(str(p)), hint="pass the .sqlite file written by --ledger") from None
-        ledger = cls(db, p, tree, profile, run)
-        ledger._journal(None, "run_started", {"tree": tree, "profile": profile, "resume": resume}, 0.0)
+            raise VinumError(f"cannot open the ledger {p}: {exc}", where=Position(str(p)), hint="check the file and its folder are writable") from None
+        ledger = cls(db, p, tree, profile, run, row or "")
+        detail: dict[str, Any] = {"tree": tree, "profile": profile, "row": row or "", "resume": resume}
+        if adopted:
+            detail["forced"] = adopted
+        ledger._journal(None, "run_started", detail, 0.0)
         return ledger
+
+    @classmethod
+    def check(
+        cls, path: str | Path, *, tree: str = "", profile: str = "", row: str | None = None, resume: bool = False, force: bool = False
+    ) -> dict[str, Any]:
+        """What :meth:`open` checks, without writing anything: raise a VinumError, or
+        return the identity fields ``force`` overrides (``{}`` when it is this row's)."""
+        p = Path(path)
+        if resume and not p.is_file():
+            raise VinumError(f"no ledger to resume at {p}", where=Position(str(p)), hint="start with --ledger FILE first")
+        if not resume:
+            if p.exists() or p.is_symlink():
+                raise VinumError(f"ledger {p} already exists", where=Position(str(p)), hint="use --resume to continue it, or choose a new file")
+            return {}
+        recorded = _check_ledger(p, writable=True)
+        identity = {"tree": tree, "profile": profile, "row": row}
+        mismatched = {k: (recorded.get(k, ""), v) for k, v in identity.items() if v is not None and (v or k == "row") and recorded.get(k, "") != v}
+        if mismatched and not force:
+            what = "; ".join(f"{k} {old or '(none)'!r} where this run has {new or '(none)'!r}" for k, (old, new) in mismatched.items())
+            raise VinumError(
+                f"{p} is the ledger of another row: it records {what}",
+                where=Position(str(p)),
+                hint="resume it with the tree, --profile, --scenario and --row it was written with, or pass --force-resume to continue it anyway",
+            )
+        return {k: {"ledger": old, "run": new} for k, (old, new) in mismatched.items()}
 
     @classmethod
     def read(cls, path: str | Path) -> list[VineRecord]:
@@ -105,13 +160,9 @@ class Ledger:
         p = Path(path)
         if not p.is_file():
             raise VinumError(f"ledger not found: {p}", where=Position(str(p)), hint="check the path")
-        try:
-            db = sqlite3.connect(f"file:{p}?mode=ro", uri=True)
-            rows = db.execute(f"SELECT {_COLUMNS} FROM vines ORDER BY id").fetchall()
-            db.close()
-        except sqlite3.DatabaseError as exc:
-            raise VinumError(f"{p} is not a vinum ledger ({exc})", where=Position(str(p))) from None
-        return [_record(row) for row in rows]
+        _check_ledger(p, writable=False)
+        with contextlib.closing(_read_only(p)) as db:
+            return [_record(row) for row in db.execute(f"SELECT {_COLUMNS} FROM vines ORDER BY id")]
 
     def close(self) -> None:
         """Close the file (everything is already committed)."""
@@ -272,6 +323,71 @@ class _Transaction:
                 self._db.execute("ROLLBACK")
             except sqlite3.Error:
                 pass  # the error being raised says more than the failed rollback
+
+
+def _read_only(path: Path) -> sqlite3.Connection:
+    """A connection that cannot write ``path`` (a WAL left by a killed run is still read)."""
+    return sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+
+
+def _check_ledger(path: Path, *, writable: bool) -> dict[str, str]:
+    """Check ``path`` is a sound vinum ledger without writing to it; return its ``meta``.
+
+    Refused (a :class:`VinumError`): anything but a SQLite file, a database without
+    vinum's tables and format marker, one failing ``PRAGMA integrity_check``, a vine
+    with an unknown status or a coordinate that is not a finite number, and (when
+    ``writable``) a file or folder this process cannot write.
+    """
+    where = Position(str(path))
+    hint = "pass the .sqlite file written by --ledger"
+
+    def refuse(why: str, fix: str = hint) -> VinumError:
+        return VinumError(f"{path} is not a vinum ledger: {why}", where=where, hint=fix)
+
+    try:
+        with path.open("rb") as f:
+            head = f.read(len(_SQLITE_MAGIC))
+    except OSError as exc:
+        raise VinumError(f"cannot read the ledger {path}: {exc.strerror or exc}", where=where) from None
+    if not head:
+        raise refuse("the file is empty")
+    if head != _SQLITE_MAGIC:
+        raise refuse("not a SQLite database")
+    try:
+        with contextlib.closing(_read_only(path)) as db:
+            found = {name for (name,) in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            missing = sorted(set(_TABLES) - found)
+            if missing:
+                raise refuse(f"it has no {', '.join(missing)} table", hint if len(missing) == len(_TABLES) else "the ledger is damaged: restore it from a backup")
+            for table, columns in _TABLES.items():
+                have = {row[1] for row in db.execute(f"PRAGMA table_info({table})")}
+                if not columns <= have:
+                    raise refuse(f"its {table} table lacks {', '.join(sorted(columns - have))}", "the ledger is damaged: restore it from a backup")
+            meta = dict(db.execute("SELECT key, value FROM meta").fetchall())
+            if meta.get("format") != _FORMAT:
+                raise refuse(f"no vinum format marker (found {meta.get('format')!r})", "a ledger written by an older vinum cannot be resumed: start a new one with --ledger")
+            check = [row[0] for row in db.execute("PRAGMA integrity_check")]
+            if check != ["ok"]:
+                raise VinumError(f"the ledger {path} fails SQLite's integrity check: {check[0]}", where=where, hint="the file is damaged: restore it from a backup, or start a new one with --ledger")
+            statuses = ", ".join(f"'{s.value}'" for s in VineStatus)
+            bad = db.execute(
+                f"SELECT id, status, x, y FROM vines WHERE status NOT IN ({statuses}) OR typeof(x) NOT IN ('real', 'integer')"
+                " OR typeof(y) NOT IN ('real', 'integer') OR abs(x) > 1e7 OR abs(y) > 1e7 OR x != x OR y != y LIMIT 1"
+            ).fetchone()
+            if bad is not None:
+                vid, status, x, y = bad
+                raise VinumError(
+                    f"the ledger {path} is damaged: vine {vid} has status {str(status)[:40]!r} at ({str(x)[:20]}, {str(y)[:20]})",
+                    where=where,
+                    hint=f"a status is one of {', '.join(s.value for s in VineStatus)} and a position is two numbers in metres",
+                )
+    except sqlite3.DatabaseError as exc:
+        raise refuse(str(exc)) from None
+    if writable:
+        for target in (path, path.parent):
+            if not os.access(target, os.W_OK):
+                raise VinumError(f"cannot resume {path}: {'the file' if target == path else 'its folder'} is read-only", where=where, hint="make it writable (chmod u+w), or copy the ledger somewhere writable and resume the copy")
+    return meta
 
 
 def _record(row: tuple) -> VineRecord:
