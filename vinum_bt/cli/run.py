@@ -89,7 +89,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--record", type=Path, help="record the trial as a rosbag2 MCAP")
     p.add_argument("--record-raw", action="store_true", help="with --record: also every raw camera, depth, camera_info and tf message, so the trial replays (--robot replay, vinum detect --bag)")
     p.add_argument("--ledger", type=Path, help="per-vine ledger (SQLite) to write")
-    p.add_argument("--resume", type=Path, help="continue the row recorded in this ledger")
+    p.add_argument("--resume", type=Path, help="continue the row recorded in this ledger (of the same tree, profile and row)")
+    p.add_argument("--row", help="the vineyard/row id, recorded in a --ledger and checked on --resume (default: the simulated scenario)")
+    p.add_argument("--force-resume", action="store_true", help="--resume a ledger written for another tree, profile or row (journalled)")
     p.add_argument("--out", type=Path, help="folder for the score, plot and report (default runs/<tree>-<time>)")
     p.set_defaults(func=run_command)
 
@@ -131,10 +133,33 @@ def run_command(args: argparse.Namespace) -> int:
     args.profile = args.profile or spec.defaults.get("profile") or "hyqreal"
     host_port = parse_host_port(args.dashboard) if args.dashboard is not None else None
     out_dir = args.out or Path("runs") / f"{spec.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    _check_before_start(args, spec.name, out_dir)
 
     pace = _pace(args, spec.params)
     with _make_robot(args) as robot:
         return _run_with(args, spec, robot, out_dir, host_port, pace)
+
+
+def _row(args: argparse.Namespace) -> str:
+    """The row a ledger belongs to: the operator's --row, else the simulated scenario."""
+    if args.row is not None:
+        return args.row
+    return f"scenario {Path(args.scenario).stem}" if args.robot == "sim" else ""
+
+
+def _check_before_start(args: argparse.Namespace, tree_name: str, out_dir: Path) -> None:
+    """Every output path writable and the ledger this row's, before the robot or simulator exists."""
+    from vinum_bt.cli.outputs import check_outputs
+
+    if args.ledger and args.resume:
+        raise VinumError("--ledger and --resume are both given", hint="--ledger FILE starts a new ledger, --resume FILE continues one: pass one of them")
+    check_outputs(out_dir, {"--log": args.log, "--record": args.record, "--ledger": args.ledger})
+    if args.ledger or args.resume:
+        from vinum_bt.mission.ledger import Ledger
+        from vinum_bt.robot.profile import load_profile
+
+        profile = load_profile(args.profile).name
+        Ledger.check(args.resume or args.ledger, tree=tree_name, profile=profile, row=_row(args), resume=args.resume is not None, force=args.force_resume)
 
 
 def _pace(args: argparse.Namespace, params: dict[str, Any]) -> float | None:
@@ -171,12 +196,10 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
     try:
         if args.record_raw and not args.record:
             raise VinumError("--record-raw needs --record FILE.mcap", hint="vinum run --record trial.mcap --record-raw")
-        if args.ledger and args.resume:
-            raise VinumError("--ledger and --resume are both given", hint="--ledger FILE starts a new ledger, --resume FILE continues one: pass one of them")
         if args.ledger or args.resume:
             from vinum_bt.mission.ledger import Ledger, RowLedger
 
-            ledger = Ledger.open(args.resume or args.ledger, tree=spec.name, profile=robot.profile.name, resume=args.resume is not None)
+            ledger = Ledger.open(args.resume or args.ledger, tree=spec.name, profile=robot.profile.name, row=_row(args), resume=args.resume is not None, force=args.force_resume)
             closers.append(ledger.close)
             row_ledger = RowLedger(ledger)
             context.services["ledger"] = row_ledger
@@ -268,19 +291,36 @@ def _serve_until_interrupted(dashboard: Any) -> None:
 
 
 def _finish(args: argparse.Namespace, tree_name: str, robot: Any, events: list, result: Any, out_dir: Path) -> None:
-    """Print how the run ended and write the score, plot and report to ``out_dir``."""
+    """Print how the run ended and write the score, plot and report to ``out_dir``.
+
+    The score is printed first; if ``out_dir`` cannot be written any more (checked at
+    the start, so the disk filled up or the folder went away during the run), the files
+    go to a fresh folder under the temporary directory, and the message names it.
+    """
+    from vinum_bt.cli.outputs import fallback_folder
     from vinum_bt.mission.report import write_report
 
     extra: dict[str, Any] = {"result": {"status": result.status.name, "reason": result.reason, "ticks": result.ticks, "duration_s": result.duration}}
     if result.fault:
         extra["result"]["error"] = result.fault
     print(f"{tree_name}: {result.status.name} ({result.reason}) after {result.ticks} ticks, {result.duration:.1f} s mission time")
-    if args.robot == "sim":
-        score = robot.score()
-        score.write(out_dir)
+    score = robot.score() if args.robot == "sim" else None
+    if score is not None:
         extra["score"] = score.to_dict()
         print(score.table())
-    write_report(events, out_dir / "report.html", out_dir / "report.json", extra=extra)
+
+    def write(folder: Path) -> None:
+        if score is not None:
+            score.write(folder)
+        write_report(events, folder / "report.html", folder / "report.json", extra=extra)
+
+    try:
+        write(out_dir)
+    except OSError as exc:
+        fallback = fallback_folder(tree_name)
+        write(fallback)
+        print(f"vinum: error: cannot write the results to {out_dir} ({exc.strerror or exc}); written to {fallback} instead", file=sys.stderr)
+        out_dir = fallback
     print(f"report: {out_dir / 'report.html'}")
     if result.fault:
         print(f"vinum: error: {result.fault} (the mission was stopped; a bug in that leaf, not in the tree file)", file=sys.stderr)

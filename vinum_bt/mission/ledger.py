@@ -39,6 +39,7 @@ import json
 import math
 import os
 import sqlite3
+import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -109,16 +110,12 @@ class Ledger:
         p = Path(path)
         identity = {"tree": tree, "profile": profile, "row": row}
         adopted = cls.check(p, tree=tree, profile=profile, row=row, resume=resume, force=force)
-        if not resume:
-            p.parent.mkdir(parents=True, exist_ok=True)
         try:
+            if not resume:
+                _create(p, {k: identity[k] or "" for k in _IDENTITY})
             db = sqlite3.connect(str(p), isolation_level=None, timeout=timeout)
             db.execute("PRAGMA journal_mode=WAL")
             db.execute("PRAGMA synchronous=FULL")
-            if not resume:
-                db.executescript(_SCHEMA)
-                with _Transaction(db):
-                    db.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [("format", _FORMAT)] + [(k, identity[k] or "") for k in _IDENTITY])
             run = int(db.execute("SELECT COUNT(*) FROM history WHERE kind='run_started'").fetchone()[0]) + 1
         except sqlite3.DatabaseError as exc:
             raise VinumError(f"cannot open the ledger {p}: {exc}", where=Position(str(p)), hint="check the file and its folder are writable") from None
@@ -323,6 +320,25 @@ class _Transaction:
                 self._db.execute("ROLLBACK")
             except sqlite3.Error:
                 pass  # the error being raised says more than the failed rollback
+
+
+def _create(path: Path, identity: dict[str, str]) -> None:
+    """Make a new ledger at ``path`` all at once: built beside it, then renamed into place,
+    so a process killed while creating it leaves no half-made ledger behind."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".new")
+    os.close(fd)
+    temp = Path(name)
+    try:
+        with contextlib.closing(sqlite3.connect(name, isolation_level=None)) as db:
+            db.execute("PRAGMA journal_mode=WAL")
+            db.executescript(_SCHEMA)
+            with _Transaction(db):
+                db.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [("format", _FORMAT), *identity.items()])
+        os.replace(temp, path)
+    finally:
+        for leftover in (temp, Path(name + "-wal"), Path(name + "-shm")):
+            leftover.unlink(missing_ok=True)
 
 
 def _read_only(path: Path) -> sqlite3.Connection:
