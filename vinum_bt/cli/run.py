@@ -148,18 +148,23 @@ def _row(args: argparse.Namespace) -> str:
 
 
 def _check_before_start(args: argparse.Namespace, tree_name: str, out_dir: Path) -> None:
-    """Every output path writable and the ledger this row's, before the robot or simulator exists."""
+    """The input files valid, every output path writable and the ledger this row's, before
+    the robot or the simulator exists and before anything is written."""
     from vinum_bt.cli.outputs import check_outputs
+    from vinum_bt.robot.profile import load_profile
 
     if args.ledger and args.resume:
         raise VinumError("--ledger and --resume are both given", hint="--ledger FILE starts a new ledger, --resume FILE continues one: pass one of them")
-    check_outputs(out_dir, {"--log": args.log, "--record": args.record, "--ledger": args.ledger})
+    profile = load_profile(args.profile).name
+    if args.robot == "sim":
+        from vinum_bt.robot.sim.scenario import load_scenario
+
+        load_scenario(args.scenario)
     if args.ledger or args.resume:
         from vinum_bt.mission.ledger import Ledger
-        from vinum_bt.robot.profile import load_profile
 
-        profile = load_profile(args.profile).name
         Ledger.check(args.resume or args.ledger, tree=tree_name, profile=profile, row=_row(args), resume=args.resume is not None, force=args.force_resume)
+    check_outputs(out_dir, {"--log": args.log, "--record": args.record, "--ledger": args.ledger})
 
 
 def _pace(args: argparse.Namespace, params: dict[str, Any]) -> float | None:
