@@ -194,7 +194,7 @@ class SectionReader:
         zero = tuple([0.0] * length)
         fallback = zero if default in (_REQUIRED, None) else tuple(float(v) for v in default)
         if not present:
-            return zero if value is _REQUIRED else value if value is None else tuple(float(v) for v in value)
+            return zero if value is _REQUIRED else tuple(float(v) for v in value)
         if not (isinstance(value, list) and len(value) == length):
             self.bad(key, f"must be a list of {length} numbers, got {short_repr(value)}", f"write e.g. {key}: {list(zero)}")
             return fallback

@@ -186,7 +186,7 @@ class _Builder:
             result.item_pos = [child.start_mark for child in node.value]
             result.extend(self.build(child) for child in node.value)
             return result
-        if node.tag != _MAP:
+        if node.tag != _MAP or not isinstance(node, yaml.MappingNode):
             raise yaml.constructor.ConstructorError(None, None, f"unsupported tag {node.tag}", node.start_mark)
         if any(k.tag == _MERGE for k, _ in node.value):
             self.loader.flatten_mapping(node)

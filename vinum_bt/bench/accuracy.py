@@ -78,7 +78,7 @@ class Case:
 
 
 _LAB = {"segmenter": "red_balls"}
-_LAB_METHODS = {"paper": {"trunk_point": "center"}, "ours": {"trunk_point": "sphere", "residual_tolerance": 0.01}}
+_LAB_METHODS: dict[str, dict[str, Any]] = {"paper": {"trunk_point": "center"}, "ours": {"trunk_point": "sphere", "residual_tolerance": 0.01}}
 
 DEFAULT_CASES = (
     Case("vineyard_row", "default_row", "hyqreal"),

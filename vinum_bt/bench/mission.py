@@ -50,6 +50,7 @@ def simulate_mission(
 
     from vinum_bt.robot.sim import make_sim_robot
     from vinum_bt.runner.context import MissionContext
+    from vinum_bt.runner.events import Event, MissionEvent
     from vinum_bt.runner.loop import Runner
     from vinum_bt.tree import build_tree, load_tree
 
@@ -59,7 +60,12 @@ def simulate_mission(
     try:
         context = MissionContext(robot=robot)
         residuals: list[float] = []
-        context.events.subscribe(lambda e: residuals.append(float(e.data["residual_m"])) if e.kind == "mission" and e.name == "residual" and e.data.get("measured") else None)
+
+        def on_event(e: Event) -> None:
+            if isinstance(e, MissionEvent) and e.name == "residual" and e.data.get("measured"):
+                residuals.append(float(e.data["residual_m"]))
+
+        context.events.subscribe(on_event)
         root = build_tree(load_tree(tree, params=params), context)
         result = Runner(root, context, rate_hz=rate_hz, max_time=max_time).run()
         score = robot.score()

@@ -109,7 +109,7 @@ def _serve(args: argparse.Namespace) -> int:
         (out_dir / "served.json").write_text(json.dumps(served, indent=1) + "\n")
     finally:
         robot.close()
-    ended = {"navigate": {}, "prune": {}}
+    ended: dict[str, dict[str, int]] = {"navigate": {}, "prune": {}}
     for goal in server.goals:
         ended[goal["kind"]][goal["status"]] = ended[goal["kind"]].get(goal["status"], 0) + 1
     print(f"served {robot.clock.now():.1f} s simulated; ended: {reason} (tree {server.tree_status or 'never seen'})")

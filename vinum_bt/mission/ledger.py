@@ -210,7 +210,9 @@ class Ledger:
                 "INSERT INTO vines (id, x, y, status, first_seen, updated, tree, profile) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                 (None if taken else vine_id, x, y, VineStatus.PENDING.value, t, t, self.tree, self.profile),
             )
-            vine_id = int(cur.lastrowid)
+            if cur.lastrowid is None:
+                raise sqlite3.DatabaseError("the new vine row got no id")
+            vine_id = cur.lastrowid
             self._journal(vine_id, "confirmed", {"x": x, "y": y}, t, commit=False)
         return self.get(vine_id)  # type: ignore[return-value]
 
@@ -246,7 +248,7 @@ class Ledger:
                 " heading_error_rad=COALESCE(?, heading_error_rad), prune_open=0, updated=?, tree=?, profile=? WHERE id=?",
                 (status.value, reason, arrival_error_m, heading_error_rad, t, self.tree, self.profile, vine_id),
             )
-            detail = {"status": status.value, "reason": reason}
+            detail: dict[str, Any] = {"status": status.value, "reason": reason}
             if arrival_error_m is not None:
                 detail["arrival_error_m"] = arrival_error_m
             self._journal(vine_id, "status", detail, t, commit=False)

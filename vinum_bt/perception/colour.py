@@ -70,7 +70,7 @@ class ColourSegmenter:
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
         mask = cv2.inRange(hsv, *self._bounds[0])
         for low, high in self._bounds[1:]:
-            mask |= cv2.inRange(hsv, low, high)
+            mask = cv2.bitwise_or(mask, cv2.inRange(hsv, low, high))
         if self._open is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._open)
         if self._close is not None:

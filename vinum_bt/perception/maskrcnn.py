@@ -156,7 +156,7 @@ class MaskRCNNSegmenter:
         scores = out["scores"].cpu().numpy()
         labels = out["labels"].cpu().numpy()
         return [
-            Instance(mask=masks[i], box=tuple(float(b) for b in boxes[i]), score=float(scores[i]), label=self.categories[int(labels[i]) - 1])
+            Instance(mask=masks[i], box=(float(boxes[i][0]), float(boxes[i][1]), float(boxes[i][2]), float(boxes[i][3])), score=float(scores[i]), label=self.categories[int(labels[i]) - 1])
             for i in range(len(scores))
             if masks[i].any()
         ]

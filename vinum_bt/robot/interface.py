@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, Self, runtime_checkable
 
 import numpy as np
 
@@ -169,8 +169,15 @@ class PruneRequest:
 class Robot(Protocol):
     """The robot port. Every method returns promptly; long work is a :class:`Task`."""
 
-    clock: Clock
-    profile: RobotProfile
+    @property
+    def clock(self) -> Clock:
+        """The robot's clock (simulated time, ROS time, a bag's time)."""
+        ...
+
+    @property
+    def profile(self) -> RobotProfile:
+        """What the robot is: its arm, camera, motion limits."""
+        ...
 
     def frame(self) -> RGBDFrame | None:
         """The newest synchronised RGB-D frame, or None while none has arrived."""
@@ -203,7 +210,7 @@ class ClosesOnExit:
     def close(self) -> None:
         raise NotImplementedError(f"{type(self).__name__} must define close()")
 
-    def __enter__(self) -> ClosesOnExit:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -132,7 +132,7 @@ class ReplayRobot(ClosesOnExit):
 
     def _handle(self, connection: Any, _timestamp: int, raw: bytes) -> RGBDFrame | None:
         kind = self._kinds[connection.topic]
-        msg = self._reader.deserialize(raw, connection.msgtype)
+        msg: Any = self._reader.deserialize(raw, connection.msgtype)  # a rosbags message dataclass
         if kind in ("tf", "tf_static"):
             for tf in msg.transforms:
                 stamp = m.stamp_to_seconds(tf.header.stamp)

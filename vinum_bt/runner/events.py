@@ -168,8 +168,8 @@ def event_from_dict(obj: dict[str, Any]) -> Event:
         )
         return TreeEvent(obj["tree_name"], obj.get("source", ""), nodes, dict(obj.get("meta") or {}))
     if kind == "tick":
-        nodes = tuple(NodeStatus(i, s, f) for i, s, f in obj["nodes"])
-        return TickEvent(obj["seq"], obj["t"], obj["status"], nodes, dict(obj.get("mission") or {}))
+        statuses = tuple(NodeStatus(i, s, f) for i, s, f in obj["nodes"])
+        return TickEvent(obj["seq"], obj["t"], obj["status"], statuses, dict(obj.get("mission") or {}))
     if kind == "mission":
         return MissionEvent(obj["t"], obj["name"], dict(obj.get("data") or {}), obj.get("source", ""))
     raise ValueError(f"unknown event kind {kind!r}")

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import py_trees
 from py_trees.common import Status
+from py_trees.ports import PortsMixin
 
 from vinum_bt.errors import RECORD_EXIT_CODE, RecordError, VinumError
 from vinum_bt.robot.interface import Steppable
@@ -98,14 +99,9 @@ def preorder(root: py_trees.behaviour.Behaviour) -> list[py_trees.behaviour.Beha
 
 
 def _ports_of(node: py_trees.behaviour.Behaviour) -> dict[str, str]:
-    ports: dict[str, str] = {}
-    get_key = getattr(node, "_get_blackboard_key", None)
-    inputs = getattr(node, "input_ports", None)
-    if get_key is None or inputs is None or getattr(node, "_blackboard_client", None) is None:
-        return ports
-    for port in list(node.input_ports()) + list(node.output_ports()):
-        ports[port] = get_key(port)
-    return ports
+    if not isinstance(node, PortsMixin) or getattr(node, "_blackboard_client", None) is None:
+        return {}
+    return {port: node._get_blackboard_key(port) for port in [*node.input_ports(), *node.output_ports()]}
 
 
 def describe_tree(root: py_trees.behaviour.Behaviour) -> tuple[NodeInfo, ...]:
@@ -203,7 +199,7 @@ class Runner:
     def run(self, max_ticks: int | None = None) -> RunResult:
         """Tick until the root ends (or a stop/timeout); returns how it ended."""
         robot = self.context.robot
-        stepped = isinstance(self.context.adapter, Steppable)
+        stepper = robot if isinstance(self.context.adapter, Steppable) and isinstance(robot, Steppable) else None  # the gate steps the adapter
         start = self.context.now()
         events = self.context.events
         events.publish(TreeEvent(self.tree_name, self.source, describe_tree(self.root), self.meta))
@@ -236,8 +232,8 @@ class Runner:
                 ):
                     reason = "timeout"
                     break
-                if stepped:
-                    robot.advance(self.period)  # the gate steps the adapter under its lock
+                if stepper is not None:
+                    stepper.advance(self.period)  # the gate steps the adapter under its lock
                     if self.context.speed is not None:
                         next_wall = max(next_wall + self.period / self.context.speed, time.monotonic() - self.period)
                         self._stop.wait(max(0.0, next_wall - time.monotonic()))

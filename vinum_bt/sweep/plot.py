@@ -84,7 +84,7 @@ def plot_effects(rows: Sequence[RunRow], path: str | Path) -> bool:
     for ax, name in zip(axes[0], params):
         values = sorted({r.varied[name] for r in rows if name in r.varied}, key=_sort_key)
         numeric = all(_sort_key(v)[0] == 0 for v in values)
-        xs = [float(v) for v in values] if numeric else list(range(len(values)))  # type: ignore[arg-type]
+        xs = [float(v) for v in values] if numeric else list(range(len(values)))
         for m, variant in enumerate(variants):
             means, lows, highs, at = [], [], [], []
             for x, value in zip(xs, values):

@@ -330,8 +330,8 @@ class Dashboard:
         self._clients.add(client)  # from here on new frames queue up behind the backlog
         reader = asyncio.create_task(self._read(connection))
         try:
-            for text in backlog:
-                await connection.send(text)
+            for old in backlog:
+                await connection.send(old)
                 client.sent += 1
             while (text := await client.queue.get()) is not None:
                 await connection.send(text)

@@ -367,10 +367,10 @@ class TrialState:
         if isinstance(records, dict):
             records = list(records.values())
         for record in records or []:
-            if not isinstance(record, dict) or vine_id_of(record) is None:
+            record_id = vine_id_of(record) if isinstance(record, dict) else None
+            if record_id is None:
                 continue
-            vine_id = vine_id_of(record)
-            entry = merged.setdefault(vine_id, {"id": vine_id, "status": "pending"})
+            entry = merged.setdefault(record_id, {"id": record_id, "status": "pending"})
             for key in ("x", "y", "status", "reason"):
                 if record.get(key) not in (None, ""):
                     entry[key] = record[key]

@@ -177,7 +177,7 @@ class TerminalView:
         self.state.feed(event)
         state = self.state
         if event.kind == "tree":
-            self.console.print(f"tree {state.tree['tree_name']!r}: {len(state.nodes)} nodes", markup=False, highlight=False, soft_wrap=True)
+            self.console.print(f"tree {(state.tree or {}).get('tree_name')!r}: {len(state.nodes)} nodes", markup=False, highlight=False, soft_wrap=True)
             return
         if event.kind == "mission":
             self.console.print(f"[{state.events[-1]['t']:8.2f}] {state.events[-1]['text']}", markup=False, highlight=False, soft_wrap=True)

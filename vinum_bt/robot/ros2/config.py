@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Collection
 from typing import Any
 
 from vinum_bt.errors import Diagnostic, Position, VinumError, closest
@@ -127,12 +128,12 @@ def load_ros2_config(name_or_path: str | Path) -> Ros2Config:
                 problems.append(Diagnostic(where[name], f"'{name}' {problem}", number_hint(value)))
         elif not isinstance(value, expected) or isinstance(value, bool):
             problems.append(Diagnostic(where[name], f"'{name}' must be a {expected.__name__}, got {value!r}"[:200]))
-        elif len(value) > 1000:
+        elif isinstance(value, str) and len(value) > 1000:
             problems.append(Diagnostic(where[name], f"'{name}' is {len(value)} characters long; at most 1000"))
     for name in SCHEMA:
         if name not in params:
             problems.append(Diagnostic(Position(str(path)), f"missing parameter '{name}'", "copy it from config/ros2/hyqreal.yaml"))
-    checks = [
+    checks: list[tuple[str, Collection[str]]] = [
         ("camera.colour_encoding", COLOUR_ENCODINGS),
         ("camera.depth_encoding", DEPTH_ENCODINGS),
         ("camera.qos", QOS_PROFILES),

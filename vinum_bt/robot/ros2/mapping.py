@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -145,7 +145,7 @@ def _pixels(msg: Any, dtype: np.dtype, channels: int) -> np.ndarray:
             hint="the image message is truncated or its step/width fields are wrong",
         )
     rows = raw[: step * height].reshape(height, step)[:, :row_bytes]
-    order = ">" if bool(msg.is_bigendian) else "<"
+    order: Literal[">", "<"] = ">" if bool(msg.is_bigendian) else "<"
     pixels = np.ascontiguousarray(rows).view(dtype.newbyteorder(order) if dtype.itemsize > 1 else dtype)
     return pixels.reshape(height, width, channels) if channels > 1 else pixels.reshape(height, width)
 

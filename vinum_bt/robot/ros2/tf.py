@@ -117,7 +117,7 @@ class _Edge:
             t, q = self.samples[-1]
             if not self.static and stamp is not None and abs(stamp - self.stamps[-1]) > tolerance:
                 raise LookupError(f"no transform at t={stamp:.3f} (only at {self.stamps[-1]:.3f})")
-            return make_transform(t, tuple(q))  # type: ignore[arg-type]
+            return make_transform(t, tuple(q))
         stamps = list(self.stamps)
         if stamp < stamps[0] - tolerance or stamp > stamps[-1] + tolerance:
             raise LookupError(f"t={stamp:.3f} is outside the recorded span [{stamps[0]:.3f}, {stamps[-1]:.3f}]")
@@ -131,7 +131,7 @@ class _Edge:
             a = 0.0 if t1 == t0 else (stamp - t0) / (t1 - t0)
             (p0, q0), (p1, q1) = self.samples[i - 1], self.samples[i]
             t, q = p0 + a * (p1 - p0), _slerp(q0, q1, a)
-        return make_transform(t, tuple(q))  # type: ignore[arg-type]
+        return make_transform(t, tuple(q))
 
 
 class TransformTree:

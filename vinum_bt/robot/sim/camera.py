@@ -129,7 +129,7 @@ class SimCamera:
         spec, sc, rng = self.spec, self.scenario, self.rng
         h, w = depth.shape
         z = np.where(np.isfinite(depth), depth, self.far)
-        colour = rgb.astype(np.float32)
+        colour: np.ndarray = rgb.astype(np.float32)
         invalid = ~np.isfinite(depth)
         if sc.fog.density > 0:
             f = (1.0 - np.exp(-sc.fog.density * z))[..., None]
@@ -141,7 +141,7 @@ class SimCamera:
         if self.noise:
             colour += rng.normal(0.0, 2.0 / min(sc.light, 1.0), colour.shape)
             sigma = spec.noise_at_1m * z * z
-            coarse = rng.normal(0.0, 1.0, (max(1, h // 16), max(1, w // 16))).astype(np.float32)
+            coarse: np.ndarray = rng.normal(0.0, 1.0, (max(1, h // 16), max(1, w // 16))).astype(np.float32)
             coarse = cv2.resize(coarse, (w, h), interpolation=cv2.INTER_NEAREST)
             fine = rng.normal(0.0, 1.0, (h, w)).astype(np.float32)
             depth = depth + sigma * (coarse + fine) * np.float32(math.sqrt(0.5))

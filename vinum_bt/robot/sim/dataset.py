@@ -67,6 +67,8 @@ def export_dataset(robot: SimRobot, out: str | Path, images: int, *, seed: int =
         cv2.imwrite(str(out / name), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR))
         h, w = frame.shape
         coco["images"].append({"id": image_id, "file_name": name, "width": w, "height": h})
+        if frame.segmentation is None:
+            raise RuntimeError("the simulated camera returned a frame without its segmentation")
         kinds, ids = decode(frame.segmentation)
         for kind, category in _CATEGORY_OF_KIND.items():
             of_kind = kinds == KINDS.index(kind)

@@ -248,7 +248,7 @@ def read_faults(value: Any, problems: list[Diagnostic], where: Any) -> tuple[Fau
             continue
         r = SectionReader(item, f"faults[{i}]", problems, pos)
         kind = r.choice("kind", FAULT_KINDS)
-        region = r.vector("region", 4, None, low=-MAX_EXTENT, high=MAX_EXTENT) if r.has("region") else None
+        region = r.vector("region", 4, low=-MAX_EXTENT, high=MAX_EXTENT) if r.has("region") else None
         fault = dict(
             at=r.number("at", 0.0, low=0.0, high=MAX_SECONDS),
             duration=r.number("duration", math.inf, positive=True, high=MAX_SECONDS),

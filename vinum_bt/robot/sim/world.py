@@ -68,7 +68,7 @@ class World:
                 self.client.disconnect()
             except pybullet.error:
                 pass
-            self.client = None  # type: ignore[assignment]
+            self.client = None
 
     def _body(self, shape: int, xyz: tuple[float, float, float], quat: tuple[float, float, float, float] = (0, 0, 0, 1)) -> int:
         return self.client.createMultiBody(baseMass=0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=shape, basePosition=list(xyz), baseOrientation=list(quat))
