@@ -11,7 +11,8 @@ operator's skip, or after a vine refused on resume, changes nothing).
 * ``MarkVine`` marks the current vine ``reached``, ``pruned``, ``skipped`` or
   ``failed`` with a reason. Any status but pending makes the vine *handled*:
   ``SelectNextVine`` never picks it again, which is how one unreachable vine never
-  ends the row. Skipped and failed vines are announced with a ``skipped`` event.
+  ends the row. A vine marked reached is announced with a ``reached`` event (the
+  simulator scores the arrival at that moment). Skipped and failed vines are announced with a ``skipped`` event.
 * ``ClaimVine`` opens a visit: it links the vine to its ledger record (re-associated by
   position on a resumed row) and FAILS for a vine the ledger already holds as pruned,
   skipped or failed, marking it so in the book (a ``resumed`` event): such a vine is
@@ -48,6 +49,8 @@ def mark_vine(leaf: MissionLeaf, vine: VineTrack, book: VineBook, status: VineSt
     if ledger is not None:
         ledger.record(vine.id, vine.x, vine.y, status, leaf.context.now(), reason)
     record = _mark_book(leaf, vine, book, status, reason)
+    if status is VineStatus.REACHED and (current is None or current.status is VineStatus.PENDING):
+        leaf.emit("reached", vine_id=vine.id, x=vine.x, y=vine.y)
     if status in (VineStatus.SKIPPED, VineStatus.FAILED):
         leaf.emit("skipped", vine_id=vine.id, x=vine.x, y=vine.y, status=status.value, reason=reason)
     return record

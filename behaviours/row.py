@@ -7,18 +7,27 @@ for both sides of the row - and every later fit updates that row from the trunks
 it, keeping the direction of travel. Viewers get the whole fit (both sides and the
 centre line) under ``row_sides`` and the working line under ``row``; a ``row_fitted``
 event reports each fit.
+
+Layout knowledge (:class:`~vinum_bt.geometry.rowfit.RowPrior`): the row runs within
+``heading_tolerance`` radians of ``row_heading`` relative to the robot's heading at
+the first fit (0: the robot starts facing down the row, as the paper's does), and
+every update stays within it of the robot's direction of travel; with ``spacing`` the
+row's trunks keep that spacing. A line across the row or a line of stakes at another
+spacing is never fitted as the row: RANSAC searches on among the lines that agree.
 """
 
 from __future__ import annotations
 
 import enum
+import math
 
 from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
-from vinum_bt.geometry.rowfit import ROW_METHODS, ROW_SIDES, fit_row
+from vinum_bt.geometry.rowfit import ROW_METHODS, ROW_SIDES, RowPrior, fit_row
 from vinum_bt.types import RowLine, VineTrack
+from vinum_bt.validate import Range
 
 __all__ = ["FitRow", "RowMethod", "RowSideChoice"]
 
@@ -41,11 +50,15 @@ class FitRow(MissionLeaf):
         "ransac_iterations": PortInformation(int, description="RANSAC: hypotheses drawn per line", default_value=200),
         "band": PortInformation(float, description="update: vines within this distance (metres) of the previous line refine it", default_value=0.4),
         "seed": PortInformation(int, description="RANSAC random seed (fits are deterministic for a seed)", default_value=0),
+        "row_heading": PortInformation(float, description="the row's heading (rad) relative to the robot's at the first fit (0: facing down the row)", default_value=0.0),
+        "heading_tolerance": PortInformation(float, description="fits further than this (rad) off the row heading, or later off the direction of travel, are rejected; pi/2 accepts any", default_value=0.6),
+        "spacing": PortInformation(float, description="the row's vine spacing (m) when known: a line whose trunks do not keep it is not the row; 0 unknown", default_value=0.0),
         "side": PortInformation(RowSideChoice, description="initial fit: the nearest line, or the nearest on the robot's left / right; arm: on the robot profile's arm side", default_value=RowSideChoice.nearest),
     }
     OUTPUT_PORTS = {
         "row": PortInformation(RowLine, description="the working row line: first trunk, direction of travel, side, inlier ids"),
     }
+    PORT_RANGES = {"row_heading": Range(-math.pi, math.pi), "heading_tolerance": Range(0.0, math.pi / 2, positive=True), "spacing": Range(0.0, 20.0)}
 
     def update(self) -> Status:
         method = str(self.get_input("method"))
@@ -54,9 +67,13 @@ class FitRow(MissionLeaf):
             side = self.context.robot.profile.arm_side
         previous = self.get_input("previous") if self.blackboard_client.exists("previous") else None
         tracks = self.get_input("tracks")
+        pose = self.context.robot.base_pose()
+        heading = pose.yaw + (0.0 if previous is not None else float(self.get_input("row_heading")))
+        tolerance = float(self.get_input("heading_tolerance"))
+        prior = RowPrior(heading, max_angle=tolerance, spacing=float(self.get_input("spacing"))) if tolerance < math.pi / 2 else None
         fit = fit_row(
             tracks,
-            self.context.robot.base_pose(),
+            pose,
             method=method,
             epsilon=float(self.get_input("epsilon")),
             min_points=int(self.get_input("min_points")),
@@ -66,9 +83,12 @@ class FitRow(MissionLeaf):
             previous=previous,
             band=float(self.get_input("band")),
             side=side,
+            prior=prior,
         )
         if fit is None:
             self.feedback_message = f"no row line through {len(tracks)} vine(s)" + ("" if side == "nearest" else f" on the {side}")
+            if prior is not None:
+                self.feedback_message += f" within {tolerance:.2f} rad of heading {heading:.2f} rad" + (f" keeping the {prior.spacing:g} m spacing" if prior.spacing > 0 else "")
             return Status.FAILURE
         row = fit.working
         self._set_output("row", row)

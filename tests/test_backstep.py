@@ -115,7 +115,7 @@ def test_a_vine_whose_first_approach_fails_is_visited_after_the_back_step():
 def test_with_backstep_zero_the_same_vine_is_skipped():
     robot = _blocked_third_vine(count=2)
     result, events = _run(robot, {"nav_attempts": 2, "backstep": 0.0})
-    assert result.reason == "success"
+    assert result.reason == "incomplete"  # a skipped vine: exit 4, not SUCCESS
     names = [e.name for e in events]
     assert "backstep" not in names
     skipped = [e for e in events if e.name == "skipped"]
@@ -126,7 +126,7 @@ def test_with_backstep_zero_the_same_vine_is_skipped():
 def test_the_back_step_is_tried_once_per_vine_then_the_vine_is_skipped():
     robot = _blocked_third_vine(count=100)  # blocked for good
     result, events = _run(robot, {"nav_attempts": 2, "backstep": 0.6})
-    assert result.reason == "success"
+    assert result.reason == "incomplete"  # a skipped vine: exit 4, not SUCCESS
     names = [e.name for e in events]
     assert names.count("backstep") == 1
     assert robot.refused >= 4  # both attempts of the first visit and of the second

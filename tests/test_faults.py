@@ -55,7 +55,7 @@ def test_a_transient_fault_is_ridden_out_and_every_vine_pruned_once(tmp_path, fa
 def test_a_goal_aborted_on_every_try_skips_that_vine_with_a_reason(tmp_path):
     # backstep 0: without the re-look (tests/test_backstep.py) the vine is skipped at once
     robot, result, events, records = _run(tmp_path, [Fault("goal_abort", at=0.0, count=3)], params={"backstep": 0.0})
-    assert result.reason == "success"
+    assert result.reason == "incomplete"
     statuses = sorted(r.status.value for r in records.values())
     assert statuses == ["pruned", "pruned", "pruned", "skipped"]
     skipped = next(r for r in records.values() if r.status is VineStatus.SKIPPED)
@@ -67,7 +67,7 @@ def test_a_goal_aborted_on_every_try_skips_that_vine_with_a_reason(tmp_path):
 
 def test_a_pruning_cycle_failing_every_time_records_the_vine_failed(tmp_path):
     _, result, _, records = _run(tmp_path, [Fault("prune_fail", count=2)])
-    assert result.reason == "success"
+    assert result.reason == "incomplete"
     failed = [r for r in records.values() if r.status is VineStatus.FAILED]
     assert len(failed) == 1 and failed[0].reason == "pruning failed" and failed[0].attempts == 2
     assert sum(r.status is VineStatus.PRUNED for r in records.values()) == 3

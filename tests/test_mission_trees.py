@@ -83,7 +83,7 @@ class _Unreachable:
         self._robot.advance(dt)
 
 
-def test_an_unreachable_vine_is_skipped_with_a_reason_and_the_row_goes_on():
+def test_an_unreachable_vine_is_skipped_with_a_reason_the_row_goes_on_and_ends_incomplete():
     sim = make_sim_robot("default_row", "hyqreal", seed=0)
     trunk = sim.layout.targets[2].xy
     # the base goal of the third vine: d = 0.9 to the right of it, minus the 0.55 m arm mount.
@@ -91,7 +91,9 @@ def test_an_unreachable_vine_is_skipped_with_a_reason_and_the_row_goes_on():
     # past the point wanted, so a wider disc would also block the neighbours' goals, 0.8 m away
     robot = _Unreachable(sim, (trunk[0] - 0.55, trunk[1] - 0.9), radius=0.3)
     result, events = _run("vineyard_row", robot, {"nav_attempts": 2})
-    assert result.reason == "success"
+    assert result.reason == "incomplete" and result.exit_code == 4  # the row went on, but it is not complete
+    (headline,) = result.incomplete
+    assert headline.startswith("ROW INCOMPLETE: 1 vine(s) skipped")
     assert robot.refused >= 4  # both attempts, a back-step and both again (once), then skipped
     skipped = [e for e in events if e.name == "skipped"]
     assert len(skipped) == 1 and skipped[0].data["reason"] == "unreachable"

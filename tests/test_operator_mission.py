@@ -47,6 +47,9 @@ def test_pause_cancels_the_goal_and_the_tree_resumes_where_it_was(tmp_path):
 def test_an_estop_holds_the_mission_until_cleared(tmp_path):
     robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
     state = {"stopped_at": None}
+    prunes: list[int] = []
+    send = robot.prune
+    robot.prune = lambda vine: (prunes.append(vine.vine_id), send(vine))[1]
 
     def drive(event, operator):
         if event.kind == "mission" and event.name == "prune_started" and state["stopped_at"] is None:
@@ -60,7 +63,8 @@ def test_an_estop_holds_the_mission_until_cleared(tmp_path):
     assert pruned_entries(history) == {r.id: 1 for r in records}
     first = min(r.id for r in records)
     assert [h["kind"] for h in history if h["vine_id"] == first].count("prune_started") == 1  # written ahead once
-    assert [a.requested_id for a in robot.scoring.arrivals].count(first) == 2  # the gate restarted the cut once
+    assert prunes.count(first) == 2  # the gate restarted the cut once
+    assert [a.requested_id for a in robot.scoring.arrivals].count(first) == 1  # and the vine is scored once
 
 
 def test_supervised_pruning_waits_for_confirm_or_skip_and_journals_each_answer(tmp_path):
@@ -75,7 +79,7 @@ def test_supervised_pruning_waits_for_confirm_or_skip_and_journals_each_answer(t
 
     params = {"autonomy": "supervised", "confirm_timeout": 5.0, "confirm_policy": "skip"}
     result, events, records, history = run_mission(robot, tmp_path / "row.sqlite", params=params, on_event=drive)
-    assert result.reason == "success"
+    assert result.reason == "incomplete"  # two vines skipped by the operator: exit 4
     by_first_seen = sorted(records, key=lambda r: r.id)
     assert [r.status.value for r in by_first_seen] == ["pruned", "skipped", "skipped", "pruned"]
     assert by_first_seen[1].reason == "skipped by test"

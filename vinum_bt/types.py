@@ -159,6 +159,7 @@ class VineStatus(str, enum.Enum):
     PRUNED = "pruned"
     SKIPPED = "skipped"
     FAILED = "failed"
+    MISSING = "suspected_missing"  # no vine found where the row's spacing says one should stand
 
     @property
     def handled(self) -> bool:

@@ -1,7 +1,8 @@
 # The paper's mission for one row, as a reusable template (docs/mission.md):
 #   start row -> initial search -> row fit -> loop { next vine (or look ahead and
 #   re-detect) -> visit it, or step back, re-detect and try once more, or skip it and record why -> re-detect and refit }
-#   -> camera still seeing? -> row complete (else a clear camera fault, FAILURE).
+#   -> camera still seeing? -> row complete (else a clear camera fault, FAILURE); a row with
+#   skipped, failed or suspected-missing vines beyond max_* ends the run "incomplete", exit 4.
 # trees/vineyard_row.yaml and trees/lab_red_balls.yaml instantiate it.
 imports:
   - sense_row.yaml
@@ -22,6 +23,11 @@ params:
   backstep: 0.6           # before a vine is skipped, step back this far (m) up the row, re-detect and try once more; 0 disables
   camera_max_age: 5.0      # the row is declared done only with a frame this fresh (s) and depth
   row_side: nearest        # the line worked: nearest, left, right, or arm (the robot profile's arm side)
+  expected_vines: 0        # vines the row holds when known; 0 unknown
+  gap_factor: 1.5          # a gap of more than this many spacings holds a suspected-missing vine
+  max_skipped: 0           # a complete row has at most this many skipped vines (more: exit 4, "row incomplete")
+  max_failed: 0            # ... vines whose pruning failed
+  max_missing: 0           # ... suspected-missing vines (raise it for a row with known dead plants)
 subtrees:
   row_mission:
     tree:
@@ -47,6 +53,9 @@ subtrees:
                 ransac_threshold: "${ransac_threshold}"
                 ransac_iterations: "${ransac_iterations}"
                 band: "${row_band}"
+                row_heading: "${row_heading}"
+                heading_tolerance: "${heading_tolerance}"
+                spacing: "${row_spacing}"
                 side: "${row_side}"
           - selector:
               name: Row
@@ -100,4 +109,6 @@ subtrees:
                     memory: true
                     children:
                       - CameraHealthy: {name: CameraHealthy, ports: {max_age: "${camera_max_age}"}}
-                      - RowComplete: {name: RowComplete, ports: {book: "{book}", tracks: "{tracks}"}}
+                      - RowComplete:
+                          name: RowComplete
+                          ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}"}

@@ -59,6 +59,7 @@ def simulate_mission(
     robot = make_sim_robot(scenario, profile, seed=seed)
     try:
         context = MissionContext(robot=robot)
+        robot.attach(context.operator, context.events)  # arrivals scored when a vine is reached
         residuals: list[float] = []
 
         def on_event(e: Event) -> None:

@@ -44,6 +44,6 @@ def ledger_command(args: argparse.Namespace) -> int:
         error = "" if r.arrival_error_m is None else f"{100 * r.arrival_error_m:.1f}"
         table.add_row(str(r.id), f"{r.x:.2f}", f"{r.y:.2f}", r.status.value, r.reason, error, str(r.attempts))
     Console().print(table)
-    counts = {s: sum(r.status.value == s for r in records) for s in ("pending", "reached", "pruned", "skipped", "failed")}
+    counts = {s: sum(r.status.value == s for r in records) for s in ("pending", "reached", "pruned", "skipped", "failed", "suspected_missing")}
     print(", ".join(f"{n} {s}" for s, n in counts.items()) + f" of {len(records)} vines")
     return 0

@@ -21,7 +21,11 @@ again). The operator pauses, e-stops and confirms from the terminal view (keys),
 the dashboard (buttons) or ROS 2; ``--set autonomy=supervised`` asks before each
 pruning.
 
-Exit codes: 0 when the tree ends in SUCCESS, 1 on FAILURE or timeout or when a leaf
+Exit codes: 0 when the tree ends in SUCCESS with the job done, 4 when it ends in
+SUCCESS with work left undone (a row with skipped, failed or suspected-missing vines,
+or confirmed vines never visited: the "ROW INCOMPLETE" headline names them; tree
+params ``max_skipped``, ``max_failed``, ``max_missing`` set what a complete row may
+lack), 1 on FAILURE or timeout or when a leaf
 raised an unexpected error (one line names the leaf's path and the error; the report
 is still written), 2 for bad
 input, 3 when a record the run must keep (the --ledger / --resume ledger, the trial log
@@ -209,7 +213,7 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
             row_ledger = RowLedger(ledger)
             context.services["ledger"] = row_ledger
             context.events.subscribe(row_ledger, record=True)
-        if hasattr(robot, "attach"):  # the ROS 2 adapter: operator services/topics, tree status
+        if hasattr(robot, "attach"):  # ROS 2: operator services/topics, tree status; sim: scores each vine reached
             robot.attach(operator, context.events)
         root = build_tree(spec, context)
         from vinum_bt.runner.log import JsonlRecorder
@@ -309,6 +313,9 @@ def _finish(args: argparse.Namespace, tree_name: str, robot: Any, events: list, 
     if result.fault:
         extra["result"]["error"] = result.fault
     print(f"{tree_name}: {result.status.name} ({result.reason}) after {result.ticks} ticks, {result.duration:.1f} s mission time")
+    for headline in result.incomplete:
+        print(headline)
+    extra["result"]["incomplete"] = list(result.incomplete)
     score = robot.score() if args.robot == "sim" else None
     if score is not None:
         extra["score"] = score.to_dict()

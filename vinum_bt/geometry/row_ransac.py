@@ -17,6 +17,10 @@ mean direction: the heading of the alley the robot walks.
 Orientation: every direction points the way the robot faces (non-negative dot product
 with its heading), and each line's ``point`` is the foot of its first trunk along that
 direction. Sides are seen from the robot: ``left`` when the line is to its left.
+A layout prior narrows the search: with ``axis`` (a unit direction, the row's expected
+heading) and ``max_angle`` only hypotheses within ``max_angle`` radians of the axis are
+drawn and a refined line further off is refused, so a line of clutter across the row,
+however well supported, is never the row: the search goes on among the lines along it.
 Sampling uses ``numpy.random.default_rng(seed)`` and is vectorised (all hypotheses
 scored in one matrix product), so a fit is deterministic for a seed.
 """
@@ -35,9 +39,18 @@ __all__ = ["ransac_inliers", "ransac_rows", "is_other_side", "centre_line"]
 
 
 def ransac_inliers(
-    points: np.ndarray, threshold: float, iterations: int, rng: np.random.Generator, min_points: int = 2
+    points: np.ndarray,
+    threshold: float,
+    iterations: int,
+    rng: np.random.Generator,
+    min_points: int = 2,
+    axis: np.ndarray | None = None,
+    max_angle: float = math.pi / 2,
 ) -> np.ndarray | None:
-    """Boolean inlier mask of the best line through ``points`` (N x 2), or None if fewer than ``min_points``."""
+    """Boolean inlier mask of the best line through ``points`` (N x 2), or None if fewer than ``min_points``.
+
+    With ``axis``, only lines within ``max_angle`` radians of it count.
+    """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     n = len(pts)
     if n < max(2, min_points):
@@ -48,6 +61,10 @@ def ransac_inliers(
     norms = np.hypot(v[:, 0], v[:, 1])
     ok = norms > 1e-9
     i, v = i[ok], v[ok] / norms[ok, None]
+    cos_max = math.cos(max_angle)
+    if axis is not None:
+        along_axis = np.abs(v @ np.asarray(axis, float)) >= cos_max
+        i, v = i[along_axis], v[along_axis]
     if len(i) == 0:
         return None
     # |cross(v, p - p_i)| for every hypothesis and point, as one matrix product
@@ -63,6 +80,8 @@ def ransac_inliers(
         if mask.sum() < 2:
             break
         centroid, direction, _ = tls_line(pts[mask])
+        if axis is not None and abs(float(direction @ np.asarray(axis, float))) < cos_max:
+            return None
         mask = perpendicular_distances(pts, centroid, direction) <= threshold
     if mask.sum() < max(2, min_points):
         return None
@@ -95,17 +114,22 @@ def ransac_rows(
     min_points: int = 3,
     seed: int = 0,
     max_angle_deg: float = 20.0,
+    axis: np.ndarray | None = None,
+    max_axis_angle: float = math.pi / 2,
 ) -> list[RowLine]:
-    """Up to two row lines (the sides of the row) in order of support; [] when none holds ``min_points``."""
+    """Up to two row lines (the sides of the row) in order of support; [] when none holds ``min_points``.
+
+    ``axis`` / ``max_axis_angle``: only lines within that angle (radians) of the axis.
+    """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     rng = np.random.default_rng(seed)
-    first_mask = ransac_inliers(pts, threshold, iterations, rng, min_points)
+    first_mask = ransac_inliers(pts, threshold, iterations, rng, min_points, axis, max_axis_angle)
     if first_mask is None:
         return []
     lines = [_line(pts, ids, first_mask, robot)]
     rest = np.flatnonzero(~first_mask)
     need = max(min_points, math.ceil(0.5 * int(first_mask.sum())))
-    second = ransac_inliers(pts[rest], threshold, iterations, rng, need)
+    second = ransac_inliers(pts[rest], threshold, iterations, rng, need, axis, max_axis_angle)
     if second is not None:
         mask = np.zeros(len(pts), dtype=bool)
         mask[rest[second]] = True

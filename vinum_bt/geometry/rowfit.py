@@ -17,11 +17,20 @@ at the row's end and walks back with the other line on its left.
 
 With a previous row the vector is *updated*, as the paper does while the robot walks:
 the trunks within ``band`` metres of the previous working line are refitted by total
-least squares, keeping the previous direction of travel, so newly confirmed trunks
+least squares, keeping the previous direction of travel (with RANSAC, trunks further
+than ``ransac_threshold`` from the refitted line are then dropped and the line refitted,
+twice, so a stake just inside the band does not tilt the row), so newly confirmed trunks
 refine the line and trunks of the neighbouring row (further than ``band``) never
 capture it. With RANSAC, the opposite side is searched again among the trunks
 outside the band. If fewer than ``min_points`` trunks lie in the band the previous
 line is kept.
+
+A :class:`RowPrior` is what the mission knows of the layout: the row's approximate
+heading (by default the robot's direction of travel) with a tolerance, and the vine
+spacing when known. A line further off the heading is never the row (RANSAC searches
+only along it; a determinant line off it is rejected; an update off it keeps the
+previous line), and with a spacing, a line whose trunks do not keep it (less than half
+their gaps a whole number of spacings: a line of stakes beside the row) is not chosen.
 """
 
 from __future__ import annotations
@@ -29,14 +38,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from vinum_bt.geometry.linefit import along, orient, perpendicular_distances, side_of, tls_line
 from vinum_bt.geometry.row_determinant import determinant_row
+from vinum_bt.geometry.row_gaps import spacing_agreement
 from vinum_bt.geometry.row_ransac import centre_line, is_other_side, ransac_rows
 from vinum_bt.types import Pose2D, RowLine, VineTrack
 
-__all__ = ["RowFit", "fit_row", "ROW_METHODS", "ROW_SIDES"]
+__all__ = ["RowFit", "RowPrior", "fit_row", "heading_gap", "ROW_METHODS", "ROW_SIDES"]
 
 ROW_METHODS = ("determinant", "ransac")
 ROW_SIDES = ("nearest", "left", "right")
@@ -56,6 +68,32 @@ class RowFit:
         return (self.centre or self.working).heading
 
 
+@dataclass(frozen=True)
+class RowPrior:
+    """Layout knowledge: the row's heading (map yaw) within ``max_angle`` radians, the vine spacing (0: unknown)."""
+
+    heading: float
+    max_angle: float = 0.6
+    spacing: float = 0.0
+    min_agreement: float = 0.5
+
+    def accepts(self, line: RowLine, pts: np.ndarray, ids: Sequence[int]) -> bool:
+        """True when ``line`` keeps the heading and (when known) the spacing."""
+        if heading_gap(line, self.heading) > self.max_angle:
+            return False
+        if self.spacing <= 0:
+            return True
+        where = {i: k for k, i in enumerate(ids)}
+        trunks = [tuple(pts[where[i]]) for i in line.inlier_ids if i in where]
+        return spacing_agreement(trunks, line, self.spacing) >= self.min_agreement
+
+
+def heading_gap(line: RowLine, heading: float) -> float:
+    """The angle (radians, 0 to pi/2) between the line, either way along it, and ``heading``."""
+    cos = abs(line.direction[0] * math.cos(heading) + line.direction[1] * math.sin(heading))
+    return math.acos(min(1.0, cos))
+
+
 def _nearest_line(lines: Sequence[RowLine], robot: Pose2D) -> RowLine:
     here = np.array([[robot.x, robot.y]])
     return min(
@@ -64,12 +102,18 @@ def _nearest_line(lines: Sequence[RowLine], robot: Pose2D) -> RowLine:
     )
 
 
-def _updated(pts: np.ndarray, ids: Sequence[int], previous: RowLine, robot: Pose2D, band: float, min_points: int) -> RowLine:
+def _updated(pts: np.ndarray, ids: Sequence[int], previous: RowLine, robot: Pose2D, band: float, min_points: int, trim: float | None = None) -> RowLine:
     p0, d0 = np.array(previous.point), np.array(previous.direction)
     near = perpendicular_distances(pts, p0, d0) <= band
     if int(near.sum()) < max(2, min_points):
         return previous
     centroid, direction, residual = tls_line(pts[near])
+    for _ in range(2 if trim is not None else 0):  # robust: drop band trunks off the refitted line (a stake beside the row)
+        kept = near & (perpendicular_distances(pts, centroid, direction) <= trim)
+        if int(kept.sum()) < max(2, min_points):
+            break
+        near = kept
+        centroid, direction, residual = tls_line(pts[near])
     direction = orient(direction, d0)
     idx = np.flatnonzero(near)
     s = along(pts[idx], centroid, direction)
@@ -97,11 +141,13 @@ def fit_row(
     previous: RowLine | None = None,
     band: float = 0.4,
     side: str = "nearest",
+    prior: RowPrior | None = None,
 ) -> RowFit | None:
     """Fit (or update) the row through the confirmed ``tracks``; None when no line can be found.
 
     ``side`` (initial fit only): the working line is the nearest line, or the nearest
     on the robot's ``left`` / ``right``; None when no line lies on that side.
+    ``prior``: only lines it accepts (:class:`RowPrior`); None when none is.
     """
     if method not in ROW_METHODS:
         raise ValueError(f"unknown row-fit method {method!r}; use one of {', '.join(ROW_METHODS)}")
@@ -110,7 +156,9 @@ def fit_row(
     pts = np.array([[t.x, t.y] for t in tracks], dtype=float).reshape(-1, 2)
     ids = [t.id for t in tracks]
     if previous is not None:
-        working = _updated(pts, ids, previous, robot, band, min_points)
+        working = _updated(pts, ids, previous, robot, band, min_points, ransac_threshold if method == "ransac" else None)
+        if prior is not None and heading_gap(working, prior.heading) > prior.max_angle:
+            working = previous
         lines: list[RowLine] = [working]
         if method == "ransac":
             outside = np.flatnonzero(~np.isin(ids, working.inlier_ids))
@@ -118,12 +166,14 @@ def fit_row(
             lines += [o for o in others if is_other_side(working, o, ransac_threshold)][:1]
     elif method == "determinant":
         line = determinant_row(pts, ids, (robot.x, robot.y), epsilon, min_points)
-        if line is None or side not in ("nearest", line.side):
+        if line is None or side not in ("nearest", line.side) or (prior is not None and not prior.accepts(line, pts, ids)):
             return None
         working, lines = line, [line]
     else:
-        lines = ransac_rows(pts, ids, robot, ransac_threshold, ransac_iterations, min_points, seed)
-        eligible = [line for line in lines if side in ("nearest", line.side)]
+        axis = None if prior is None else np.array([math.cos(prior.heading), math.sin(prior.heading)])
+        limit = math.pi / 2 if prior is None else prior.max_angle
+        lines = ransac_rows(pts, ids, robot, ransac_threshold, ransac_iterations, min_points, seed, axis=axis, max_axis_angle=limit)
+        eligible = [line for line in lines if side in ("nearest", line.side) and (prior is None or prior.accepts(line, pts, ids))]
         if not eligible:
             return None
         working = _nearest_line(eligible, robot)

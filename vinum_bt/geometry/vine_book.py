@@ -14,7 +14,7 @@ from vinum_bt.types import VineRecord, VineStatus
 
 __all__ = ["VineBook"]
 
-_RANK = {VineStatus.PENDING: 0, VineStatus.REACHED: 1, VineStatus.FAILED: 2, VineStatus.SKIPPED: 2, VineStatus.PRUNED: 3}
+_RANK = {VineStatus.PENDING: 0, VineStatus.MISSING: 1, VineStatus.REACHED: 1, VineStatus.FAILED: 2, VineStatus.SKIPPED: 2, VineStatus.PRUNED: 3}
 
 
 class VineBook:

@@ -4,7 +4,7 @@ One SQLite file (WAL mode, ``synchronous=FULL``) holds
 
 ``vines``
     one row per vine: stable id, map position, status (pending, reached, pruned,
-    skipped, failed), reason, arrival and heading error where known, attempts, times,
+    skipped, failed, or suspected_missing: expected by the row's spacing, never found), reason, arrival and heading error where known, attempts, times,
     and which tree and robot profile handled it;
 ``history``
     an append-only journal of every change and every operator decision, in order.
@@ -480,6 +480,13 @@ class RowLedger:
             vine_id = self._claim(track_id, x, y, t).id
             error, heading = self._errors.get(track_id, (None, None))
             return self.ledger.record(vine_id, status, t, reason, arrival_error_m=error, heading_error_rad=heading)
+
+    def suspected_missing(self, x: float, y: float, t: float, reason: str) -> VineRecord:
+        """Record a vine expected at ``(x, y)`` and not found (not final: a resumed row looks again)."""
+        record = self.ledger.associate(x, y, self.radius) or self.ledger.add_vine(x, y, t)
+        if record.status in FINAL:
+            return record
+        return self.ledger.record(record.id, VineStatus.MISSING, t, reason)
 
     def prune_started(self, track_id: int, x: float, y: float, t: float) -> None:
         """Commit the start of a pruning cycle (before the arm is asked)."""

@@ -4,6 +4,8 @@ Built only from a run's events (live, or read back from a trial log), through th
 same :class:`~vinum_bt.viz.state.TrialState` the live viewers use, so the report
 agrees with what the operator saw. It holds
 
+* the headline of what the mission left undone, when it did (the ``run_ended`` event's
+  ``incomplete``: skipped, failed or suspected-missing vines; such a run exits 4);
 * the summary: how the run ended, mission time, ticks, vines pruned / skipped /
   failed / still pending, the arrival error over the vines where it is known (mean,
   std, max: the paper's measure), the distance walked;
@@ -42,7 +44,7 @@ from vinum_bt.viz.state import TrialState, goal_pose
 
 __all__ = ["build_report", "write_report", "render_html"]
 
-_STATUS_COLOUR = {"pending": "#90a4ae", "reached": "#29b6f6", "pruned": "#43a047", "skipped": "#fbc02d", "failed": "#e53935"}
+_STATUS_COLOUR = {"pending": "#90a4ae", "reached": "#29b6f6", "pruned": "#43a047", "skipped": "#fbc02d", "failed": "#e53935", "suspected_missing": "#8e24aa"}
 _MAX_DETECTIONS = 20000  # points drawn in the plot (a long trial sees many more)
 
 
@@ -52,7 +54,10 @@ def build_report(events: Iterable[Event], extra: dict[str, Any] | None = None) -
     detections: list[list[float]] = []
     goals: list[dict[str, float]] = []
     rows: list[dict[str, Any]] = []
+    incomplete: list[str] = []
     for event in events:
+        if getattr(event, "kind", "") == "mission" and event.name == "run_ended":
+            incomplete = list(event.data.get("incomplete") or [])
         frame = state.feed(event)
         if frame is None or frame["type"] != "tick":
             continue
@@ -90,6 +95,7 @@ def build_report(events: Iterable[Event], extra: dict[str, Any] | None = None) -
         "tree": tree.get("tree_name", ""),
         "source": tree.get("source", ""),
         "status": state.status,
+        "incomplete": incomplete,
         "ticks": state.seq,
         "duration_s": elapsed,
         "summary": {
@@ -97,6 +103,7 @@ def build_report(events: Iterable[Event], extra: dict[str, Any] | None = None) -
             "pruned": by_status.get("pruned", 0),
             "skipped": by_status.get("skipped", 0),
             "failed": by_status.get("failed", 0),
+            "suspected_missing": by_status.get("suspected_missing", 0),
             "reached": by_status.get("reached", 0),
             "pending": by_status.get("pending", 0),
             "arrival_error_n": len(errors),
@@ -194,11 +201,13 @@ def render_html(report: dict[str, Any]) -> str:
     esc = html.escape
     png = base64.b64encode(_plot_png(report)).decode("ascii")
     status = report["status"]
+    incomplete_html = "".join(f"<p class='incomplete'>{esc(line)}</p>" for line in report["incomplete"])
     cards = [
         ("vines", str(s["vines"])),
         ("pruned", str(s["pruned"])),
         ("skipped", str(s["skipped"])),
         ("failed", str(s["failed"])),
+        ("suspected missing", str(s["suspected_missing"])),
         ("arrival error (mean ± std)", f"{_num(s['arrival_error_mean_m'], 100)} ± {_num(s['arrival_error_std_m'], 100)} cm"),
         ("max arrival error", _num(s["arrival_error_max_m"], 100, unit=" cm")),
         ("mission time", _num(report["duration_s"], unit=" s")),
@@ -242,12 +251,13 @@ table.kv th {{ width: 30%; background: #f5f7f8; }} table.kv table, table.grid ta
 {''.join(f'.st.{k} {{ background: {c}; }}' for k, c in _STATUS_COLOUR.items())}
 .bar {{ background: #eceff1; border-radius: 4px; height: 12px; width: 100%; min-width: 120px; }}
 .bar i {{ display: block; height: 100%; background: #7e57c2; border-radius: 4px; }}
+.incomplete {{ background: #fff3e0; color: #bf360c; font-weight: 700; padding: 8px 12px; border-radius: 8px; }}
 .muted {{ color: #90a4ae; }} ul {{ padding-left: 18px; }}
 footer {{ color: #90a4ae; font-size: 12px; margin-top: 30px; }}
 </style></head><body><main>
 <h1>{esc(report['tree'] or 'trial')}<span class="status {esc(status)}">{esc(status)}</span></h1>
 <div class="sub">{esc(report['source'])} · {report['ticks']} ticks · {_num(report['duration_s'])} s mission time</div>
-<div class="cards">{card_html}</div>
+{incomplete_html}<div class="cards">{card_html}</div>
 <h2>Top-down view</h2>
 <img alt="top-down plot of the run" src="data:image/png;base64,{png}">
 <h2>Vines</h2>

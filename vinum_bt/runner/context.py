@@ -8,7 +8,10 @@ globally. The context wraps the adapter it is given in the run's
 ever sees -- obeys the operator, and ``context.now()`` is the mission clock, which
 stands still while the operator holds. Leaves report what viewers should show through :meth:`MissionContext.show`
 (the runner copies it into each tick event) and what happened through
-:meth:`MissionContext.emit` (a mission event).
+:meth:`MissionContext.emit` (a mission event). A leaf that finds the mission's job not fully done -- vines
+skipped, failed or suspected missing, a row that failed its checks -- says so with
+:meth:`MissionContext.incomplete`; the runner then ends a SUCCESS as ``incomplete``
+(exit code 4, :class:`vinum_bt.runner.loop.RunResult`).
 """
 
 from __future__ import annotations
@@ -39,7 +42,8 @@ class MissionContext:
     services by name (``ledger``, ``segmenter`` ...); ``speed`` how many mission
     seconds pass per second of the operator's (wall-clock) time: ``1`` real time (a
     real robot, or a paced simulator), ``None`` an unpaced simulator that no one
-    watches (the runner paces a simulator by it).
+    watches (the runner paces a simulator by it); ``shortfalls`` the headlines of what
+    the mission left undone (:meth:`incomplete`).
     """
 
     robot: Robot
@@ -48,6 +52,7 @@ class MissionContext:
     services: dict[str, Any] = field(default_factory=dict)
     operator: Operator = field(default_factory=Operator)
     speed: float | None = None
+    shortfalls: list[str] = field(default_factory=list)
     adapter: Robot = field(init=False)
 
     def __post_init__(self) -> None:
@@ -68,6 +73,10 @@ class MissionContext:
     def emit(self, name: str, source: str = "", **data: Any) -> None:
         """Publish a mission event ``name`` with ``data`` at the current time."""
         self.events.publish(MissionEvent(self.now(), name, data, source))
+
+    def incomplete(self, headline: str) -> None:
+        """Record that the mission did not do all of its job (``headline`` says what is missing)."""
+        self.shortfalls.append(headline)
 
     def show(self, key: str, value: Any) -> None:
         """Make ``value`` visible to viewers under ``key`` from the next tick on."""

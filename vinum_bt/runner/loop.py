@@ -26,7 +26,12 @@
   the reason is ``error`` and :attr:`RunResult.fault` names the node's path and the
   message, so the caller still writes its report and exits 1 without a traceback,
 * publishes a last ``run_ended`` mission event: the status, why it ended, the
-  tips of the running path that got terminated (and the error, if any).
+  tips of the running path that got terminated (and the error, if any), and what
+  was left undone.
+
+A tree that ends in SUCCESS while a leaf reported its job not fully done
+(:meth:`~vinum_bt.runner.context.MissionContext.incomplete`: a row with skipped,
+failed or suspected-missing vines) ends as ``incomplete``, exit code 4.
 """
 
 from __future__ import annotations
@@ -46,7 +51,10 @@ from vinum_bt.runner.blackboard import PortValues
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
 
-__all__ = ["Runner", "RunResult", "describe_tree", "node_path", "preorder"]
+__all__ = ["Runner", "RunResult", "describe_tree", "node_path", "preorder", "INCOMPLETE_EXIT"]
+
+INCOMPLETE_EXIT = 4
+"""The exit code of a mission that ended in SUCCESS with work left undone."""
 
 
 @dataclass(frozen=True)
@@ -56,14 +64,15 @@ class RunResult:
     status: Status
     ticks: int
     duration: float
-    reason: str  # "success" | "failure" | "interrupted" | "timeout" | "record_failed" | "error"
+    reason: str  # "success" | "incomplete" | "failure" | "interrupted" | "timeout" | "record_failed" | "error"
     error: RecordError | None = None  # the must-deliver record that failed
     fault: str = ""  # reason "error": "<node path>: <exception type>: <message>"
+    incomplete: tuple[str, ...] = ()  # what was left undone (headlines), for "incomplete"
 
     @property
     def exit_code(self) -> int:
-        """0 on SUCCESS, 1 on FAILURE, timeout or a node's error, 3 when a record failed, 130 when interrupted."""
-        return {"success": 0, "interrupted": 130, "record_failed": RECORD_EXIT_CODE}.get(self.reason, 1)
+        """0 on SUCCESS, 4 on SUCCESS with work left undone, 1 on FAILURE, timeout or a node's error, 3 when a record failed, 130 when interrupted."""
+        return {"success": 0, "incomplete": INCOMPLETE_EXIT, "interrupted": 130, "record_failed": RECORD_EXIT_CODE}.get(self.reason, 1)
 
 
 def node_path(node: py_trees.behaviour.Behaviour) -> str:
@@ -222,7 +231,7 @@ class Runner:
                     break
                 status = self.root.status
                 if status == Status.SUCCESS:
-                    reason = "success"
+                    reason = "incomplete" if self.context.shortfalls else "success"
                     break
                 if status == Status.FAILURE:
                     reason = "failure"
@@ -251,7 +260,8 @@ class Runner:
             final = Status.FAILURE
         if events.failure is not None:
             reason = "record_failed"
-        result = RunResult(final, self.ticks, self.context.now() - start, reason, events.failure, fault)
+        undone = tuple(self.context.shortfalls)
+        result = RunResult(final, self.ticks, self.context.now() - start, reason, events.failure, fault, undone)
         failed = {"error": str(events.failure)} if events.failure is not None else {"error": fault} if fault else {}
-        self.context.emit("run_ended", source="runner", status=final.name, reason=reason, ticks=self.ticks, terminated=terminated, **failed)
+        self.context.emit("run_ended", source="runner", status=final.name, reason=reason, ticks=self.ticks, terminated=terminated, incomplete=list(undone), **failed)
         return result

@@ -54,6 +54,8 @@ VISITED = frozenset({"reached", "pruned", "skipped", "failed"})
 _EVENT_STATUS = {
     "vine_confirmed": "pending",
     "arrived": "reached",
+    "reached": "reached",
+    "suspected_missing": "suspected_missing",
     "pruned": "pruned",
     "skipped": "skipped",
     "failed": "failed",
@@ -61,7 +63,7 @@ _EVENT_STATUS = {
 }
 # A status never goes back to an earlier one of these (a late re-confirmation of a
 # pruned vine must not make it pending again).
-_RANK = {"pending": 0, "reached": 1, "pruned": 2, "skipped": 2, "failed": 2}
+_RANK = {"pending": 0, "suspected_missing": 1, "reached": 1, "pruned": 2, "skipped": 2, "failed": 2}
 
 
 def _number(value: Any) -> float | None:

@@ -71,7 +71,7 @@ STATUS_STYLE: dict[str, tuple[str, str]] = {
     "INVALID": ("·", "grey50"),
 }
 
-_VINE_STYLE = {"pending": "white", "reached": "cyan", "pruned": "green", "skipped": "yellow", "failed": "red"}
+_VINE_STYLE = {"pending": "white", "reached": "cyan", "pruned": "green", "skipped": "yellow", "failed": "red", "suspected_missing": "magenta"}
 
 
 def _fmt(value: float | None, unit: str = "", digits: int = 1) -> str:

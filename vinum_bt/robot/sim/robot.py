@@ -11,8 +11,12 @@ that the runner advances between ticks, as fast as the CPU allows.
 * ``navigate(goal)`` pre-empts the previous goal (its task ends CANCELLED with
   ``"preempted"``); the task SUCCEEDS when the follower stops at the goal by its own
   estimate, or FAILS when it has not after a generous deadline.
-* ``prune(request)`` is the moment the arm starts: the arrival is scored against the
-  ground truth (:mod:`vinum_bt.robot.sim.scoring`), then the task runs for the
+* ``attach(operator, events)`` (called by ``vinum run`` and the benchmarks, as for the
+  ROS 2 adapter) listens to the run's events: when the mission reports a vine
+  ``reached`` the arrival is scored against the ground truth at that instant
+  (:mod:`vinum_bt.robot.sim.scoring`), whether the tree then prunes, dwells or inspects.
+* ``prune(request)`` is the moment the arm starts: the vine's arrival is marked pruned
+  (scored now if the mission never reported it reached), then the task runs for the
   profile's ``pruning.duration`` and fails with ``pruning.failure_probability``.
 
 Ground truth (``true_pose()``, ``layout``, ``scoring``) is for scoring, plots and
@@ -23,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -36,6 +40,9 @@ from vinum_bt.robot.sim.scenario import Scenario
 from vinum_bt.robot.sim.scoring import Arrival, ScoreReport, Scoring
 from vinum_bt.robot.sim.world import World
 from vinum_bt.types import Pose2D
+
+if TYPE_CHECKING:
+    from vinum_bt.runner.events import EventStream
 
 __all__ = ["SimClock", "SimRobot"]
 
@@ -130,8 +137,8 @@ class SimRobot(ClosesOnExit):
         return task
 
     def prune(self, vine: PruneRequest) -> ManualTask:
-        """Score the arrival now, then run the pruning cycle on simulated time."""
-        self.scoring.arrive(self.clock.now(), vine, self.base.true, self.base.believed)
+        """Mark the vine's arrival pruned (scored now if never reached), then run the cycle on simulated time."""
+        self.scoring.prune(self.clock.now(), vine, self.base.true, self.base.believed)
         spec = self.profile.pruning
         task = ManualTask(on_cancel=self._cancel_prune)
         task.set_active(phase="pruning", vine_id=vine.vine_id)
@@ -164,6 +171,16 @@ class SimRobot(ClosesOnExit):
     def on_arrival(self, callback: Callable[[Arrival], None]) -> Callable[[], None]:
         """Call ``callback(arrival)`` on every scored arrival; returns an unsubscribe function."""
         return self.scoring.on_arrival(callback)
+
+    def attach(self, operator: Any, events: EventStream) -> None:
+        """Score each vine the mission reports reached (its ``reached`` event) at the true pose of that moment."""
+        events.subscribe(self._on_event)
+
+    def _on_event(self, event: Any) -> None:
+        if getattr(event, "kind", "") == "mission" and event.name == "reached":
+            data = event.data
+            request = PruneRequest(int(data["vine_id"]), float(data["x"]), float(data["y"]))
+            self.scoring.arrive(self.clock.now(), request, self.base.true, self.base.believed)
 
     def score(self) -> ScoreReport:
         """The ground-truth score of the run so far."""

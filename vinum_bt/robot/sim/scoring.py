@@ -1,7 +1,12 @@
 """Ground-truth scoring of a simulated mission: the paper's arrival error, per vine.
 
-At every ``prune()`` call (the moment the arm would start working) the simulator
-hands :meth:`Scoring.arrive` the robot's *true* pose. The arm base is then truly at
+When the mission reaches a vine (its ``reached`` event, :meth:`SimRobot.attach
+<vinum_bt.robot.sim.robot.SimRobot.attach>`) the simulator hands :meth:`Scoring.arrive`
+the robot's *true* pose: inspection trees and ``dwell`` (no ``prune()``) are scored
+too. A ``prune()`` marks the vine reached for that request as pruned
+(:meth:`Scoring.prune`); a prune with no arrival before it (a tree that never marks
+vines reached) is scored then, and a prune sent again for the same vine (the hold gate
+restarts a held cycle) is not scored twice. The arm base is then truly at
 ``true_pose ∘ arm_mount``; where it should be, for an object ``o``, is
 ``o + d * n`` with ``n`` the true row normal at ``o`` on the robot's side and ``d``
 the profile's approach offset (the paper's measure: arm base to the desired point
@@ -20,7 +25,8 @@ objects on the arm's side of the body count (the arm cannot work on a trunk behi
 its back). A true vine (or lab ball) is scored with the arm base's distance to its
 ideal point and the heading error against the row; a clutter stake, or no object
 found either way, counts as a false vine approached. At the end
-:meth:`Scoring.report` lists vines skipped (never pruned) and visited twice.
+:meth:`Scoring.report` lists vines skipped (never reached), visited twice, and pruned:
+"visited" means reached, "pruned" means the arm was started on it.
 
 Vines are named for people as the mission names them: by **number along the row**,
 #1 the first vine of row 0 (a layout target's ``id + 1``; targets are numbered along
@@ -101,6 +107,7 @@ class ScoreReport:
     skipped: list[int]  # vine numbers along the row (simulator id + 1), like the mission's
     visited_twice: list[int]  # vine numbers along the row
     duration: float
+    pruned_ids: list[int] = field(default_factory=list)
     vines: list[tuple[float, float]] = field(default_factory=list)
     clutter: list[tuple[float, float]] = field(default_factory=list)
     goals: list[tuple[float, float, float]] = field(default_factory=list)
@@ -123,6 +130,11 @@ class ScoreReport:
         return self.total_vines - len(self.skipped)
 
     @property
+    def pruned(self) -> int:
+        """True vines the arm was started on."""
+        return len(self.pruned_ids)
+
+    @property
     def false_vines(self) -> int:
         return sum(1 for a in self.arrivals if a.false_vine)
 
@@ -141,6 +153,7 @@ class ScoreReport:
             **self.stats(),
             "mean_heading_error_rad": float(np.mean(heading)) if heading else None,
             "visited": self.visited,
+            "pruned": self.pruned,
             "total_vines": self.total_vines,
             "skipped": list(self.skipped),
             "visited_twice": list(self.visited_twice),
@@ -162,6 +175,7 @@ class ScoreReport:
             ("arrival error std", cm(s["std_m"])),
             ("arrival error max", cm(s["max_m"])),
             ("vines visited", f"{self.visited}/{self.total_vines}"),
+            ("vines pruned", f"{self.pruned}/{self.total_vines}"),
             ("skipped", ", ".join(map(str, self.skipped)) or "none"),
             ("visited twice", ", ".join(map(str, self.visited_twice)) or "none"),
             ("false vines approached", str(self.false_vines)),
@@ -263,6 +277,7 @@ class Scoring:
         self.beside_radius = beside_radius
         self.arm_side = arm_side
         self.arrivals: list[Arrival] = []
+        self.pruned_ids: set[int] = set()
         self.goals: list[tuple[float, float, float]] = []
         self.true_path: list[tuple[float, float]] = []
         self.believed_path: list[tuple[float, float]] = []
@@ -315,6 +330,15 @@ class Scoring:
             callback(arrival)
         return arrival
 
+    def prune(self, stamp: float, request: PruneRequest, true_pose: Pose2D, believed_pose: Pose2D) -> Arrival:
+        """The arm starts on ``request``: mark the vine of its arrival pruned (scoring it now if it has none)."""
+        arrival = next((a for a in reversed(self.arrivals) if a.requested_id == request.vine_id), None)
+        if arrival is None:
+            arrival = self.arrive(stamp, request, true_pose, believed_pose)
+        if not arrival.false_vine:
+            self.pruned_ids.add(arrival.vine_id)
+        return arrival
+
     def report(self, duration: float) -> ScoreReport:
         """The score so far."""
         counts: dict[int, int] = {}
@@ -331,6 +355,7 @@ class Scoring:
             skipped=[number[i] for i in ids if i not in counts],
             visited_twice=sorted(number[i] for i, n in counts.items() if n > 1),
             duration=duration,
+            pruned_ids=sorted(self.pruned_ids),
             vines=[t.xy for t in self.layout.targets],
             clutter=[s.xy for s in self.layout.stakes],
             goals=list(self.goals),

@@ -1,0 +1,75 @@
+"""An honest outcome: a row with vines left undone ends ``incomplete`` (exit 4) and names them;
+arrivals are scored when a vine is reached, so inspection trees count.
+
+Whole missions on short generated rows (4-5 vines) to keep them quick.
+"""
+
+from __future__ import annotations
+
+import math
+
+import py_trees
+import pytest
+
+from vinum_bt.mission.ledger import Ledger, RowLedger
+from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.robot.sim.variants import write_variant
+from vinum_bt.runner.context import MissionContext
+from vinum_bt.runner.loop import INCOMPLETE_EXIT, Runner
+from vinum_bt.tree import build_tree, load_tree
+from vinum_bt.types import VineStatus
+
+
+@pytest.fixture(autouse=True)
+def _fresh_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+    yield
+    py_trees.blackboard.Blackboard.clear()
+
+
+def _mission(scenario, params: dict | None = None, ledger: RowLedger | None = None, tree: str = "vineyard_row"):
+    robot = make_sim_robot(scenario, "hyqreal", seed=0)
+    context = MissionContext(robot=robot)
+    robot.attach(context.operator, context.events)
+    if ledger is not None:
+        context.services["ledger"] = ledger
+        context.events.subscribe(ledger)
+    events = []
+    context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+    root = build_tree(load_tree(tree, params=params or {}), context)
+    result = Runner(root, context, rate_hz=10.0, max_time=400.0).run()
+    robot.close()
+    return result, robot.score(), events
+
+
+def test_an_inspection_pass_is_scored_at_each_arrival(tmp_path):
+    row = write_variant(tmp_path / "short.yaml", "default_row", {"rows": {"vines": 4}})
+    result, score, events = _mission(row, {"dwell": 2.0})
+    assert result.reason == "success" and result.exit_code == 0
+    assert not [e for e in events if e.name == "prune_started" and not e.data["dwell"]], "dwell: the arm never runs"
+    assert score.visited == 4 and score.pruned == 0 and not score.visited_twice
+    assert len(score.errors_m) == 4 and max(score.errors_m) < 0.1
+
+
+def test_a_missing_vine_is_suspected_where_the_spacing_expects_it_and_the_row_is_incomplete(tmp_path):
+    row = write_variant(tmp_path / "gap.yaml", "default_row", {"rows": {"vines": 5, "missing": [2]}})
+    ledger = RowLedger(Ledger.open(tmp_path / "row.db", tree="vineyard_row", profile="hyqreal"))
+    result, score, events = _mission(row, ledger=ledger)
+    assert result.reason == "incomplete" and result.exit_code == INCOMPLETE_EXIT == 4
+    assert score.visited == 4
+    (headline,) = result.incomplete
+    assert headline.startswith("ROW INCOMPLETE: 1 vine(s) suspected missing")
+    (missing,) = [e.data for e in events if e.name == "suspected_missing"]
+    assert math.hypot(missing["x"] - 1.6, missing["y"]) < 0.25  # vine 2 of a 0.8 m row
+    records = [r for r in ledger.ledger.records() if r.status is VineStatus.MISSING]
+    assert len(records) == 1 and math.hypot(records[0].x - 1.6, records[0].y) < 0.25
+    ended = [e for e in events if e.name == "run_ended"][-1]
+    assert ended.data["incomplete"] == [headline]
+
+
+def test_a_tree_author_sets_what_counts_as_complete(tmp_path):
+    row = write_variant(tmp_path / "gap.yaml", "default_row", {"rows": {"vines": 5, "missing": [2]}})
+    result, _, events = _mission(row, {"max_missing": 1})
+    assert result.reason == "success" and result.exit_code == 0
+    (done,) = [e.data for e in events if e.name == "row_complete"]
+    assert done["complete"] and len(done["missing"]) == 1

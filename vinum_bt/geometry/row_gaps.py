@@ -1,0 +1,96 @@
+"""The row's spacing: how regular a line's trunks are, and where vines should be but none was found.
+
+:func:`spacing_agreement` says how well a candidate row line's trunks keep a known
+spacing (the share of consecutive gaps that are a whole number of spacings), so a line
+of clutter parallel to the row, at another spacing or none, does not pass for the row.
+
+Vines stand at a regular spacing along the row. :func:`suspected_missing` takes the
+vines the mission handled (their positions), projects them on the row line and
+returns the expected positions of the vines that should stand in every gap longer
+than ``factor`` spacings, and -- when the row's vine count is known -- after the last
+vine found, up to that count. The spacing is the prior when given, else the median
+gap between consecutive vines (needs three vines). Pure numpy, no robot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from vinum_bt.geometry.linefit import along
+from vinum_bt.types import RowLine
+
+__all__ = ["row_spacing", "spacing_agreement", "suspected_missing"]
+
+
+def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, spacing: float, tolerance: float = 0.25) -> float:
+    """Share (0-1) of consecutive gaps along ``row`` within ``tolerance`` spacings of a whole, non-zero number of spacings."""
+    if spacing <= 0:
+        raise ValueError("the spacing must be positive")
+    if len(positions) < 2:
+        return 1.0
+    s = np.sort(along(np.asarray(positions, float).reshape(-1, 2), np.array(row.point), np.array(row.direction)))
+    ratio = np.diff(s) / spacing
+    whole = np.round(ratio)
+    return float(np.mean((whole >= 1) & (np.abs(ratio - whole) <= tolerance)))
+
+
+def row_spacing(positions: Sequence[tuple[float, float]], row: RowLine) -> float | None:
+    """The median gap (m) between consecutive vines along ``row``; None with fewer than three."""
+    if len(positions) < 3:
+        return None
+    s = np.sort(along(np.asarray(positions, float).reshape(-1, 2), np.array(row.point), np.array(row.direction)))
+    gaps = np.diff(s)
+    gaps = gaps[gaps > 1e-6]
+    return float(np.median(gaps)) if gaps.size else None
+
+
+def suspected_missing(
+    positions: Sequence[tuple[float, float]],
+    row: RowLine,
+    *,
+    spacing: float = 0.0,
+    factor: float = 1.5,
+    expected_vines: int = 0,
+) -> list[tuple[float, float]]:
+    """Expected positions of vines missing between (and, with ``expected_vines``, after) ``positions``.
+
+    ``spacing`` > 0 is the known vine spacing, else it is estimated from the positions;
+    with no spacing known nothing is suspected. A gap longer than ``factor`` spacings
+    holds ``round(gap / spacing) - 1`` missing vines, evenly spread.
+    """
+    if factor <= 1.0:
+        raise ValueError("the gap factor must be above 1")
+    if not positions:
+        return []
+    step = spacing if spacing > 0 else row_spacing(positions, row)
+    if step is None or step <= 0:
+        return []
+    p0, d = np.array(row.point, float), np.array(row.direction, float)
+    pts = np.asarray(positions, float).reshape(-1, 2)
+    s = along(pts, p0, d)
+    order = np.argsort(s)
+    pts, s = pts[order], s[order]
+    normal = np.array([-d[1], d[0]])
+    offsets = (pts - p0) @ normal  # keep each gap's missing vines on the line through its neighbours
+    missing: list[tuple[float, float]] = []
+    for k in range(len(s) - 1):
+        gap = s[k + 1] - s[k]
+        if gap <= factor * step:
+            continue
+        n = max(1, round(gap / step) - 1)
+        for j in range(1, n + 1):
+            f = j / (n + 1)
+            at = s[k] + f * gap
+            off = offsets[k] + f * (offsets[k + 1] - offsets[k])
+            missing.append(_point(p0, d, normal, at, off))
+    short = expected_vines - len(s) - len(missing)
+    for j in range(1, max(0, short) + 1):
+        missing.append(_point(p0, d, normal, s[-1] + j * step, offsets[-1]))
+    return missing
+
+
+def _point(p0: np.ndarray, d: np.ndarray, normal: np.ndarray, at: float, offset: float) -> tuple[float, float]:
+    xy = p0 + d * at + normal * offset
+    return (float(xy[0]), float(xy[1]))
