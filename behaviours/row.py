@@ -58,7 +58,7 @@ class FitRow(MissionLeaf):
     OUTPUT_PORTS = {
         "row": PortInformation(RowLine, description="the working row line: first trunk, direction of travel, side, inlier ids"),
     }
-    PORT_RANGES = {"row_heading": Range(-math.pi, math.pi), "heading_tolerance": Range(0.0, math.pi / 2, positive=True), "spacing": Range(0.0, 20.0)}
+    PORT_RANGES = {"row_heading": Range(-math.pi, math.pi), "heading_tolerance": Range(0.0, 1.6, positive=True), "spacing": Range(0.0, 20.0)}
 
     def update(self) -> Status:
         method = str(self.get_input("method"))
