@@ -25,16 +25,27 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
-from vinum_bt.geometry.rowfit import ROW_METHODS, ROW_SIDES, RowPrior, fit_row
+from vinum_bt.geometry.rowfit import RowPrior, fit_row
 from vinum_bt.types import RowLine, VineTrack
 from vinum_bt.validate import Range
 
 __all__ = ["FitRow", "RowMethod", "RowSideChoice"]
 
-RowMethod = enum.StrEnum("RowMethod", list(ROW_METHODS))
-"""The row-fit methods a tree may name (those of :func:`vinum_bt.geometry.rowfit.fit_row`)."""
-RowSideChoice = enum.StrEnum("RowSideChoice", [*ROW_SIDES, "arm"])
-"""Which line the initial fit takes: the fit's own sides, or ``arm`` (the profile's arm side)."""
+
+class RowMethod(enum.StrEnum):
+    """The row-fit methods a tree may name (``ROW_METHODS`` of :func:`vinum_bt.geometry.rowfit.fit_row`)."""
+
+    determinant = "determinant"
+    ransac = "ransac"
+
+
+class RowSideChoice(enum.StrEnum):
+    """Which line the initial fit takes: the fit's own ``ROW_SIDES``, or ``arm`` (the profile's arm side)."""
+
+    nearest = "nearest"
+    left = "left"
+    right = "right"
+    arm = "arm"
 
 
 class FitRow(MissionLeaf):

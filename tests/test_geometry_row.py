@@ -9,9 +9,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from behaviours.row import RowMethod, RowSideChoice
 from vinum_bt.geometry.row_determinant import determinant_row
 from vinum_bt.geometry.row_ransac import ransac_rows
-from vinum_bt.geometry.rowfit import fit_row
+from vinum_bt.geometry.rowfit import ROW_METHODS, ROW_SIDES, fit_row
 from vinum_bt.types import Pose2D, VineTrack
 
 
@@ -107,3 +108,8 @@ def test_unknown_method_and_too_few_vines():
     assert fit_row(tracks, Pose2D(0, 0), method="determinant") is None
     with pytest.raises(ValueError, match="method"):
         fit_row(tracks, Pose2D(0, 0), method="hough")
+
+
+def test_every_method_and_side_a_tree_may_name_is_one_the_fit_takes() -> None:
+    assert [m.value for m in RowMethod] == list(ROW_METHODS)
+    assert [s.value for s in RowSideChoice] == [*ROW_SIDES, "arm"]  # arm: resolved to the profile's side by FitRow
