@@ -59,10 +59,10 @@ def test_navigate_times_out_on_the_mission_clock_and_cancels_the_goal(context):
     _seed("/timeout", 5.0)
     leaf.tick_once()
     assert leaf.status == Status.RUNNING
-    context.robot.clock.t = 4.0
+    context.adapter.clock.t = 4.0
     leaf.tick_once()
     assert leaf.status == Status.RUNNING
-    context.robot.clock.t = 5.5
+    context.adapter.clock.t = 5.5
     leaf.tick_once()
     assert leaf.status == Status.FAILURE
     assert context.robot.tasks[0].status() is TaskStatus.CANCELLED

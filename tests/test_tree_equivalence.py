@@ -30,7 +30,7 @@ def _statuses(root: py_trees.behaviour.Behaviour, context, max_ticks: int = 40) 
         history.append(tuple(f"{strip_trailing_uuid4(n.name)}={n.status.name}" for n in root.iterate()))
         if root.status != py_trees.common.Status.RUNNING:
             break
-        context.robot.clock.t += 0.1
+        context.adapter.clock.t += 0.1
     return history
 
 

@@ -76,9 +76,9 @@ def test_demo_runs_to_success_on_the_mission_clock() -> None:
         root.tick_once()
         if root.status != py_trees.common.Status.RUNNING:
             break
-        context.robot.clock.t += 0.1
+        context.adapter.clock.t += 0.1
     assert root.status == py_trees.common.Status.SUCCESS
-    assert context.robot.clock.t >= 0.5 + 1.0 + 0.2 - 1e-9  # every Wait waited its mission time
+    assert context.adapter.clock.t >= 0.5 + 1.0 + 0.2 - 1e-9  # every Wait waited its mission time
 
 
 @pytest.mark.parametrize(("paused", "expected"), [(False, "SUCCESS"), (True, "FAILURE")])
@@ -88,7 +88,7 @@ def test_eternal_guard_compares_a_blackboard_value(tmp_path: Path, paused: bool,
     root = build_tree(load_tree(_write(tmp_path, "g.yaml", text)), context)
     for _ in range(10):
         root.tick_once()
-        context.robot.clock.t += 0.1
+        context.adapter.clock.t += 0.1
         if root.status != py_trees.common.Status.RUNNING:
             break
     assert root.status.name == expected
