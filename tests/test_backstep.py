@@ -6,7 +6,6 @@ import dataclasses
 import math
 
 import numpy as np
-import py_trees
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -20,12 +19,6 @@ from vinum_bt.runner.loop import Runner
 from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import Pose2D, RowLine
 
-
-@pytest.fixture(autouse=True)
-def _fresh_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 class _BlockedFor:

@@ -43,9 +43,7 @@ class _Robot:
 
 @pytest.fixture
 def context():
-    py_trees.blackboard.Blackboard.clear()
-    yield MissionContext(robot=_Robot())
-    py_trees.blackboard.Blackboard.clear()
+    return MissionContext(robot=_Robot())
 
 
 def _seed(key: str, value) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import py_trees
 import pytest
 
 from field_helpers import FIELD, SHORT_ROW, pruned_entries, run_mission
@@ -11,12 +10,6 @@ from vinum_bt.robot.sim import load_scenario, make_sim_robot
 from vinum_bt.robot.sim.faults import Fault, FaultyRobot
 from vinum_bt.types import VineStatus
 
-
-@pytest.fixture(autouse=True)
-def _fresh_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def _run(tmp_path, faults, **kw):

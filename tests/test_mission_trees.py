@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import py_trees
 import pytest
 
 from vinum_bt.robot.interface import ManualTask, TaskStatus
@@ -14,12 +13,6 @@ from vinum_bt.runner.loop import Runner
 from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import Pose2D
 
-
-@pytest.fixture(autouse=True)
-def _fresh_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def _run(tree: str, robot, params: dict | None = None):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import py_trees
 import pytest
 
 from vinum_bt.robot.sim import make_sim_robot
@@ -10,12 +9,6 @@ from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
 from vinum_bt.tree import build_tree, load_tree
 
-
-@pytest.fixture(autouse=True)
-def _fresh_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def _run(params: dict):

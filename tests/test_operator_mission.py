@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import py_trees
-import pytest
 
 from field_helpers import SHORT_ROW, pruned_entries, run_mission
 from vinum_bt.robot.sim import make_sim_robot
@@ -11,12 +9,6 @@ from vinum_bt.types import VineStatus
 from vinum_bt.viz.dashboard import Dashboard
 from vinum_bt.viz.tui import apply_key
 
-
-@pytest.fixture(autouse=True)
-def _fresh_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def test_pause_cancels_the_goal_and_the_tree_resumes_where_it_was(tmp_path):

@@ -3,19 +3,12 @@
 from __future__ import annotations
 
 import py_trees
-import pytest
 
 from field_helpers import SHORT_ROW, pruned_entries, run_mission
 from vinum_bt.cli import main
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.types import VineStatus
 
-
-@pytest.fixture(autouse=True)
-def _fresh_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def test_a_row_killed_mid_pruning_resumes_without_repeating_a_vine(tmp_path):

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import math
 
-import py_trees
-import pytest
 
 from vinum_bt.mission.ledger import Ledger, RowLedger
 from vinum_bt.robot.sim import make_sim_robot
@@ -19,12 +17,6 @@ from vinum_bt.runner.loop import INCOMPLETE_EXIT, Runner
 from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import VineStatus
 
-
-@pytest.fixture(autouse=True)
-def _fresh_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def _mission(scenario, params: dict | None = None, ledger: RowLedger | None = None, tree: str = "vineyard_row"):

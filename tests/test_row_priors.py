@@ -9,8 +9,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import py_trees
-import pytest
 
 from vinum_bt.geometry.row_gaps import spacing_agreement, suspected_missing
 from vinum_bt.geometry.rowfit import RowPrior, fit_row
@@ -26,12 +24,6 @@ CROSS = {"rows": {"vines": 5}, "clutter": {"at": [[1.6, 0.45], [1.6, 0.9], [1.6,
 # a line of stakes 0.5 m beside the row, between it and the robot, 1.1 m apart
 STAKES = {"rows": {"vines": 5}, "clutter": {"at": [[-0.8, -0.5], [0.3, -0.5], [1.4, -0.5], [2.5, -0.5], [3.6, -0.5]]}}
 
-
-@pytest.fixture(autouse=True)
-def _fresh_blackboard():
-    py_trees.blackboard.Blackboard.clear()
-    yield
-    py_trees.blackboard.Blackboard.clear()
 
 
 def _mission(scenario, params: dict | None = None):
