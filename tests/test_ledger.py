@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing
 import os
 import signal
@@ -118,13 +119,56 @@ def test_cli_prints_and_exports(tmp_path, capsys) -> None:
     assert "pruned" in out and "3.0" in out and "1 pruned" in out
     assert main(["ledger", str(path), "--csv"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert lines[0].startswith("id,x,y,status") and lines[1].startswith("1,1.2500,-0.5000,pruned")
+    assert lines[0] == "id,x_m,y_m,status,reason,arrival_error_m,heading_error_deg,goal_error_m,attempts,first_seen_s,updated_s"
+    assert lines[1] == "1,1.250,-0.500,pruned,,0.030,,,0,0.0,5.0"
     assert main(["ledger", str(path), "--geojson"]) == 0
-    geo = json.loads(capsys.readouterr().out)
+    captured = capsys.readouterr()
+    geo = json.loads(captured.out)
     assert geo["features"][0]["geometry"]["coordinates"] == [1.25, -0.5]
+    assert "local map frame, metres" in geo["vinum_frame"] and "not longitude/latitude" in captured.err
 
 
 def test_wal_mode_is_on(tmp_path) -> None:
     path = tmp_path / "l.sqlite"
     Ledger.open(path).close()
     assert sqlite3.connect(path).execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+
+
+def test_the_robots_own_goal_error_and_the_simulators_truth_are_separate_columns(tmp_path, capsys) -> None:
+    path = tmp_path / "l.sqlite"
+    ledger = Ledger.open(path)
+    v = ledger.add_vine(0.0, 0.0, t=0.0)
+    ledger.record(v.id, VineStatus.PRUNED, t=2.0, arrival_error_m=0.0412345, heading_error_rad=0.01, goal_error_m=0.0061)
+    w = ledger.add_vine(1.0, 0.0, t=0.0)
+    ledger.record(w.id, VineStatus.PRUNED, t=3.0, goal_error_m=0.0123)  # a real robot: no ground truth
+    ledger.close()
+    assert main(["ledger", str(path), "--csv"]) == 0
+    rows = capsys.readouterr().out.strip().splitlines()[1:]
+    assert rows[0].split(",")[5:8] == ["0.041", "0.6", "0.006"]
+    assert rows[1].split(",")[5:8] == ["", "", "0.012"]
+
+
+def test_geojson_is_wgs84_when_the_vineyard_is_georeferenced(tmp_path, capsys) -> None:
+    path = tmp_path / "l.sqlite"
+    # the map origin in a Langhe vineyard, x pointing east
+    ledger = Ledger.open(path, georeference={"latitude": 44.7, "longitude": 8.0, "heading_deg": 90.0})
+    ledger.add_vine(0.0, 0.0, t=0.0)
+    ledger.add_vine(100.0, 0.0, t=0.0)  # 100 m east
+    ledger.add_vine(0.0, 100.0, t=0.0)  # 100 m north
+    ledger.close()
+    assert main(["ledger", str(path), "--geojson"]) == 0
+    captured = capsys.readouterr()
+    geo = json.loads(captured.out)
+    assert geo["vinum_frame"].startswith("WGS84") and captured.err == ""
+    (lon0, lat0), (lon1, lat1), (lon2, lat2) = (f["geometry"]["coordinates"] for f in geo["features"])
+    assert (lon0, lat0) == (8.0, 44.7)
+    # 100 m on the ground, measured back with the haversine formula on the mean Earth radius
+    def metres(a, b):
+        (la1, lo1), (la2, lo2) = (map(math.radians, p) for p in (a, b))
+        h = math.sin((la2 - la1) / 2) ** 2 + math.cos(la1) * math.cos(la2) * math.sin((lo2 - lo1) / 2) ** 2
+        return 2 * 6371008.8 * math.asin(math.sqrt(h))
+    assert lat1 == pytest.approx(44.7, abs=1e-7) and lon1 > 8.0
+    assert lon2 == pytest.approx(8.0, abs=1e-7) and lat2 > 44.7
+    assert metres((lat0, lon0), (lat1, lon1)) == pytest.approx(100.0, abs=0.5)
+    assert metres((lat0, lon0), (lat2, lon2)) == pytest.approx(100.0, abs=0.5)
+

@@ -39,7 +39,7 @@ def test_mid_run_the_running_path_and_finished_leaves_show_their_status() -> Non
     # vines not reached yet are folded, not drawn as finished
     assert "✔ Vine1" not in text and "nodes not ticked yet" in text
     assert "4 confirmed · 0 visited · 4 total" in text
-    assert "running" in text and "Mission/Row/Vine0/Approach" in text
+    assert "Approach" in _line_of(text, "running")  # the running leaf's name, never cut off behind its path
 
 
 def test_the_live_view_ends_on_the_final_state() -> None:

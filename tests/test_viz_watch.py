@@ -78,6 +78,7 @@ def _open(browser, url: str):  # noqa: F811
 
 
 _TIP = """() => {
+  if (!window.vinumDashboard.settled) return null;  // still gliding to a new leaf
   const panel = document.getElementById('tree-scroll').getBoundingClientRect();
   return [...document.querySelectorAll('#tree g.node.tip')].map((g) => {
     const box = g.querySelector('rect.box').getBoundingClientRect(), name = g.querySelector('text.name');
@@ -98,8 +99,8 @@ def test_the_tree_view_keeps_the_running_leaf_in_view_through_a_whole_mission(br
         seen: list[str] = []
         deadline = time.monotonic() + 240
         while len(seen) < 6 and time.monotonic() < deadline and page.locator("#ended").is_hidden():
-            page.wait_for_timeout(700)  # let the view glide to the leaf
-            for tip in page.evaluate(_TIP):
+            page.wait_for_timeout(500)
+            for tip in page.evaluate(_TIP) or []:
                 left, top, right, bottom = tip["panel"]
                 bl, bt, br, bb = tip["box"]
                 tl, tt, tr, tb = tip["text"]

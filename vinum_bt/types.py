@@ -180,8 +180,9 @@ class VineRecord:
     y: float
     status: VineStatus = VineStatus.PENDING
     reason: str = ""
-    arrival_error_m: float | None = None
-    heading_error_rad: float | None = None
+    arrival_error_m: float | None = None  # the paper's measure: the arm base's true distance from where it should be (simulator only)
+    heading_error_rad: float | None = None  # the base's true yaw against the row (simulator only)
+    goal_error_m: float | None = None  # the robot's own: its estimated base position's distance from the goal at arrival
     attempts: int = 0
     first_seen: float = 0.0
     updated: float = 0.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 __all__ = ["register"]
 
@@ -35,7 +36,10 @@ def ledger_command(args: argparse.Namespace) -> int:
         print(Ledger.to_csv(records), end="")
         return 0
     if args.geojson:
-        print(json.dumps(Ledger.to_geojson(records), indent=2))
+        georeference = Ledger.read_georeference(args.file)
+        if georeference is None:
+            print("note: the vineyard config gives no georeference: the GeoJSON holds local map metres, not longitude/latitude", file=sys.stderr)
+        print(json.dumps(Ledger.to_geojson(records, georeference), indent=2))
         return 0
     table = Table(title=f"ledger {args.file}")
     for column in ("vine", "x (m)", "y (m)", "status", "reason", "error (cm)", "attempts"):

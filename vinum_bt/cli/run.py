@@ -208,7 +208,8 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
         if args.ledger or args.resume:
             from vinum_bt.mission.ledger import Ledger, RowLedger
 
-            ledger = Ledger.open(args.resume or args.ledger, tree=spec.name, profile=robot.profile.name, row=_row(args), resume=args.resume is not None, force=args.force_resume)
+            georeference = robot.scenario.georeference if args.robot == "sim" else None  # the vineyard config's, for WGS84 exports
+            ledger = Ledger.open(args.resume or args.ledger, tree=spec.name, profile=robot.profile.name, row=_row(args), resume=args.resume is not None, force=args.force_resume, georeference=georeference)
             closers.append(ledger.close)
             row_ledger = RowLedger(ledger)
             context.services["ledger"] = row_ledger

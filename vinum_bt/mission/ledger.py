@@ -4,8 +4,11 @@ One SQLite file (WAL mode, ``synchronous=FULL``) holds
 
 ``vines``
     one row per vine: stable id, map position, status (pending, reached, pruned,
-    skipped, failed, or suspected_missing: expected by the row's spacing, never found), reason, arrival and heading error where known, attempts, times,
-    and which tree and robot profile handled it;
+    skipped, failed, or suspected_missing: expected by the row's spacing, never found), reason,
+    the errors where known -- ``arrival_error_m`` and ``heading_error_rad`` the ground
+    truth a simulator scores (the paper's measure), ``goal_error_m`` the robot's own
+    estimate of how far from its goal it stopped -- attempts, times, and which tree and
+    robot profile handled it;
 ``history``
     an append-only journal of every change and every operator decision, in order.
 
@@ -46,6 +49,7 @@ from pathlib import Path
 from typing import Any
 
 from vinum_bt.errors import Position, RecordError, VinumError
+from vinum_bt.geometry.georef import Georeference
 from vinum_bt.types import FINAL, VineRecord, VineStatus
 
 __all__ = ["Ledger", "RowLedger"]
@@ -56,7 +60,7 @@ CREATE TABLE IF NOT EXISTS vines (
     id INTEGER PRIMARY KEY,
     x REAL NOT NULL, y REAL NOT NULL,
     status TEXT NOT NULL, reason TEXT NOT NULL DEFAULT '',
-    arrival_error_m REAL, heading_error_rad REAL,
+    arrival_error_m REAL, heading_error_rad REAL, goal_error_m REAL,
     attempts INTEGER NOT NULL DEFAULT 0,
     prune_open INTEGER NOT NULL DEFAULT 0,
     first_seen REAL NOT NULL, updated REAL NOT NULL,
@@ -69,11 +73,18 @@ CREATE TABLE IF NOT EXISTS history (
 );
 """
 
-_COLUMNS = "id, x, y, status, reason, arrival_error_m, heading_error_rad, attempts, prune_open, first_seen, updated"
+_COLUMNS = "id, x, y, status, reason, arrival_error_m, heading_error_rad, attempts, prune_open, first_seen, updated, goal_error_m"
 _FORMAT = "vinum-ledger/1"
 _IDENTITY = ("tree", "profile", "row")
 _SQLITE_MAGIC = b"SQLite format 3\x00"
-_TABLES = {"meta": {"key", "value"}, "vines": set(_COLUMNS.replace(" ", "").split(",")) | {"tree", "profile"}, "history": {"seq", "wall", "t", "run", "vine_id", "kind", "detail"}}
+_TABLES = {"meta": {"key", "value"}, "vines": set(_COLUMNS.replace(" ", "").split(",")) - {"goal_error_m"} | {"tree", "profile"}, "history": {"seq", "wall", "t", "run", "vine_id", "kind", "detail"}}
+_ADDED = {"goal_error_m": "REAL"}  # vines columns added after format 1: added on open, NULL when read from an older file
+
+
+def _missing_columns(db: sqlite3.Connection) -> list[str]:
+    """The :data:`_ADDED` columns the file's vines table lacks."""
+    have = {row[1] for row in db.execute("PRAGMA table_info(vines)")}
+    return [name for name in _ADDED if name not in have]
 
 
 class Ledger:
@@ -98,12 +109,16 @@ class Ledger:
         resume: bool = False,
         force: bool = False,
         timeout: float = 2.0,
+        georeference: dict[str, float] | None = None,
     ) -> Ledger:
         """Open (resume) or create a ledger file; a file that is not this row's ledger is a VinumError.
 
         ``tree``, ``profile`` and ``row`` are recorded in a new ledger and, on resume,
         must match what the ledger recorded (``row=None`` and empty names are not
         compared; ``force`` resumes another row's ledger, journalling that it did).
+
+        ``georeference`` (latitude, longitude, heading_deg of the map frame, from the
+        vineyard's config) is kept in the file, so exports can give WGS84 coordinates.
         ``timeout`` is how long (seconds) a write waits for another process's lock on the
         file before it fails (a :class:`~vinum_bt.errors.RecordError`).
         """
@@ -116,6 +131,8 @@ class Ledger:
             db = sqlite3.connect(str(p), isolation_level=None, timeout=timeout)
             db.execute("PRAGMA journal_mode=WAL")
             db.execute("PRAGMA synchronous=FULL")
+            for name in _missing_columns(db):
+                db.execute(f"ALTER TABLE vines ADD COLUMN {name} {_ADDED[name]}")
             run = int(db.execute("SELECT COUNT(*) FROM history WHERE kind='run_started'").fetchone()[0]) + 1
         except sqlite3.DatabaseError as exc:
             raise VinumError(f"cannot open the ledger {p}: {exc}", where=Position(str(p)), hint="check the file and its folder are writable") from None
@@ -123,8 +140,17 @@ class Ledger:
         detail: dict[str, Any] = {"tree": tree, "profile": profile, "row": row or "", "resume": resume}
         if adopted:
             detail["forced"] = adopted
+        if georeference is not None:
+            with ledger._transaction():
+                db.execute("INSERT OR REPLACE INTO meta (key, value) VALUES ('georeference', ?)", (json.dumps(georeference),))
         ledger._journal(None, "run_started", detail, 0.0)
         return ledger
+
+    @staticmethod
+    def read_georeference(path: str | Path) -> dict[str, float] | None:
+        """The georeference a ledger file keeps, or None (its map frame is local)."""
+        meta = _check_ledger(Path(path), writable=False)
+        return json.loads(meta["georeference"]) if "georeference" in meta else None
 
     @classmethod
     def check(
@@ -159,7 +185,9 @@ class Ledger:
             raise VinumError(f"ledger not found: {p}", where=Position(str(p)), hint="check the path")
         _check_ledger(p, writable=False)
         with contextlib.closing(_read_only(p)) as db:
-            return [_record(row) for row in db.execute(f"SELECT {_COLUMNS} FROM vines ORDER BY id")]
+            missing = _missing_columns(db)
+            columns = ", ".join("NULL" if c.strip() in missing else c.strip() for c in _COLUMNS.split(","))
+            return [_record(row) for row in db.execute(f"SELECT {columns} FROM vines ORDER BY id")]
 
     def close(self) -> None:
         """Close the file (everything is already committed)."""
@@ -235,6 +263,7 @@ class Ledger:
         reason: str = "",
         arrival_error_m: float | None = None,
         heading_error_rad: float | None = None,
+        goal_error_m: float | None = None,
     ) -> VineRecord:
         """Set a vine's status (and its errors where known); returns the committed record."""
         current = self.get(vine_id)
@@ -245,12 +274,15 @@ class Ledger:
         with self._transaction():
             self._db.execute(
                 "UPDATE vines SET status=?, reason=?, arrival_error_m=COALESCE(?, arrival_error_m),"
-                " heading_error_rad=COALESCE(?, heading_error_rad), prune_open=0, updated=?, tree=?, profile=? WHERE id=?",
-                (status.value, reason, arrival_error_m, heading_error_rad, t, self.tree, self.profile, vine_id),
+                " heading_error_rad=COALESCE(?, heading_error_rad), goal_error_m=COALESCE(?, goal_error_m),"
+                " prune_open=0, updated=?, tree=?, profile=? WHERE id=?",
+                (status.value, reason, arrival_error_m, heading_error_rad, goal_error_m, t, self.tree, self.profile, vine_id),
             )
             detail: dict[str, Any] = {"status": status.value, "reason": reason}
             if arrival_error_m is not None:
                 detail["arrival_error_m"] = arrival_error_m
+            if goal_error_m is not None:
+                detail["goal_error_m"] = goal_error_m
             self._journal(vine_id, "status", detail, t, commit=False)
         return self.get(vine_id)  # type: ignore[return-value]
 
@@ -267,28 +299,47 @@ class Ledger:
 
     @staticmethod
     def to_csv(records: list[VineRecord]) -> str:
-        """The records as CSV text."""
+        """The records as CSV text: one meaning per column, its unit in its name, rounded to what it means.
+
+        Positions and errors to the millimetre, the heading error to a tenth of a degree,
+        times to a tenth of a second; an empty cell is a value not known (the arrival and
+        heading errors are the simulator's ground truth, absent on a real robot).
+        """
+        def mm(value: float | None) -> str:
+            return "" if value is None else f"{value:.3f}"
+
         out = io.StringIO()
         writer = csv.writer(out)
-        writer.writerow(["id", "x", "y", "status", "reason", "arrival_error_m", "heading_error_rad", "attempts", "first_seen", "updated"])
+        writer.writerow(["id", "x_m", "y_m", "status", "reason", "arrival_error_m", "heading_error_deg", "goal_error_m", "attempts", "first_seen_s", "updated_s"])
         for r in records:
-            writer.writerow([r.id, f"{r.x:.4f}", f"{r.y:.4f}", r.status.value, r.reason, "" if r.arrival_error_m is None else f"{r.arrival_error_m:.4f}", "" if r.heading_error_rad is None else f"{r.heading_error_rad:.4f}", r.attempts, r.first_seen, r.updated])
+            heading = "" if r.heading_error_rad is None else f"{math.degrees(r.heading_error_rad):.1f}"
+            writer.writerow([r.id, mm(r.x), mm(r.y), r.status.value, r.reason, mm(r.arrival_error_m), heading, mm(r.goal_error_m), r.attempts, f"{r.first_seen:.1f}", f"{r.updated:.1f}"])
         return out.getvalue()
 
     @staticmethod
-    def to_geojson(records: list[VineRecord]) -> dict[str, Any]:
-        """The records as a GeoJSON FeatureCollection of points in the map frame (metres)."""
-        return {
-            "type": "FeatureCollection",
-            "features": [
-                {
-                    "type": "Feature",
-                    "geometry": {"type": "Point", "coordinates": [r.x, r.y]},
-                    "properties": {"id": r.id, "status": r.status.value, "reason": r.reason, "arrival_error_m": r.arrival_error_m, "attempts": r.attempts},
-                }
-                for r in records
-            ],
-        }
+    def to_geojson(records: list[VineRecord], georeference: dict[str, float] | None = None) -> dict[str, Any]:
+        """The records as a GeoJSON FeatureCollection of points.
+
+        With a ``georeference`` the points are WGS84 longitude/latitude (GeoJSON's own
+        frame); without one they are local map metres, which the collection says in its
+        ``vinum_frame`` member (GeoJSON readers would otherwise take them for degrees).
+        """
+        if georeference is not None:
+            to_wgs84 = Georeference.from_dict(georeference).to_wgs84
+            frame = "WGS84 longitude, latitude (degrees)"
+        else:
+            def to_wgs84(x: float, y: float) -> tuple[float, float]:
+                return (round(x, 3), round(y, 3))
+            frame = "local map frame, metres (x, y): the vineyard config gives no georeference, so these are not longitude/latitude"
+        features = []
+        for r in records:
+            lon, lat = to_wgs84(r.x, r.y)
+            properties = {"id": r.id, "status": r.status.value, "reason": r.reason, "arrival_error_m": r.arrival_error_m, "goal_error_m": r.goal_error_m, "attempts": r.attempts}
+            if georeference is not None:
+                properties.update(x_m=round(r.x, 3), y_m=round(r.y, 3))
+                lon, lat = round(lon, 8), round(lat, 8)  # about a millimetre
+            features.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [lon, lat]}, "properties": properties})
+        return {"type": "FeatureCollection", "vinum_frame": frame, "features": features}
 
     # --- internals ---------------------------------------------------------------
 
@@ -409,9 +460,10 @@ def _check_ledger(path: Path, *, writable: bool) -> dict[str, str]:
 
 
 def _record(row: tuple) -> VineRecord:
-    vid, x, y, status, reason, err, herr, attempts, _open, first, updated = row
+    vid, x, y, status, reason, err, herr, attempts, _open, first, updated, goal = row
     return VineRecord(
-        id=vid, x=x, y=y, status=VineStatus(status), reason=reason, arrival_error_m=err, heading_error_rad=herr, attempts=attempts, first_seen=first, updated=updated
+        id=vid, x=x, y=y, status=VineStatus(status), reason=reason, arrival_error_m=err, heading_error_rad=herr, goal_error_m=goal,
+        attempts=attempts, first_seen=first, updated=updated,
     )
 
 
@@ -445,7 +497,8 @@ class RowLedger:
         self.ledger = ledger
         self.radius = radius
         self._ids: dict[int, int] = {}
-        self._errors: dict[int, tuple[float | None, float | None]] = {}
+        self._truth: dict[int, tuple[float | None, float | None]] = {}  # track -> the simulator's (arrival error, heading error)
+        self._goal_error: dict[int, float] = {}  # track -> the robot's own distance from its goal at arrival
 
     @contextlib.contextmanager
     def _writing(self) -> Iterator[None]:
@@ -478,8 +531,8 @@ class RowLedger:
         """Commit ``status`` for the track's vine, with the arrival error known for it."""
         with self._writing():
             vine_id = self._claim(track_id, x, y, t).id
-            error, heading = self._errors.get(track_id, (None, None))
-            return self.ledger.record(vine_id, status, t, reason, arrival_error_m=error, heading_error_rad=heading)
+            error, heading = self._truth.get(track_id, (None, None))
+            return self.ledger.record(vine_id, status, t, reason, arrival_error_m=error, heading_error_rad=heading, goal_error_m=self._goal_error.get(track_id))
 
     def suspected_missing(self, x: float, y: float, t: float, reason: str) -> VineRecord:
         """Record a vine expected at ``(x, y)`` and not found (not final: a resumed row looks again)."""
@@ -511,7 +564,7 @@ class RowLedger:
         data = event.data
         if event.name == "vine_confirmed":
             self.claim(int(data["vine_id"]), float(data["x"]), float(data["y"]), event.t)
-        elif event.name == "arrived" and data.get("vine_id") is not None:
-            self._errors[int(data["vine_id"])] = (data.get("position_error"), data.get("heading_error"))
+        elif event.name == "arrived" and data.get("vine_id") is not None and data.get("position_error") is not None:
+            self._goal_error[int(data["vine_id"])] = float(data["position_error"])
         elif event.name == "scored" and data.get("requested_id") is not None:
-            self._errors[int(data["requested_id"])] = (data.get("error_m"), data.get("heading_error_rad"))
+            self._truth[int(data["requested_id"])] = (data.get("error_m"), data.get("heading_error_rad"))

@@ -161,6 +161,7 @@ class Scenario:
     start: Pose2D = Pose2D(-1.5, -1.0, 0.0)
     source: str = ""
     faults: tuple[Fault, ...] = ()  # injected faults (vinum_bt/robot/sim/faults.py)
+    georeference: dict[str, float] | None = None  # where the map frame lies on Earth: latitude, longitude, heading_deg (vinum_bt/geometry/georef.py)
 
 
 def _colour(r: SectionReader, key: str, default: Colour) -> Colour:
@@ -302,6 +303,19 @@ def _read_start(r: SectionReader) -> Pose2D:
     return Pose2D(x, y, yaw)
 
 
+def _read_georeference(top: SectionReader) -> dict[str, float] | None:
+    if not top.has("georeference"):
+        return None
+    geo = top.section("georeference")
+    georeference = {
+        "latitude": geo.number("latitude", low=-90.0, high=90.0),
+        "longitude": geo.number("longitude", low=-180.0, high=180.0),
+        "heading_deg": geo.number("heading_deg", 90.0, low=-360.0, high=360.0),
+    }
+    geo.check_unknown()
+    return georeference
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load and validate a scenario by built-in name (``default_row``) or path."""
     path = config_path("scenarios", name_or_path)
@@ -334,6 +348,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         start=_read_start(top),
         source=str(path),
         faults=read_faults(top.raw("faults"), problems, data.pos_of("faults") if "faults" in data else data.pos),
+        georeference=_read_georeference(top),
     )
     top.check_unknown()
     if problems:

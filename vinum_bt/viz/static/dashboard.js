@@ -231,8 +231,8 @@
     if (!Number.isFinite(x0)) return null;
     const k = Math.max(READABLE, Math.min(1, (p.w - 40) / (x1 - x0), (p.h - 40) / (y1 - y0)));
     const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
-    // keep the leaf fully inside when the tips are wider than the panel: show the first
-    const left = Math.min(p.w / 2 - cx * k, 20 - x0 * k);
+    // centred; tips wider than the panel: the first one's left edge 20 px in
+    const left = (x1 - x0) * k <= p.w - 40 ? p.w / 2 - cx * k : 20 - x0 * k;
     return { x: left, y: p.h / 2 - cy * k, k };
   }
   function animateView() {
@@ -240,8 +240,10 @@
     const v = S.view, t = S.target, a = 0.3;
     if (Math.abs(v.x - t.x) < 0.5 && Math.abs(v.y - t.y) < 0.5 && Math.abs(v.k - t.k) < 1e-3) {
       if (v.x !== t.x || v.y !== t.y || v.k !== t.k) { S.view = { ...t }; applyView(); }
+      S.settled = true; // the view shows what it aims at (the browser tests wait for this)
       return;
     }
+    S.settled = false;
     S.view = { x: v.x + (t.x - v.x) * a, y: v.y + (t.y - v.y) * a, k: v.k + (t.k - v.k) * a };
     applyView();
   }
