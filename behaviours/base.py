@@ -6,7 +6,7 @@ from typing import Any, ClassVar
 
 from py_trees.ports import BehaviourWithPorts
 
-from vinum_bt.robot.interface import Task
+from vinum_bt.tasks import Task
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.validate import Range
 

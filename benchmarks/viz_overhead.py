@@ -20,7 +20,8 @@ from pathlib import Path
 
 from rich.console import Console
 
-from vinum_bt.runner.events import EventStream, MissionEvent, NodeInfo, NodeStatus, TickEvent, TreeEvent
+from vinum_bt.events import MissionEvent, NodeInfo, NodeStatus, TickEvent, TreeEvent
+from vinum_bt.runner.events import EventStream
 from vinum_bt.runner.log import JsonlRecorder
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
 from vinum_bt.viz.dashboard import Dashboard

@@ -11,7 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from vinum_bt.geometry.next_vine import back_step_pose
-from vinum_bt.robot.interface import ManualTask, TaskStatus
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.robot.sim.labels import mask_of
 from vinum_bt.runner.context import MissionContext

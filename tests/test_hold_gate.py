@@ -21,7 +21,8 @@ import pytest
 
 from field_helpers import SHORT_ROW
 from vinum_bt.robot.gate import HoldGate
-from vinum_bt.robot.interface import PruneRequest, TaskStatus
+from vinum_bt.robot.interface import PruneRequest
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner

@@ -24,25 +24,14 @@ RULES = [
      "the robot port and its adapters sit below the runner and the pure layers"),
     (r"vinum_bt\.mission\b", r"(behaviours|vinum_bt\.(viz|cli|tree))\b", "mission services sit below the viewers"),
     (r"vinum_bt\.viz\b", r"(py_trees|behaviours|vinum_bt\.(tree|robot\.(sim|ros2|replay)))\b", "viewers read the event stream only"),
-    (r"(?!vinum_bt\.robot\.ros2\.adapter$).*", r"rclpy\b", "only the ROS 2 adapter imports rclpy"),
+    (r"(?!vinum_bt\.robot\.ros2\.(adapter|simserver)$).*", r"rclpy\b", "only the ROS 2 adapter and the simulator's ROS 2 server import rclpy"),
     (r"vinum_bt\.(types|errors|yamlpos)$", r"(vinum_bt|behaviours)\.(?!errors$|types$)", "the data and error types sit at the bottom"),
 ]
 
 KNOWN = {
-    ("vinum_bt.perception.pipeline", "vinum_bt.robot.interface"),  # RGBDFrame belongs beside types.py
-    ("vinum_bt.mission.report", "vinum_bt.viz.state"),  # the trial-state fold belongs below both
-    ("vinum_bt.robot.ros2.adapter", "vinum_bt.runner.events"),  # the event types belong beside types.py
-    ("vinum_bt.robot.ros2.mapping", "vinum_bt.runner.events"),
-    ("vinum_bt.robot.ros2.record", "vinum_bt.runner.events"),
-    ("vinum_bt.robot.sim.scoring", "vinum_bt.runner.events"),
     ("vinum_bt.robot.ros2.offline", "vinum_bt.geometry.clustering"),  # offline perception on a bag
     ("vinum_bt.robot.ros2.offline", "vinum_bt.geometry.rowfit"),
     ("vinum_bt.viz.foxglove", "vinum_bt.robot.ros2.record"),  # the Foxglove view reuses the recorder's topics
-    ("vinum_bt.robot.ros2.simserver", "rclpy"),  # the simulator's ROS 2 server is an edge too
-    ("vinum_bt.robot.ros2.simserver", "rclpy.action"),
-    ("vinum_bt.robot.ros2.simserver", "rclpy.callback_groups"),
-    ("vinum_bt.robot.ros2.simserver", "rclpy.executors"),
-    ("vinum_bt.robot.ros2.simserver", "rclpy.signals"),
 }
 
 

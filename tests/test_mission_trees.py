@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from vinum_bt.robot.interface import ManualTask, TaskStatus
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner

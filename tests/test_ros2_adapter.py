@@ -17,7 +17,8 @@ rclpy = ros_or_skip()
 from rclpy.action import ActionServer, CancelResponse  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 
-from vinum_bt.robot.interface import PruneRequest, TaskStatus  # noqa: E402
+from vinum_bt.robot.interface import PruneRequest  # noqa: E402
+from vinum_bt.tasks import TaskStatus  # noqa: E402
 from vinum_bt.robot.profile import RobotProfile  # noqa: E402
 from vinum_bt.robot.ros2 import mapping as m  # noqa: E402
 from vinum_bt.robot.ros2.adapter import RclpyFactory, make_ros2_robot  # noqa: E402

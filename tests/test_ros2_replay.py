@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from vinum_bt.errors import VinumError
-from vinum_bt.robot.interface import PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.frames import RGBDFrame
+from vinum_bt.robot.interface import PruneRequest
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.robot.replay import ReplayRobot, find_topic, make_replay_robot
 from vinum_bt.robot.ros2.config import load_ros2_config

@@ -7,10 +7,10 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
-from vinum_bt.robot.interface import ManualTask, TaskStatus
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.runner.context import MissionContext
-from vinum_bt.runner.events import MissionEvent, TickEvent, TreeEvent
+from vinum_bt.events import MissionEvent, TickEvent, TreeEvent
 from vinum_bt.runner.loop import Runner
 from vinum_bt.types import Pose2D
 

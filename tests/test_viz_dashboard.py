@@ -22,7 +22,7 @@ from websockets.sync.client import connect
 
 from fixtures.viz.trial import run_trial
 from vinum_bt.errors import VinumError
-from vinum_bt.runner.events import TickEvent
+from vinum_bt.events import TickEvent
 from vinum_bt.runner.log import JsonlRecorder, read_log
 from vinum_bt.viz.dashboard import Dashboard
 

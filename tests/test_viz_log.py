@@ -10,7 +10,7 @@ import pytest
 from fixtures.viz.trial import run_trial
 from vinum_bt import __version__
 from vinum_bt.errors import VinumError
-from vinum_bt.runner.events import TickEvent, TreeEvent
+from vinum_bt.events import TickEvent, TreeEvent
 from vinum_bt.runner.log import JsonlRecorder, read_log
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 from fixtures.viz.trial import run_trial
 from vinum_bt.runner.log import JsonlRecorder, read_log
 from vinum_bt.viz.dashboard import Dashboard
-from vinum_bt.viz.state import TrialState
+from vinum_bt.trial import TrialState
 
 
 def test_replay_of_a_recorded_log_reproduces_the_live_snapshots_exactly(tmp_path: Path) -> None:

@@ -7,7 +7,7 @@ import io
 from rich.console import Console
 
 from fixtures.viz.trial import run_trial
-from vinum_bt.runner.events import TickEvent
+from vinum_bt.events import TickEvent
 from vinum_bt.viz.tui import TerminalView
 
 

@@ -1,6 +1,6 @@
 """The mission's data: the typed values that travel between leaves on the blackboard.
 
-Every layer speaks these types (DESIGN.md, "The mission's data"): perception makes
+Every layer speaks these types: perception makes
 :class:`TrunkDetection`, the clustering filter keeps :class:`VineTrack`, the row fit
 gives a :class:`RowLine`, the approach geometry a :class:`Approach`, and the ledger
 and reports keep one :class:`VineRecord` per vine. They are defined here once and

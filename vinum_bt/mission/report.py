@@ -1,7 +1,7 @@
 """The end-of-run report: one self-contained HTML page, and the same numbers as JSON.
 
 Built only from a run's events (live, or read back from a trial log), through the
-same :class:`~vinum_bt.viz.state.TrialState` the live viewers use, so the report
+same :class:`~vinum_bt.trial.TrialState` the live viewers use, so the report
 agrees with what the operator saw. It holds
 
 * the headline of what the mission left undone, when it did (the ``run_ended`` event's
@@ -39,8 +39,8 @@ from matplotlib.figure import Figure
 
 from vinum_bt import __version__
 from vinum_bt.errors import Position, VinumError
-from vinum_bt.runner.events import Event, jsonable
-from vinum_bt.viz.state import TrialState, goal_pose
+from vinum_bt.events import Event, jsonable
+from vinum_bt.trial import TrialState, goal_pose
 
 __all__ = ["build_report", "write_report", "render_html"]
 

@@ -34,7 +34,7 @@ from vinum_bt.perception.deproject import camera_to_map, deproject
 from vinum_bt.perception.depth import ReliableDepth
 from vinum_bt.perception.segmenter import Instance, Segmenter
 from vinum_bt.perception.trunk_point import trunk_pixel
-from vinum_bt.robot.interface import RGBDFrame
+from vinum_bt.frames import RGBDFrame
 from vinum_bt.types import TrunkDetection
 
 __all__ = ["TrunkDetector", "BackgroundDetector", "make_detector", "make_segmenter"]

@@ -28,7 +28,9 @@ import threading
 from collections.abc import Callable
 from typing import Any, Protocol
 
-from vinum_bt.robot.interface import Clock, PruneRequest, RGBDFrame, Robot, Task, TaskStatus
+from vinum_bt.frames import RGBDFrame
+from vinum_bt.robot.interface import Clock, PruneRequest, Robot
+from vinum_bt.tasks import Task, TaskStatus
 from vinum_bt.types import Pose2D
 
 __all__ = ["HoldGate", "GatedTask", "MissionClock", "HoldSource"]

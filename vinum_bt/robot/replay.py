@@ -34,7 +34,9 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from vinum_bt.errors import Position, VinumError
-from vinum_bt.robot.interface import ClosesOnExit, ManualTask, PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.frames import RGBDFrame
+from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.profile import RobotProfile, load_profile
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config, load_ros2_config

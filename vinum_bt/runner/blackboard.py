@@ -4,7 +4,7 @@ The dashboard's node details show, for each port of a node, the blackboard key i
 wired to *and the value there now*. :class:`PortValues` watches every key a port of the
 tree names and, once per tick, reports the keys whose text changed since the last tick
 (the first call reports them all), so the event log carries each value once per change,
-not once per tick; :class:`vinum_bt.viz.state.TrialState` folds the changes back into
+not once per tick; :class:`vinum_bt.trial.TrialState` folds the changes back into
 the full picture for every frame. :func:`brief` is the text: a number rounded, a vine or
 pose as its id and coordinates, a collection as its size, at most :data:`MAX_CHARS`.
 """

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from vinum_bt.robot.gate import HoldGate
-from vinum_bt.runner.events import EventStream, MissionEvent
+from vinum_bt.events import MissionEvent
+from vinum_bt.runner.events import EventStream
 from vinum_bt.runner.operator import Operator
 
 if TYPE_CHECKING:
@@ -38,7 +39,7 @@ class MissionContext:
     e-stop, confirmations; every input channel drives it); ``events`` the run's event stream;
     ``shown`` the mission values viewers display (``tracks``, ``row``, ``goal``,
     ``current_vine``, ``detections``, ...), keyed by name, JSON-able after
-    :func:`vinum_bt.runner.events.jsonable`; ``services`` holds optional shared
+    :func:`vinum_bt.events.jsonable`; ``services`` holds optional shared
     services by name (``ledger``, ``segmenter`` ...); ``speed`` how many mission
     seconds pass per second of the operator's (wall-clock) time: ``1`` real time (a
     real robot, or a paced simulator), ``None`` an unpaced simulator that no one

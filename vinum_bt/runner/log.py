@@ -5,7 +5,7 @@ A trial log is a text file of JSON objects, one per line (docs/log-format.md):
 * line 1 is the **header**, ``{"kind": "header", "format": "vinum-log",
   "format_version": 1, "tree": ..., "source": ..., "vinum_bt": ..., "started": ...}``
   plus whatever the caller adds (robot, scenario, params);
-* every later line is one event exactly as :meth:`~vinum_bt.runner.events.TreeEvent.to_dict`
+* every later line is one event exactly as :meth:`~vinum_bt.events.TreeEvent.to_dict`
   (and the ``TickEvent`` / ``MissionEvent`` equivalents) wrote it, in publish order.
 
 :class:`JsonlRecorder` is an ordinary event-stream subscriber: give it to
@@ -14,7 +14,7 @@ are written, so a run that is killed still leaves a log that replays up to its l
 complete line. The log is a must-deliver record: a line that cannot be written
 (disk full, read-only) raises :class:`~vinum_bt.errors.RecordError` naming the file
 and the cause, and the run stops (``vinum run`` exits 3). :func:`read_log` turns a log back into ``(header, events)`` with
-:func:`~vinum_bt.runner.events.event_from_dict`; a damaged log is a
+:func:`~vinum_bt.events.event_from_dict`; a damaged log is a
 :class:`~vinum_bt.errors.VinumError` naming the file and line.
 """
 
@@ -28,7 +28,7 @@ from typing import IO, Any
 
 from vinum_bt import __version__
 from vinum_bt.errors import Position, RecordError, VinumError
-from vinum_bt.runner.events import Event, TreeEvent, event_from_dict, jsonable
+from vinum_bt.events import Event, TreeEvent, event_from_dict, jsonable
 
 __all__ = ["LOG_FORMAT", "LOG_VERSION", "JsonlRecorder", "iter_log", "read_log"]
 

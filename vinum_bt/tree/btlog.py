@@ -33,7 +33,7 @@ from typing import Any
 from py_trees.ports import CONST_PREFIX, decode_const_value
 
 from vinum_bt.errors import Position, VinumError
-from vinum_bt.runner.events import Event, NodeInfo, TickEvent, TreeEvent
+from vinum_bt.events import Event, NodeInfo, TickEvent, TreeEvent
 from vinum_bt.tree.btcpp import BUILTIN_LEAVES, CONTROLS, DECORATOR_TYPES
 from vinum_bt.tree.kinds import COMPOSITES, DECORATORS
 

@@ -4,7 +4,7 @@
 serves one self-contained page (``static/dashboard.html`` with its ``.js`` and
 ``.css``; no build step, nothing fetched from the internet) and a WebSocket at
 ``/ws`` that sends the page JSON *frames* made by
-:class:`~vinum_bt.viz.state.TrialState`: a ``hello`` (mode, frame count), the tree,
+:class:`~vinum_bt.trial.TrialState`: a ``hello`` (mode, frame count), the tree,
 then one self-contained frame per tick.
 
 The dashboard is an event-stream subscriber, and the tick thread never waits for it:
@@ -54,8 +54,8 @@ from websockets.http11 import Request, Response
 
 from vinum_bt import __version__
 from vinum_bt.errors import VinumError
-from vinum_bt.runner.events import Event
-from vinum_bt.viz.state import TrialState
+from vinum_bt.events import Event
+from vinum_bt.trial import TrialState
 
 __all__ = ["Dashboard", "is_loopback"]
 

@@ -12,7 +12,7 @@
   events.
 
 Ticking is never slowed: the tick thread only appends the event to a queue; a
-drawing thread folds the queue into a :class:`~vinum_bt.viz.state.TrialState` and
+drawing thread folds the queue into a :class:`~vinum_bt.trial.TrialState` and
 redraws when a new tick has arrived, at most ``max_fps`` times a second (so at most
 at the tick rate). When stdout is not a terminal (CI, ``| tee``, a log file) it
 prints plain lines instead: one per mission event, one per leaf status change, one
@@ -42,8 +42,8 @@ from rich.table import Table
 from rich.text import Text
 from rich.tree import Tree
 
-from vinum_bt.runner.events import Event
-from vinum_bt.viz.state import TrialState
+from vinum_bt.events import Event
+from vinum_bt.trial import TrialState
 
 __all__ = ["TerminalView", "STATUS_STYLE", "KEYS", "apply_key"]
 

@@ -11,7 +11,7 @@ work on rclpy messages and on rosbags messages alike. *Building* functions take 
 zero value): :class:`vinum_bt.robot.ros2.types.TypestoreFactory` offline, the
 adapter's rclpy factory on a robot.
 
-Conventions (DESIGN.md): colour is HxWx3 uint8 RGB; depth is HxW float32 metres with
+Conventions: colour is HxWx3 uint8 RGB; depth is HxW float32 metres with
 NaN where invalid. The D435 sends ``16UC1`` millimetres with 0 meaning "no return";
 the ZED sends ``32FC1`` metres with NaN/inf for no return. Poses are REP-105
 (``base_link`` in ``map``), camera frames REP-103 optical frames.
@@ -27,9 +27,11 @@ from typing import Any, Literal
 import numpy as np
 
 from vinum_bt.errors import VinumError
-from vinum_bt.robot.interface import PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.frames import RGBDFrame
+from vinum_bt.robot.interface import PruneRequest
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.ros2.tf import make_transform, matrix_to_quaternion
-from vinum_bt.runner.events import TickEvent, TreeEvent, jsonable
+from vinum_bt.events import TickEvent, TreeEvent, jsonable
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
 
 __all__ = [

@@ -58,7 +58,7 @@ from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config
 from vinum_bt.robot.ros2.simbag import absolute, pose_matrix
 from vinum_bt.robot.ros2.types import TypestoreFactory
-from vinum_bt.runner.events import Event, MissionEvent, TickEvent, TreeEvent, jsonable
+from vinum_bt.events import Event, MissionEvent, TickEvent, TreeEvent, jsonable
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
 
 __all__ = ["McapRecorder", "TOPICS", "TrialTopics"]

@@ -1,6 +1,6 @@
 """Write rosbag2 recordings of RGB-D frames the way a robot's camera driver publishes them.
 
-:class:`RgbdBagWriter` turns :class:`~vinum_bt.robot.interface.RGBDFrame` s and base
+:class:`RgbdBagWriter` turns :class:`~vinum_bt.robot.frames.RGBDFrame` s and base
 poses into the topics a real robot records, in the robot's encodings (from its
 ``config/ros2/<robot>.yaml``: D435 ``rgb8`` + ``16UC1`` millimetres, ZED ``bgra8`` +
 ``32FC1`` metres):
@@ -27,7 +27,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from tqdm import tqdm
 
 from vinum_bt.errors import VinumError
-from vinum_bt.robot.interface import RGBDFrame, Robot, Steppable
+from vinum_bt.frames import RGBDFrame
+from vinum_bt.robot.interface import Robot, Steppable
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config
 from vinum_bt.robot.ros2.tf import make_transform

@@ -48,7 +48,8 @@ from typing import Any
 
 import numpy as np
 
-from vinum_bt.robot.interface import PruneRequest, TaskStatus
+from vinum_bt.robot.interface import PruneRequest
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config
 from vinum_bt.robot.ros2.simbag import pose_matrix

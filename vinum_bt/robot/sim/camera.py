@@ -30,7 +30,7 @@ from vinum_bt.robot.sim.quiet import c_stdout_quiet
 with c_stdout_quiet():
     import pybullet  # prints its build time from C
 
-from vinum_bt.robot.interface import RGBDFrame
+from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.profile import CameraSpec
 from vinum_bt.robot.sim.scenario import Scenario
 from vinum_bt.robot.sim.world import World

@@ -49,7 +49,9 @@ from typing import Any
 import numpy as np
 
 from vinum_bt.errors import Diagnostic
-from vinum_bt.robot.interface import ClosesOnExit, ManualTask, PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.frames import RGBDFrame
+from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.types import Pose2D
 from vinum_bt.validate import MAX_EXTENT, MAX_SECONDS, SectionReader
 from vinum_bt.yamlpos import PosDict, PosList

@@ -31,7 +31,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vinum_bt.robot.interface import ClosesOnExit, ManualTask, PruneRequest, RGBDFrame, TaskStatus
+from vinum_bt.frames import RGBDFrame
+from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.robot.sim.base import KinematicBase
 from vinum_bt.robot.sim.camera import SimCamera

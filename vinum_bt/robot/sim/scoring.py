@@ -189,7 +189,7 @@ class ScoreReport:
         out = Path(outdir)
         out.mkdir(parents=True, exist_ok=True)
         js = out / "score.json"
-        from vinum_bt.runner.events import jsonable
+        from vinum_bt.events import jsonable
 
         js.write_text(json.dumps(jsonable(self.to_dict()), indent=2))
         png = out / "score.png"

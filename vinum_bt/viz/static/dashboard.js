@@ -1,4 +1,4 @@
-// vinum dashboard: draws the JSON frames of vinum_bt/viz/state.py (see docs/dashboard.md).
+// vinum dashboard: draws the JSON frames of vinum_bt/trial.py (see docs/dashboard.md).
 //
 // The server sends {type:"hello"}, then {type:"tree"}, then one {type:"tick"} frame per
 // tick (each self-contained: statuses, mission values, vines, counters, last events).

@@ -1,11 +1,12 @@
-"""What a viewer shows at one tick, folded from the event stream.
+"""The trial-state fold: what a viewer or the report shows at one tick, folded from the event stream.
 
-Every viewer (the terminal view, the web dashboard, the report) reads the same stream
+It sits below the viewers (:mod:`vinum_bt.viz`) and the report (:mod:`vinum_bt.mission.report`),
+which both use it. Every viewer (the terminal view, the web dashboard, the report) reads the same stream
 of events and needs the same derived facts: each node's status, the robot's path, the
 vines with their status, the counters (confirmed / visited / total), how far along the
 row the robot is, which leaf is running, the last mission events. :class:`TrialState`
 computes them once, in one place, from the events' JSON form
-(:meth:`~vinum_bt.runner.events.TickEvent.to_dict` and friends), so a live run and the
+(:meth:`~vinum_bt.events.TickEvent.to_dict` and friends), so a live run and the
 replay of its log give the very same *frames*:
 
 ``{"type": "tree", ...}``
@@ -34,7 +35,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from vinum_bt.runner.events import Event
+from vinum_bt.events import Event
 
 __all__ = [
     "VISITED",
