@@ -14,9 +14,12 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -66,11 +69,24 @@ def reliable_depth(repeats: int) -> None:
             depth[240 - hole : 240 + hole, 320 - hole : 320 + hole] = np.nan
         fast = ReliableDepth(depth)
         assert abs(fast(320, 240) - reliable_depth_reference(depth, 320, 240)) < 1e-4
-        ref_us = timed(lambda: reliable_depth_reference(depth, 320, 240), repeats) * 1000
-        fast_us = timed(lambda: fast(320, 240), repeats) * 1000
+        ref_us = timed(functools.partial(reliable_depth_reference, depth, 320, 240), repeats) * 1000
+        fast_us = timed(functools.partial(fast, 320, 240), repeats) * 1000
         print(f"  {f'{2 * hole} px square':24}{ref_us:12.1f}{fast_us:12.1f}{ref_us / fast_us:9.1f}x")
-    build = timed(lambda: ReliableDepth(depth), repeats)
+    build = timed(functools.partial(ReliableDepth, depth), repeats)
     print(f"  building the integral images once per frame: {build:.2f} ms")
+
+
+def _forward(model: Any, tensor: Any, device: str) -> Callable[[], None]:
+    """One forward pass of ``model`` on ``tensor``, waiting for the GPU when on one."""
+    import torch
+
+    def run() -> None:
+        with torch.inference_mode():
+            model([tensor])
+        if device == "cuda":
+            torch.cuda.synchronize()
+
+    return run
 
 
 def maskrcnn(repeats: int) -> None:
@@ -90,14 +106,8 @@ def maskrcnn(repeats: int) -> None:
                 model = build_model(variant, num_classes=3, min_size=480, max_size=640, score_threshold=0.5, detections_per_img=20).eval().to(device)
                 tensor = torch.from_numpy(image).permute(2, 0, 1).float().div(255).to(device)
 
-                def run() -> None:
-                    with torch.inference_mode():
-                        model([tensor])
-                    if device == "cuda":
-                        torch.cuda.synchronize()
-
                 label = f"{device}" + (f", {threads} thread(s)" if device == "cpu" else "")
-                print(f"  {variant:16} {label:22} {timed(run, max(3, repeats // 4)):8.1f}")
+                print(f"  {variant:16} {label:22} {timed(_forward(model, tensor, device), max(3, repeats // 4)):8.1f}")
 
 
 def main() -> None:

@@ -71,7 +71,7 @@ def wrap_leaves(xml_text: str, model: PortModel) -> str:
     nodes_model = root.find("TreeNodesModel")
     if nodes_model is None:
         nodes_model = ET.SubElement(root, "TreeNodesModel")
-    for leaf_type, (inputs, outputs) in model.items():
+    for leaf_type, (inputs, _outputs) in model.items():
         wrapper = ET.SubElement(root, "BehaviorTree", {"ID": f"{leaf_type}Leaf"})
         ET.SubElement(wrapper, f"{leaf_type}Stub")
         declared = ET.SubElement(nodes_model, "SubTree", {"ID": f"{leaf_type}Leaf"})

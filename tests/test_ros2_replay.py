@@ -57,7 +57,7 @@ def test_replayed_frames_equal_the_recorded_ones(tmp_path, robot, storage, depth
     replay = make_replay_robot(bag, _profile(robot))
     frames = list(replay.frames())
     assert len(frames) == len(recorded)
-    for got, (want, base) in zip(frames, recorded):
+    for got, (want, _base) in zip(frames, recorded):
         assert got.stamp == pytest.approx(want.stamp)
         np.testing.assert_array_equal(got.rgb, want.rgb)
         assert np.array_equal(np.isnan(got.depth), np.isnan(want.depth))
