@@ -4,8 +4,8 @@
 (a fresh :class:`~vinum_bt.robot.sim.SimRobot` per call) at 10 Hz until it ends or
 ``max_time`` mission seconds pass, and returns a :class:`MissionScore`: how the run
 ended as the runner reports it (its reason and exit code), the paper's measure (the
-first-visit arm-base arrival error of every true vine) and the vines visited, skipped
-and falsely approached. It leaves no global state behind (the py_trees blackboard is
+first-visit arm-base arrival error of every true vine), the vines visited, skipped
+and falsely approached, and the vines the mission itself suspects missing. It leaves no global state behind (the py_trees blackboard is
 cleared before and after), so runs in one process do not influence each other.
 """
 
@@ -33,6 +33,7 @@ class MissionScore:
     duration_s: float
     residuals_m: list[float]  # the closed loop's final measured residual per vine
     wall_s: float
+    suspected_missing: int = 0  # vines the mission recorded as suspected missing (RowComplete)
 
 
 def simulate_mission(
@@ -61,6 +62,8 @@ def simulate_mission(
         context = MissionContext(robot=robot)
         robot.attach(context.operator, context.events)  # arrivals scored when a vine is reached
         residuals: list[float] = []
+        missing: list[int] = []
+        context.events.subscribe(lambda e: missing.append(1) if e.kind == "mission" and e.name == "suspected_missing" else None)
 
         def on_event(e: Event) -> None:
             if isinstance(e, MissionEvent) and e.name == "residual" and e.data.get("measured"):
@@ -75,5 +78,5 @@ def simulate_mission(
         py_trees.blackboard.Blackboard.clear()
     return MissionScore(
         result.reason, result.exit_code, list(score.errors_m), score.visited, score.total_vines, len(score.skipped),
-        score.false_vines, score.duration, residuals, time.perf_counter() - started,
+        score.false_vines, score.duration, residuals, time.perf_counter() - started, len(missing),
     )

@@ -1,4 +1,11 @@
-"""``vinum bench accuracy``: the paper's method and ours side by side on the paper's measure.
+"""``vinum bench accuracy`` and ``vinum bench robustness``: the paper's method and ours side by side.
+
+``accuracy`` (default 10 seeds) runs the shipped scenarios on the paper's measure;
+``robustness`` generates vineyard variants nobody shipped
+(:mod:`vinum_bt.bench.robustness`: spacing 0.5-1.2 m, bark shades, clutter across and
+beside the row, 6 cm jitter, fog, low light, a missing vine) and tables vines visited,
+false vines, suspected-missing vines, silent misses (a missed vine and exit 0), the
+error's mean with its 95% interval, p95 and max, into ``robustness.md/.json/.png``.
 
 Runs the mission trees on the simulator for every scenario, robot profile and seed
 with the paper's params and with ours (:mod:`vinum_bt.bench.accuracy`), prints one
@@ -39,10 +46,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = p.add_subparsers(dest="bench", metavar="BENCHMARK")
     a = sub.add_parser("accuracy", help="arrival accuracy: the paper's method vs ours", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     a.add_argument("--quick", action="store_true", help="only default_row/hyqreal and lab_red_balls/aliengo")
-    a.add_argument("--seeds", type=_count, default=3, help="seeds 0..N-1 per case and method (default 3)")
+    a.add_argument("--seeds", type=_count, default=10, help="seeds 0..N-1 per case and method (default 10)")
     a.add_argument("--out", type=Path, default=Path("runs/accuracy"), help="folder for accuracy.md/.json/.png and results.jsonl (default runs/accuracy)")
     add_executor_args(a)
     a.set_defaults(func=accuracy_command)
+    r = sub.add_parser("robustness", help="generated vineyard variants: the paper's method vs ours", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("--seeds", type=_count, default=2, help="seeds 0..N-1 per variant and method (default 2)")
+    r.add_argument("--profile", default="hyqreal", help="robot profile (default hyqreal)")
+    r.add_argument("--only", action="append", default=[], metavar="VARIANT", help="run only this variant (repeatable)")
+    r.add_argument("--out", type=Path, default=Path("runs/robustness"), help="folder for the variants, results.jsonl and robustness.md/.json/.png (default runs/robustness)")
+    add_executor_args(r)
+    r.set_defaults(func=robustness_command)
 
 
 def accuracy_command(args: argparse.Namespace) -> int:
@@ -57,4 +71,27 @@ def accuracy_command(args: argparse.Namespace) -> int:
     failed = [r for r in result.runs if r.failed]
     for row in failed:
         print(f"failed: {row.variant} {row.scenario} {row.profile} seed {row.seed}: {row.outcome}: {row.error}")
+    return 1 if failed else 0
+
+
+def robustness_command(args: argparse.Namespace) -> int:
+    """Generate the variants, run them, print the table, write the files."""
+    from vinum_bt.bench.robustness import VARIANTS, run_robustness
+    from vinum_bt.errors import VinumError
+    from vinum_bt.resources import config_path
+
+    config_path("robots", args.profile)  # a bad profile is refused before any run
+    names = [v.name for v in VARIANTS]
+    unknown = [n for n in args.only if n not in names]
+    if unknown:
+        raise VinumError(f"--only: unknown variant(s) {', '.join(unknown)}", hint=f"variants: {', '.join(names)}")
+    variants = [v for v in VARIANTS if not args.only or v.name in args.only]
+    result = run_robustness(args.out, range(args.seeds), profile=args.profile, variants=variants, executor=executor_from_args(args, args.out),
+                            resume=args.resume, progress=args.progress)
+    paths = result.write(args.out)
+    print(result.markdown())
+    print("wrote " + ", ".join(str(p) for p in paths.values()))
+    failed = [r for r in result.runs if r.failed]
+    for row in failed:
+        print(f"failed: {row.variant} {row.scenario} seed {row.seed}: {row.outcome}: {row.error}")
     return 1 if failed else 0

@@ -24,7 +24,7 @@ FAILED_OUTCOMES = ("error", "lost")
 """Outcomes of runs that produced no mission result."""
 
 MEASURE_FIELDS = ("key", "variant", "tree", "params", "varied", "scenario", "profile", "seed", "outcome", "exit_code", "total", "visited",
-                  "skipped", "false_vines", "errors_m", "residuals_m", "mean_m", "std_m", "p95_m", "max_m", "mission_time_s")
+                  "skipped", "false_vines", "suspected_missing", "errors_m", "residuals_m", "mean_m", "std_m", "p95_m", "max_m", "mission_time_s")
 """The fields a run's result is made of: equal for the same run on any executor (wall time, worker and attempt vary)."""
 
 
@@ -52,6 +52,7 @@ class RunRow:
     visited: int | None = None
     skipped: int | None = None
     false_vines: int | None = None
+    suspected_missing: int | None = None
     errors_m: list[float] = field(default_factory=list)
     residuals_m: list[float] = field(default_factory=list)
     mean_m: float | None = None

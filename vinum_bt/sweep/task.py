@@ -116,7 +116,7 @@ def run_task(task: Task, attempt: int | None = None) -> RunRow:
         return _row(c, "error", error=message, wall_s=time.perf_counter() - started, attempts=attempt, worker=worker)
     return _row(
         c, score.outcome, exit_code=score.exit_code, total=score.total, visited=score.visited, skipped=score.skipped,
-        false_vines=score.false_vines, errors_m=score.errors_m, residuals_m=score.residuals_m, **error_stats(score.errors_m),
+        false_vines=score.false_vines, suspected_missing=score.suspected_missing, errors_m=score.errors_m, residuals_m=score.residuals_m, **error_stats(score.errors_m),
         mission_time_s=score.duration_s, wall_s=time.perf_counter() - started, attempts=attempt, worker=worker,
     )
 
