@@ -18,14 +18,25 @@ The dashboard is an event-stream subscriber, and the tick thread never waits for
   has its own sender task, so several clients never wait on each other.
 
 Binding beyond loopback needs a token (``token=...``): the page and the WebSocket then
-require ``?token=...`` (``url`` carries it). Without one, a non-loopback host is
-refused with a :class:`~vinum_bt.errors.VinumError`.
+require exactly one ``?token=...`` (``url`` carries it; a repeated ``token`` is refused,
+whatever its order). Without one, a non-loopback host is refused with a
+:class:`~vinum_bt.errors.VinumError`, and so is a host name that does not resolve.
+
+*Who may connect*: on loopback the page and the WebSocket answer only requests whose
+``Host`` header names this machine's loopback address and port (a DNS-rebinding page
+gets 421), and a browser's WebSocket only from the dashboard's own page: an ``Origin``
+naming another site is refused with 403, so no other web page open in the operator's
+browser can pause or e-stop the mission. With a token the ``Origin`` must name the
+host the browser connected to.
 
 *Operator controls*: given the run's :class:`~vinum_bt.mission.operator.Operator`
 (``operator=...``, live mode only), the page shows pause / resume / e-stop / clear and
 confirm / skip buttons; each sends ``{"type": "operator", "what": ..., "vine_id": ...}``
 over the WebSocket (token-protected like the rest), which is applied to the operator
-with ``who="dashboard"``; a refused input is answered ``{"type": "operator_error"}``.
+with ``who="dashboard"``. Every message is answered: ``{"type": "operator_ack"}`` when
+applied, ``{"type": "operator_error", "message": ...}`` when refused, whatever is wrong
+with it (not JSON, 60 KB of nested brackets, an unknown input); an unexpected error is
+also printed on stderr, and the connection stays open and usable.
 
 *Replay*: ``Dashboard(mode="replay", history=None)``, fed a recorded log's events
 before or after ``start()``, serves the whole trial; the page plays, pauses and
@@ -39,6 +50,7 @@ import hmac
 import ipaddress
 import json
 import socket
+import sys
 import threading
 from collections import deque
 from collections.abc import Callable
@@ -117,6 +129,14 @@ class Dashboard:
     ) -> None:
         if mode not in ("live", "replay"):
             raise ValueError("mode must be 'live' or 'replay'")
+        if not is_loopback(host) and host not in ("0.0.0.0", "::", ""):
+            try:
+                socket.getaddrinfo(host, None)
+            except (OSError, UnicodeError):
+                raise VinumError(
+                    f"the dashboard host {host!r} is not an address of this machine (it does not resolve)",
+                    hint="use --dashboard HOST:PORT with an IP address, e.g. 127.0.0.1:8765 (or 0.0.0.0:8765 with --token)",
+                ) from None
         if not is_loopback(host) and not token:
             raise VinumError(
                 f"the dashboard would be open to the network on {host} without a token",
@@ -294,14 +314,39 @@ class Dashboard:
     def _token_ok(self, query: str) -> bool:
         if self.token is None:
             return True
-        given = parse_qs(query).get("token", [""])[0]
-        return hmac.compare_digest(given.encode(), self.token.encode())
+        given = parse_qs(query, keep_blank_values=True).get("token", [])
+        if len(given) != 1:  # none, or several: never guess which one counts
+            return False
+        return hmac.compare_digest(given[0].encode(), self.token.encode())
+
+    def _host_ok(self, host: str | None) -> bool:
+        """On loopback: the request names a loopback address (and our port, when it names one)."""
+        if not is_loopback(self.host):
+            return True
+        if not host:
+            return False
+        name, port = host, ""
+        if host.count(":") == 1 or "]:" in host:
+            name, _, port = host.rpartition(":")
+        return is_loopback(name.strip("[]")) and port in ("", str(self.port))
+
+    def _origin_ok(self, origin: str | None, host: str | None) -> bool:
+        """A browser's WebSocket only from the dashboard's own page (no Origin: not a browser)."""
+        if origin is None:
+            return True
+        parts = urlsplit(origin)
+        return parts.scheme in ("http", "https") and bool(host) and parts.netloc.lower() == str(host).lower()
 
     def _http(self, connection: ServerConnection, request: Request) -> Response | None:
         parts = urlsplit(request.path)
+        host = request.headers.get("Host")
+        if not self._host_ok(host):
+            return connection.respond(421, f"this dashboard answers only at http://{self.host}:{self.port}/\n")
         if parts.path == "/ws":
             if not self._token_ok(parts.query):
                 return connection.respond(403, "missing or wrong token: open the URL printed by vinum, with ?token=...\n")
+            if not self._origin_ok(request.headers.get("Origin"), host):
+                return connection.respond(403, "a WebSocket from another site's page is refused: open the dashboard's own page\n")
             return None
         if parts.path not in _ASSETS:
             return connection.respond(404, "not found\n")
@@ -343,17 +388,21 @@ class Dashboard:
             self._clients.discard(client)
 
     async def _read(self, connection: ServerConnection) -> None:
-        """Apply the operator inputs a page sends; answer refused ones."""
+        """Apply the operator inputs a page sends; answer every one (applied or refused)."""
         try:
             async for message in connection:
                 reply = self.control(message)
-                if reply is not None:
-                    await connection.send(json.dumps({"type": "operator_error", "message": reply}))
+                answer = {"type": "operator_ack"} if reply is None else {"type": "operator_error", "message": reply}
+                await connection.send(json.dumps(answer))
         except ConnectionClosed:
             pass
 
     def control(self, message: str | bytes) -> str | None:
-        """Apply one page message to the operator; returns why it was refused, or None."""
+        """Apply one page message to the operator; returns why it was refused, or None.
+
+        Never raises: an unexpected error is refused with its reason (and printed on
+        stderr), so the connection's reader lives on.
+        """
         if self.operator is None:
             return "this dashboard has no operator controls (replay, or no live run)"
         try:
@@ -363,7 +412,13 @@ class Dashboard:
             from vinum_bt.runner.operator import Decision
 
             vine = data.get("vine_id")
-            self.operator.apply(Decision(str(data.get("what")), vine if isinstance(vine, int) else None, "dashboard"))
-        except (ValueError, TypeError) as exc:
-            return str(exc)
+            what = data.get("what")
+            self.operator.apply(Decision(what if isinstance(what, str) else repr(what)[:40], vine if isinstance(vine, int) and not isinstance(vine, bool) else None, "dashboard"))
+        except RecursionError:
+            return "the message is nested too deeply to be an operator input"
+        except (ValueError, TypeError) as exc:  # not JSON, or an input the operator refuses
+            return str(exc)[:200]
+        except Exception as exc:  # a bug: answered and logged, the connection stays usable
+            print(f"vinum: warning: dashboard message refused by an error: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return f"internal error: {type(exc).__name__}"
         return None
