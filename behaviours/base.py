@@ -6,8 +6,8 @@ from typing import Any, ClassVar
 
 from py_trees.ports import BehaviourWithPorts
 
-from vinum_bt.tasks import Task
 from vinum_bt.runner.context import MissionContext
+from vinum_bt.tasks import Task
 from vinum_bt.validate import Range
 
 __all__ = ["MissionLeaf", "cancel_unfinished"]

@@ -38,8 +38,8 @@ from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
 from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, step_goal, take_sighting, view_standoff
 from vinum_bt.geometry.clustering import ClusterFilter
-from vinum_bt.tasks import Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
+from vinum_bt.tasks import Task, TaskStatus
 from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
 
 __all__ = ["FrameBatch", "SightVine", "CorrectArrival"]

@@ -33,8 +33,8 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.operator import MissionTimer
-from vinum_bt.tasks import Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
+from vinum_bt.tasks import Task, TaskStatus
 from vinum_bt.types import Pose2D, VineTrack, wrap_angle
 from vinum_bt.validate import MAX_SECONDS, Range
 

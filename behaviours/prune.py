@@ -28,8 +28,8 @@ from py_trees.ports import PortInformation
 from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.operator import MissionTimer
 from vinum_bt.robot.interface import PruneRequest
-from vinum_bt.tasks import Task, TaskStatus
 from vinum_bt.runner.context import MissionContext
+from vinum_bt.tasks import Task, TaskStatus
 from vinum_bt.types import VineTrack
 
 __all__ = ["PauseForPruning"]

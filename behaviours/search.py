@@ -29,8 +29,8 @@ from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from behaviours.filtering import feed_filter
 from vinum_bt.geometry.arrival import step_goal
 from vinum_bt.geometry.clustering import ClusterFilter
-from vinum_bt.tasks import Task
 from vinum_bt.runner.context import MissionContext
+from vinum_bt.tasks import Task
 from vinum_bt.types import VineTrack
 
 __all__ = ["InitialSearch"]

@@ -11,14 +11,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from vinum_bt.geometry.next_vine import back_step_pose
-from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.robot.sim.labels import mask_of
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import Pose2D, RowLine
-
 
 
 class _BlockedFor:

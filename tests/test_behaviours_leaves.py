@@ -10,9 +10,9 @@ from behaviours.mark import MarkVine
 from behaviours.navigate import NavigateTo
 from vinum_bt.errors import VinumError
 from vinum_bt.geometry.vine_book import VineBook
-from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.runner.context import MissionContext
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.types import Pose2D, VineTrack
 
 

@@ -18,15 +18,15 @@ from typing import Any
 
 import py_trees
 import pytest
-
 from field_helpers import SHORT_ROW
+
 from vinum_bt.robot.gate import HoldGate
 from vinum_bt.robot.interface import PruneRequest
-from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
 from vinum_bt.runner.operator import Operator
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import Pose2D
 from vinum_bt.viz.dashboard import Dashboard

@@ -6,13 +6,12 @@ import math
 
 import pytest
 
-from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import Pose2D
-
 
 
 def _run(tree: str, robot, params: dict | None = None):

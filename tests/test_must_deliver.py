@@ -24,8 +24,8 @@ import pytest
 
 from vinum_bt.cli import main
 from vinum_bt.errors import RECORD_EXIT_CODE, RecordError
-from vinum_bt.mission.ledger import Ledger
 from vinum_bt.events import MissionEvent
+from vinum_bt.mission.ledger import Ledger
 from vinum_bt.runner.events import EventStream
 from vinum_bt.types import VineStatus
 

@@ -18,10 +18,10 @@ from rclpy.action import ActionServer, CancelResponse  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 
 from vinum_bt.robot.interface import PruneRequest  # noqa: E402
-from vinum_bt.tasks import TaskStatus  # noqa: E402
 from vinum_bt.robot.profile import RobotProfile  # noqa: E402
 from vinum_bt.robot.ros2 import mapping as m  # noqa: E402
 from vinum_bt.robot.ros2.adapter import RclpyFactory, make_ros2_robot  # noqa: E402
+from vinum_bt.tasks import TaskStatus  # noqa: E402
 from vinum_bt.types import Pose2D  # noqa: E402
 
 
@@ -178,8 +178,8 @@ def test_estop_and_pause_topics_reach_the_runs_operator():
     from rclpy import qos
     from std_msgs.msg import Bool
 
-    from vinum_bt.runner.operator import Operator
     from vinum_bt.runner.events import EventStream
+    from vinum_bt.runner.operator import Operator
 
     if not rclpy.ok():
         rclpy.init()

@@ -12,11 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vinum_bt.errors import VinumError
+from vinum_bt.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
 from vinum_bt.robot.interface import PruneRequest
-from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.types import NAVIGATE_TO_POSE, PRUNE_VINE, SET_BOOL, TypestoreFactory
-from vinum_bt.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
 
 MAKE = TypestoreFactory()

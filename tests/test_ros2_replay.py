@@ -3,18 +3,17 @@ port with the same pixels, depth (in metres), intrinsics and camera pose."""
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
 from vinum_bt.errors import VinumError
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import PruneRequest
-from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.robot.replay import ReplayRobot, find_topic, make_replay_robot
 from vinum_bt.robot.ros2.config import load_ros2_config
 from vinum_bt.robot.ros2.simbag import RgbdBagWriter, pose_matrix
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.types import Pose2D
 
 # camera optical frame (z forward, x right, y down) looking along the base's +x

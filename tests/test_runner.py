@@ -7,11 +7,11 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
-from vinum_bt.tasks import ManualTask, TaskStatus
+from vinum_bt.events import MissionEvent, TickEvent, TreeEvent
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.runner.context import MissionContext
-from vinum_bt.events import MissionEvent, TickEvent, TreeEvent
 from vinum_bt.runner.loop import Runner
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.types import Pose2D
 
 

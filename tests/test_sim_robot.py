@@ -10,8 +10,8 @@ import pytest
 
 from vinum_bt.errors import VinumError
 from vinum_bt.robot.interface import PruneRequest, Robot, Steppable
-from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.types import Pose2D
 
 REPO = Path(__file__).resolve().parent.parent

@@ -18,9 +18,9 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from fixtures.viz.trial import run_trial
 from websockets.sync.client import connect
 
-from fixtures.viz.trial import run_trial
 from vinum_bt.errors import VinumError
 from vinum_bt.events import TickEvent
 from vinum_bt.runner.log import JsonlRecorder, read_log

@@ -6,8 +6,8 @@ import json
 from pathlib import Path
 
 import pytest
-
 from fixtures.viz.trial import run_trial
+
 from vinum_bt import __version__
 from vinum_bt.errors import VinumError
 from vinum_bt.events import TickEvent, TreeEvent

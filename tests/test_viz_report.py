@@ -8,8 +8,8 @@ import re
 from pathlib import Path
 
 import pytest
-
 from fixtures.viz.trial import run_trial
+
 from vinum_bt.cli import main
 from vinum_bt.mission.report import build_report, write_report
 from vinum_bt.runner.log import JsonlRecorder, read_log

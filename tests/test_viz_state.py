@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from fixtures.viz.trial import run_trial
+
 from vinum_bt.runner.log import JsonlRecorder, read_log
-from vinum_bt.viz.dashboard import Dashboard
 from vinum_bt.trial import TrialState
+from vinum_bt.viz.dashboard import Dashboard
 
 
 def test_replay_of_a_recorded_log_reproduces_the_live_snapshots_exactly(tmp_path: Path) -> None:

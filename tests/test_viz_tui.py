@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import io
 
+from fixtures.viz.trial import run_trial
 from rich.console import Console
 
-from fixtures.viz.trial import run_trial
 from vinum_bt.events import TickEvent
 from vinum_bt.viz.tui import TerminalView
 

@@ -28,13 +28,13 @@ from typing import Any
 import numpy as np
 
 from vinum_bt.errors import Diagnostic, Position, VinumError, closest
+from vinum_bt.frames import RGBDFrame
 from vinum_bt.perception.colour import ColourConfig, ColourSegmenter
 from vinum_bt.perception.config import MaskRCNNConfig, PerceptionConfig, TrunkPointConfig, load_perception_config, override
 from vinum_bt.perception.deproject import camera_to_map, deproject
 from vinum_bt.perception.depth import ReliableDepth
 from vinum_bt.perception.segmenter import Instance, Segmenter
 from vinum_bt.perception.trunk_point import trunk_pixel
-from vinum_bt.frames import RGBDFrame
 from vinum_bt.types import TrunkDetection
 
 __all__ = ["TrunkDetector", "BackgroundDetector", "make_detector", "make_segmenter"]

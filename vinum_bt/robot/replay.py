@@ -36,13 +36,13 @@ from rosbags.highlevel import AnyReader
 from vinum_bt.errors import Position, VinumError
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
-from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.profile import RobotProfile, load_profile
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config, load_ros2_config
 from vinum_bt.robot.ros2.sync import ApproximateSync
 from vinum_bt.robot.ros2.tf import TransformTree
 from vinum_bt.robot.ros2.types import jazzy_typestore
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.types import Pose2D
 
 __all__ = ["ReplayRobot", "ReplayClock", "make_replay_robot", "find_topic"]

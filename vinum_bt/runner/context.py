@@ -19,8 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from vinum_bt.robot.gate import HoldGate
 from vinum_bt.events import MissionEvent
+from vinum_bt.robot.gate import HoldGate
 from vinum_bt.runner.events import EventStream
 from vinum_bt.runner.operator import Operator
 

@@ -49,7 +49,7 @@ class JsonlRecorder:
         self.path = Path(path)
         self._header: dict[str, Any] = {
             "vinum_bt": __version__,
-            "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "started": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             **(header or {}),
             "kind": "header",  # these three always identify the file, whatever the caller gave
             "format": LOG_FORMAT,

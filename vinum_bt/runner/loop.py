@@ -46,10 +46,10 @@ from py_trees.common import Status
 from py_trees.ports import PortsMixin
 
 from vinum_bt.errors import RECORD_EXIT_CODE, RecordError, VinumError
+from vinum_bt.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
 from vinum_bt.robot.interface import Steppable
 from vinum_bt.runner.blackboard import PortValues
 from vinum_bt.runner.context import MissionContext
-from vinum_bt.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
 
 __all__ = ["Runner", "RunResult", "describe_tree", "node_path", "preorder", "INCOMPLETE_EXIT"]
 

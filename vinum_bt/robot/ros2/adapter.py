@@ -50,15 +50,15 @@ from typing import Any
 import numpy as np
 
 from vinum_bt.errors import VinumError
+from vinum_bt.events import Event, TickEvent, TreeEvent
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
-from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.profile import RobotProfile, load_profile
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import SCHEMA, Ros2Config, load_ros2_config
 from vinum_bt.robot.ros2.sync import ApproximateSync
 from vinum_bt.robot.ros2.tf import TransformTree
-from vinum_bt.events import Event, TickEvent, TreeEvent
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.types import Pose2D
 
 __all__ = ["RclpyFactory", "RosClock", "Ros2Robot", "make_ros2_robot"]

@@ -27,11 +27,11 @@ from typing import Any, Literal
 import numpy as np
 
 from vinum_bt.errors import VinumError
+from vinum_bt.events import TickEvent, TreeEvent, jsonable
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import PruneRequest
-from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.ros2.tf import make_transform, matrix_to_quaternion
-from vinum_bt.events import TickEvent, TreeEvent, jsonable
+from vinum_bt.tasks import TaskStatus
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
 
 __all__ = [

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 from tqdm import tqdm
 
+from vinum_bt.frames import RGBDFrame
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.rowfit import RowFit, fit_row
-from vinum_bt.frames import RGBDFrame
 from vinum_bt.types import Pose2D, TrunkDetection, VineTrack
 
 __all__ = ["VinesFound", "find_vines"]

@@ -53,12 +53,12 @@ import numpy as np
 from mcap.writer import Writer as McapWriter
 
 from vinum_bt.errors import RecordError, VinumError
+from vinum_bt.events import Event, MissionEvent, TickEvent, TreeEvent, jsonable
 from vinum_bt.robot.interface import Robot
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config
 from vinum_bt.robot.ros2.simbag import absolute, pose_matrix
 from vinum_bt.robot.ros2.types import TypestoreFactory
-from vinum_bt.events import Event, MissionEvent, TickEvent, TreeEvent, jsonable
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
 
 __all__ = ["McapRecorder", "TOPICS", "TrialTopics"]

@@ -49,11 +49,10 @@ from typing import Any
 import numpy as np
 
 from vinum_bt.robot.interface import PruneRequest
-from vinum_bt.tasks import TaskStatus
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config
 from vinum_bt.robot.ros2.simbag import pose_matrix
-from vinum_bt.types import Pose2D
+from vinum_bt.tasks import TaskStatus
 
 __all__ = ["SimServer", "NO_VALID_PATH", "FAILED_TO_MAKE_PROGRESS"]
 

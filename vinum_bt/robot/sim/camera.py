@@ -25,6 +25,7 @@ import math
 
 import cv2
 import numpy as np
+
 from vinum_bt.robot.sim.quiet import c_stdout_quiet
 
 with c_stdout_quiet():

@@ -33,7 +33,6 @@ import numpy as np
 
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
-from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.robot.sim.base import KinematicBase
 from vinum_bt.robot.sim.camera import SimCamera
@@ -41,6 +40,7 @@ from vinum_bt.robot.sim.layout import make_layout
 from vinum_bt.robot.sim.scenario import Scenario
 from vinum_bt.robot.sim.scoring import Arrival, ScoreReport, Scoring
 from vinum_bt.robot.sim.world import World
+from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.types import Pose2D
 
 if TYPE_CHECKING:
