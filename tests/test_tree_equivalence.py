@@ -127,3 +127,20 @@ def test_shipped_mission_trees_round_trip_through_py_trees_parser(tmp_path: Path
         assert describe(build_tree(spec, make_context())) == describe(_parse_with_py_trees(to_xml(spec, "py_trees"), tmp_path, spec))
         compared += 1
     assert compared >= 2  # the demo and at least one mission
+
+
+SHIPPED = sorted(TREES.glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.name for p in SHIPPED])
+def test_vinum_convert_yaml_to_xml_to_yaml_gives_the_same_tree_for_every_shipped_tree(path: Path, tmp_path: Path, capsys) -> None:
+    from vinum_bt.cli import main
+
+    expected = describe(build_tree(load_tree(path), make_context()))
+    xml, back, direct = tmp_path / "t.xml", tmp_path / "back.yaml", tmp_path / "direct.yaml"
+    assert main(["convert", str(path), str(xml)]) == 0  # choice ports (RowMethod, the row side) are enums
+    assert main(["convert", str(xml), str(back)]) == 0
+    assert main(["convert", str(path), str(direct)]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+    for written in (xml, back, direct):
+        assert describe(build_tree(load_tree(written), make_context())) == expected, written.name

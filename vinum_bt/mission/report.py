@@ -39,7 +39,7 @@ from matplotlib.figure import Figure
 
 from vinum_bt import __version__
 from vinum_bt.errors import Position, VinumError
-from vinum_bt.events import Event, jsonable
+from vinum_bt.events import Event, MissionEvent, jsonable
 from vinum_bt.trial import TrialState, goal_pose
 
 __all__ = ["build_report", "write_report", "render_html"]
@@ -56,7 +56,7 @@ def build_report(events: Iterable[Event], extra: dict[str, Any] | None = None) -
     rows: list[dict[str, Any]] = []
     incomplete: list[str] = []
     for event in events:
-        if getattr(event, "kind", "") == "mission" and event.name == "run_ended":
+        if isinstance(event, MissionEvent) and event.name == "run_ended":
             incomplete = list(event.data.get("incomplete") or [])
         frame = state.feed(event)
         if frame is None or frame["type"] != "tick":
