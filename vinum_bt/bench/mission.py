@@ -51,7 +51,7 @@ def simulate_mission(
 
     from vinum_bt.robot.sim import make_sim_robot
     from vinum_bt.runner.context import MissionContext
-    from vinum_bt.runner.events import Event, MissionEvent
+    from vinum_bt.events import Event, MissionEvent
     from vinum_bt.runner.loop import Runner
     from vinum_bt.tree import build_tree, load_tree
 
