@@ -88,6 +88,7 @@ def _blocked_third_vine(count: int) -> _BlockedFor:
     return _BlockedFor(sim, (trunk[0] - 0.55, trunk[1] - 0.9), radius=0.3, count=count)
 
 
+@pytest.mark.slow
 def test_a_vine_whose_first_approach_fails_is_visited_after_the_back_step():
     robot = _blocked_third_vine(count=2)  # both attempts of the first visit fail, then it clears
     result, events = _run(robot, {"nav_attempts": 2, "backstep": 0.6})
@@ -104,6 +105,7 @@ def test_a_vine_whose_first_approach_fails_is_visited_after_the_back_step():
     assert step.data["distance"] == pytest.approx(0.6)
 
 
+@pytest.mark.slow
 def test_with_backstep_zero_the_same_vine_is_skipped():
     robot = _blocked_third_vine(count=2)
     result, events = _run(robot, {"nav_attempts": 2, "backstep": 0.0})
@@ -115,6 +117,7 @@ def test_with_backstep_zero_the_same_vine_is_skipped():
     assert names.count("pruned") == 7
 
 
+@pytest.mark.slow
 def test_the_back_step_is_tried_once_per_vine_then_the_vine_is_skipped():
     robot = _blocked_third_vine(count=100)  # blocked for good
     result, events = _run(robot, {"nav_attempts": 2, "backstep": 0.6})
@@ -126,6 +129,7 @@ def test_the_back_step_is_tried_once_per_vine_then_the_vine_is_skipped():
     assert names.count("pruned") == 7
 
 
+@pytest.mark.slow
 def test_a_vine_lost_from_the_frames_on_its_approach_is_still_visited():
     # the closed loop sees no target, walks to the vine's track, and the row goes on
     robot = _TrunkDropout(make_sim_robot("default_row", "hyqreal", seed=0), vine_id=3, before=2.0)

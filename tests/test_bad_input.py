@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # a corpus of `vinum` subprocesses
+
 ROOT = Path(__file__).resolve().parents[1]
 FIELD = "tests/fixtures/field"
 TREE_BAD = "tests/fixtures/tree/bad"

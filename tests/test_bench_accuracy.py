@@ -12,6 +12,8 @@ from vinum_bt.cli import main
 from vinum_bt.sweep import LocalExecutor
 from vinum_bt.sweep.summary import HEADER, Group
 
+pytestmark = pytest.mark.slow  # whole missions (a two-run sweep)
+
 THREE_VINES = str(Path(__file__).parent / "fixtures" / "bench" / "three_vines.yaml")
 
 

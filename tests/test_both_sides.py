@@ -55,6 +55,7 @@ def test_turning_around_reverses_the_heading_after_stepping_ahead(x, y, yaw, adv
     assert (goal.x - x) * math.cos(yaw) + (goal.y - y) * math.sin(yaw) == pytest.approx(advance, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_the_both_sides_tree_visits_every_vine_of_both_lines_once():
     py_trees.blackboard.Blackboard.clear()
     robot = make_sim_robot("two_rows", "hyqreal", seed=0)

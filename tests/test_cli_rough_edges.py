@@ -11,8 +11,8 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from fixtures.viz.trial import run_trial
+
 from vinum_bt.cli import main
 from vinum_bt.runner.log import JsonlRecorder
 from vinum_bt.viz.dashboard import Dashboard
@@ -67,6 +67,7 @@ def test_replay_on_a_busy_port_names_replays_own_flag(tmp_path: Path, capsys) ->
     assert "--port PORT" in err and "--dashboard" not in err
 
 
+@pytest.mark.slow
 def test_the_lab_tree_runs_in_the_labs_world_by_itself(tmp_path: Path) -> None:
     text = (REPO / "trees" / "lab_red_balls.yaml").read_text()
     assert "--robot aliengo" not in text

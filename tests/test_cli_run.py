@@ -28,6 +28,7 @@ def _events(log: Path) -> list[dict]:
     return [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
 
 
+@pytest.mark.slow
 def test_the_main_job_runs_the_paper_mission_and_ends_with_the_paper_measure(tmp_path) -> None:
     log = tmp_path / "trial.jsonl"
     proc = _vinum("run", "--view", "none", "--out", str(tmp_path / "out"), "--log", str(log))
@@ -45,6 +46,7 @@ def test_the_main_job_runs_the_paper_mission_and_ends_with_the_paper_measure(tmp
     assert events[-1]["data"]["reason"] == "success"
 
 
+@pytest.mark.slow
 def test_ctrl_c_terminates_the_running_leaf_and_exits_130(tmp_path) -> None:
     log = tmp_path / "trial.jsonl"
     # real time (no --max-time pressure), so the mission is surely mid-row when interrupted

@@ -92,6 +92,7 @@ def _mission(closed_loop: bool):
     return result, score, events
 
 
+@pytest.mark.slow
 def test_the_correction_converges_with_hyqreal_and_beats_the_open_loop():
     result, score, events = _mission(closed_loop=True)
     assert result.reason == "success"
@@ -108,6 +109,7 @@ def test_the_correction_converges_with_hyqreal_and_beats_the_open_loop():
     assert closed_mean < 0.06 and closed_mean < 0.5 * open_mean
 
 
+@pytest.mark.slow
 def test_a_far_row_end_vine_is_sighted_again_from_a_staging_pose_and_corrected():
     # two_rows, seed 0: vine 16 (the first of the second side, after the turn) is sighted
     # from far with no landmark beyond it; open loop it arrived 19.7 cm off

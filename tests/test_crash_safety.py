@@ -15,9 +15,13 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from field_helpers import SHORT_ROW, pruned_entries
+
 from vinum_bt.mission.ledger import Ledger
 from vinum_bt.types import VineStatus
+
+pytestmark = pytest.mark.slow  # missions killed and resumed
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import pytest
-
 from field_helpers import FIELD, SHORT_ROW, pruned_entries, run_mission
+
 from vinum_bt.errors import VinumError
 from vinum_bt.robot.sim import load_scenario, make_sim_robot
 from vinum_bt.robot.sim.faults import Fault, FaultyRobot
 from vinum_bt.types import VineStatus
-
 
 
 def _run(tmp_path, faults, **kw):
@@ -24,6 +23,7 @@ def _faults(events, stage=None):
     return [e.data["reason"] for e in events if e.name == "fault" and (stage is None or e.data.get("stage") == stage)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("fault", "stage", "reason"),
     [
@@ -45,6 +45,7 @@ def test_a_transient_fault_is_ridden_out_and_every_vine_pruned_once(tmp_path, fa
         assert any(reason in text for text in _faults(events, stage))
 
 
+@pytest.mark.slow
 def test_a_goal_aborted_on_every_try_skips_that_vine_with_a_reason(tmp_path):
     # backstep 0: without the re-look (tests/test_backstep.py) the vine is skipped at once
     robot, result, events, records = _run(tmp_path, [Fault("goal_abort", at=0.0, count=3)], params={"backstep": 0.0})
@@ -58,6 +59,7 @@ def test_a_goal_aborted_on_every_try_skips_that_vine_with_a_reason(tmp_path):
     assert sent[1] - sent[0] >= 2.0 and sent[2] - sent[1] >= 4.0
 
 
+@pytest.mark.slow
 def test_a_pruning_cycle_failing_every_time_records_the_vine_failed(tmp_path):
     _, result, _, records = _run(tmp_path, [Fault("prune_fail", count=2)])
     assert result.reason == "incomplete"
@@ -66,6 +68,7 @@ def test_a_pruning_cycle_failing_every_time_records_the_vine_failed(tmp_path):
     assert sum(r.status is VineStatus.PRUNED for r in records.values()) == 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["camera_stop", "depth_nan"])
 def test_a_camera_gone_for_good_stops_the_row_with_a_clear_fault(tmp_path, kind):
     _, result, events, records = _run(tmp_path, [Fault(kind, at=30.0)], max_time=300.0)
@@ -76,6 +79,7 @@ def test_a_camera_gone_for_good_stops_the_row_with_a_clear_fault(tmp_path, kind)
     assert all(r.status in (VineStatus.PRUNED, VineStatus.PENDING) for r in records.values())
 
 
+@pytest.mark.slow
 def test_no_camera_from_the_start_fails_the_initial_search(tmp_path):
     _, result, events, records = _run(tmp_path, [Fault("camera_stop", at=0.0)], max_time=120.0)
     assert result.reason == "failure" and not records

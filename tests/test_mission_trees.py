@@ -13,6 +13,8 @@ from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import Pose2D
 
+pytestmark = pytest.mark.slow  # whole missions
+
 
 def _run(tree: str, robot, params: dict | None = None):
     context = MissionContext(robot=robot)

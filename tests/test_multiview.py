@@ -9,6 +9,8 @@ from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
 from vinum_bt.tree import build_tree, load_tree
 
+pytestmark = pytest.mark.slow  # whole missions
+
 
 
 def _run(params: dict):

@@ -103,6 +103,7 @@ def _log_events(log: Path) -> list[dict]:
     return [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
 
 
+@pytest.mark.slow
 def test_a_full_disk_under_the_trial_log_stops_the_mission_and_keeps_the_ledger(tmp_path, capsys) -> None:
     log, ledger = tmp_path / "trial.jsonl", tmp_path / "row.sqlite"
     fault = _Fault(lambda: log.is_file() and '"name":"pruned"' in log.read_text(), lambda: _disk_full(log))
@@ -116,6 +117,7 @@ def test_a_full_disk_under_the_trial_log_stops_the_mission_and_keeps_the_ledger(
     assert 1 <= len(pruned) < 8  # the mission stopped mid-row, with what it did on disk
 
 
+@pytest.mark.slow
 def test_a_full_disk_under_the_recording_stops_the_mission(tmp_path, capsys) -> None:
     bag, ledger = tmp_path / "trial.mcap", tmp_path / "row.sqlite"
     fault = _Fault(lambda: _pruned(ledger) >= 1, lambda: _disk_full(bag))
@@ -125,6 +127,7 @@ def test_a_full_disk_under_the_recording_stops_the_mission(tmp_path, capsys) -> 
     assert 1 <= sum(1 for r in Ledger.read(ledger) if r.status is VineStatus.PRUNED) < 8
 
 
+@pytest.mark.slow
 def test_a_locked_ledger_stops_the_mission_and_keeps_its_earlier_rows(tmp_path, capsys) -> None:
     ledger, log = tmp_path / "row.sqlite", tmp_path / "trial.jsonl"
     holder: list[sqlite3.Connection] = []
@@ -148,6 +151,7 @@ def test_a_locked_ledger_stops_the_mission_and_keeps_its_earlier_rows(tmp_path, 
     assert str(ledger) in ended["data"]["error"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("chattr") is None, reason="needs chattr")
 def test_a_ledger_made_read_only_mid_row_stops_the_mission(tmp_path, capsys) -> None:
     ledger = tmp_path / "row.sqlite"

@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-
+import pytest
 from field_helpers import SHORT_ROW, pruned_entries, run_mission
+
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.types import VineStatus
 from vinum_bt.viz.dashboard import Dashboard
 from vinum_bt.viz.tui import apply_key
 
 
-
+@pytest.mark.slow
 def test_pause_cancels_the_goal_and_the_tree_resumes_where_it_was(tmp_path):
     robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
     seen = {"paused_at": None, "moved_while_paused": 0.0, "pose": None}
@@ -36,6 +37,7 @@ def test_pause_cancels_the_goal_and_the_tree_resumes_where_it_was(tmp_path):
     assert decisions == [("test", "pause"), ("test", "resume")]
 
 
+@pytest.mark.slow
 def test_an_estop_holds_the_mission_until_cleared(tmp_path):
     robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
     state = {"stopped_at": None}
@@ -59,6 +61,7 @@ def test_an_estop_holds_the_mission_until_cleared(tmp_path):
     assert [a.requested_id for a in robot.scoring.arrivals].count(first) == 1  # and the vine is scored once
 
 
+@pytest.mark.slow
 def test_supervised_pruning_waits_for_confirm_or_skip_and_journals_each_answer(tmp_path):
     robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
     answers = iter(["confirm", "skip", None, "confirm"])  # None: leave it unanswered (timeout)
@@ -82,6 +85,7 @@ def test_supervised_pruning_waits_for_confirm_or_skip_and_journals_each_answer(t
     assert robot.score().visited == 2  # the arm never went to the skipped vines
 
 
+@pytest.mark.slow
 def test_a_timeout_policy_proceed_prunes_without_an_answer(tmp_path):
     robot = make_sim_robot(SHORT_ROW, "hyqreal", seed=0)
     params = {"autonomy": "supervised", "confirm_timeout": 2.0, "confirm_policy": "proceed"}

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import py_trees
-
+import pytest
 from field_helpers import SHORT_ROW, pruned_entries, run_mission
+
 from vinum_bt.cli import main
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.types import VineStatus
+
+pytestmark = pytest.mark.slow  # whole missions
 
 
 

@@ -99,6 +99,7 @@ def test_bad_recording_paths_are_user_errors(tmp_path):
         McapRecorder(tmp_path / "missing" / "trial.mcap", robot=None)
 
 
+@pytest.mark.slow
 def test_a_raw_trial_replays_through_the_mission_and_detect(tmp_path, capsys):
     """--record-raw keeps every frame raw: the trial replays through vinum run --robot replay and vinum detect --bag."""
     from vinum_bt.cli import main

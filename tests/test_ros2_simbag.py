@@ -13,6 +13,8 @@ from vinum_bt.robot.ros2.simbag import write_sim_bag
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.types import Pose2D
 
+pytestmark = pytest.mark.slow  # whole simulated trials written to bags
+
 
 @pytest.mark.parametrize(("robot", "storage"), [("hyqreal", "mcap"), ("aliengo", "sqlite3")])
 def test_replayed_sim_bag_gives_the_live_vine_tracks(tmp_path, robot, storage):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import pytest
 
 from vinum_bt.mission.ledger import Ledger, RowLedger
 from vinum_bt.robot.sim import make_sim_robot
@@ -16,6 +17,8 @@ from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import INCOMPLETE_EXIT, Runner
 from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import VineStatus
+
+pytestmark = pytest.mark.slow  # whole missions
 
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from vinum_bt.geometry.row_gaps import spacing_agreement, suspected_missing
 from vinum_bt.geometry.rowfit import RowPrior, fit_row
@@ -36,12 +37,14 @@ def _mission(scenario, params: dict | None = None):
     return result, robot.score()
 
 
+@pytest.mark.slow
 def test_a_clutter_line_across_the_row_does_not_capture_the_fit(tmp_path):
     result, score = _mission(write_variant(tmp_path / "cross.yaml", "default_row", CROSS))
     assert result.reason == "success"
     assert score.visited == 5 and score.false_vines == 0
 
 
+@pytest.mark.slow
 def test_a_stake_line_beside_the_row_without_a_prior_ends_the_run_incomplete_not_successful(tmp_path):
     result, score = _mission(write_variant(tmp_path / "stakes.yaml", "default_row", STAKES))
     if score.visited < 5:  # the fit followed the stakes: the run must say so
@@ -51,6 +54,7 @@ def test_a_stake_line_beside_the_row_without_a_prior_ends_the_run_incomplete_not
         assert result.reason == "success" and score.false_vines == 0
 
 
+@pytest.mark.slow
 def test_with_the_spacing_known_a_stake_line_beside_the_row_is_not_the_row(tmp_path):
     result, score = _mission(write_variant(tmp_path / "stakes.yaml", "default_row", STAKES), {"row_spacing": 0.8})
     assert result.reason == "success" and result.exit_code == 0

@@ -20,6 +20,8 @@ from sweep_helpers import SHORT, processes, read_rows, short_keys, start_sweep, 
 
 from vinum_bt.cli import main
 
+pytestmark = pytest.mark.slow  # a local Ray cluster
+
 pytest.importorskip("ray", reason="the Ray tests need the cluster extra: pip install '.[cluster]'")
 
 

@@ -14,6 +14,7 @@ from vinum_bt.sweep import expand, load_spec
 from vinum_bt.sweep.task import make_tasks, run_task
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("retries", [None, 0])
 def test_a_worker_killed_mid_sweep_loses_no_result(tmp_path, retries):
     out = tmp_path / "out"
@@ -37,6 +38,7 @@ def test_a_worker_killed_mid_sweep_loses_no_result(tmp_path, retries):
         assert all(r.outcome == "success" for r in rows if r is not lost)
 
 
+@pytest.mark.slow
 def test_resume_after_the_driver_is_killed_runs_only_the_missing_combinations(tmp_path, capsys):
     out = tmp_path / "out"
     driver = start_sweep(out, "--workers", "1")

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from vinum_bt.cli import main
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.mission.ledger import Ledger
@@ -35,6 +37,7 @@ def test_vines_confirmed_together_are_numbered_from_the_robot_along_the_row() ->
     assert cluster.last_id == 8
 
 
+@pytest.mark.slow
 def test_report_ledger_events_and_score_name_each_vine_by_its_place_in_the_row(tmp_path, capsys) -> None:
     out, log, ledger = tmp_path / "out", tmp_path / "trial.jsonl", tmp_path / "row.sqlite"
     assert main(["run", "--view", "none", "--out", str(out), "--log", str(log), "--ledger", str(ledger)]) == 0

@@ -186,6 +186,7 @@ def _pixels(page, colour: tuple[int, int, int]) -> int:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
     dashboard = Dashboard(port=0).start()
@@ -244,6 +245,7 @@ def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
         dashboard.stop()
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_replay_page_plays_pauses_and_scrubs(browser, tmp_path: Path) -> None:
     recorder = JsonlRecorder(tmp_path / "trial.jsonl", {})

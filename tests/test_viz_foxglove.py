@@ -26,6 +26,8 @@ from websockets.sync.client import connect
 
 from vinum_bt.robot.ros2.types import jazzy_typestore
 
+pytestmark = pytest.mark.slow  # a mission watched over the Foxglove SDK
+
 REPO = Path(__file__).resolve().parent.parent
 SUBPROTOCOL = "foxglove.sdk.v1"  # what the SDK server accepts; the messages are foxglove.websocket.v1's
 WANTED = {"/vinum/tree_status", "/vinum/tracks", "/vinum/row", "/vinum/events", "/tf"}

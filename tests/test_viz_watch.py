@@ -22,7 +22,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from test_viz_dashboard import ARTIFACTS, browser, chromium  # noqa: F401  (the browser fixtures)
 
 REPO = Path(__file__).resolve().parent.parent
@@ -89,6 +88,7 @@ _TIP = """() => {
 }"""
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_the_tree_view_keeps_the_running_leaf_in_view_through_a_whole_mission(browser, tmp_path: Path) -> None:  # noqa: F811
     run = _Run(tmp_path, "--speed", "4")
@@ -137,6 +137,7 @@ def test_the_tree_view_keeps_the_running_leaf_in_view_through_a_whole_mission(br
     assert events[0]["kind"] == "header" and events[-1]["name"] == "run_ended"
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 def test_a_supervised_run_at_real_time_asks_with_a_countdown_and_records_the_click(browser, tmp_path: Path) -> None:  # noqa: F811
     run = _Run(tmp_path, "--set", "autonomy=supervised", "--set", "confirm_timeout=30")  # no --speed: real time
