@@ -95,12 +95,13 @@ def test_a_repeated_token_is_refused_whatever_its_order() -> None:
         dashboard.stop()
 
 
-def test_a_host_that_does_not_resolve_is_refused_for_that_reason(capsys) -> None:
+def test_a_host_that_does_not_resolve_is_refused_for_that_reason(tmp_path: Path, capsys) -> None:
     with pytest.raises(VinumError, match="does not resolve"):
         Dashboard(host="garbage.invalid")
-    assert main(["run", "--dashboard", "garbage.invalid", "--view", "none", "--max-time", "1"]) == 2
+    assert main(["run", "--dashboard", "garbage.invalid", "--view", "none", "--max-time", "1", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "does not resolve" in err and "without a token" not in err
+    assert not any(tmp_path.iterdir())  # refused before the run folder was made
 
 
 def test_pause_then_resume_from_the_dashboard_lets_the_mission_finish() -> None:

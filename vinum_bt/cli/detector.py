@@ -100,15 +100,11 @@ def _predict(args: argparse.Namespace) -> int:
     import cv2
 
     from vinum_bt.perception.config import load_perception_config
+    from vinum_bt.perception.imagefile import read_rgb
     from vinum_bt.perception.overlay import draw_instances
     from vinum_bt.perception.pipeline import make_segmenter
 
-    if not Path(args.image).is_file():
-        raise VinumError(f"image not found: {args.image}", where=Position(args.image), hint="check the path")
-    bgr = cv2.imread(args.image, cv2.IMREAD_COLOR)
-    if bgr is None:
-        raise VinumError(f"cannot read image {args.image}", where=Position(args.image), hint="pass a PNG or JPEG file")
-    rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    rgb = read_rgb(args.image)
     name = args.segmenter or ("maskrcnn" if args.checkpoint else None)
     if name is None:
         raise VinumError("predict needs --checkpoint CKPT (Mask R-CNN) or --segmenter NAME", hint="e.g. --segmenter red_balls")

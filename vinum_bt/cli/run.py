@@ -136,6 +136,10 @@ def run_command(args: argparse.Namespace) -> int:
     args.scenario = args.scenario or spec.defaults.get("scenario") or "default_row"
     args.profile = args.profile or spec.defaults.get("profile") or "hyqreal"
     host_port = parse_host_port(args.dashboard) if args.dashboard is not None else None
+    if host_port is not None:
+        from vinum_bt.viz.dashboard import Dashboard
+
+        Dashboard.check_binding(host_port[0], host_port[1], args.token)
     out_dir = args.out or Path("runs") / f"{spec.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     _check_before_start(args, spec.name, out_dir)
 

@@ -21,12 +21,13 @@ import io
 from dataclasses import dataclass
 from pathlib import Path
 
-import cv2
 import numpy as np
 from pycocotools import mask as mask_utils
 from pycocotools.coco import COCO
 
 from vinum_bt.errors import Position, VinumError
+from vinum_bt.perception.cococheck import check_coco
+from vinum_bt.perception.imagefile import read_rgb
 
 __all__ = ["CocoSample", "CocoInstances", "find_annotations", "TRAIN_SPLITS", "EVAL_SPLITS"]
 
@@ -72,13 +73,16 @@ class CocoInstances:
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # pycocotools prints progress
                 self.coco = COCO(str(self.annotation_file))
-        except (ValueError, KeyError, TypeError, AssertionError) as exc:
+        except (ValueError, KeyError, TypeError, AssertionError, AttributeError, RecursionError) as exc:
             raise VinumError(f"{self.annotation_file}: not a COCO instance file ({type(exc).__name__}: {exc})", where=Position(str(self.annotation_file))) from None
         self.category_ids = sorted(self.coco.getCatIds())
         if not self.category_ids:
             raise VinumError(f"{self.annotation_file}: no categories", where=Position(str(self.annotation_file)), hint="a COCO file needs a 'categories' list")
         self.categories = [self.coco.cats[c]["name"] for c in self.category_ids]
         self._label_of = {c: i + 1 for i, c in enumerate(self.category_ids)}
+        problems = check_coco(self.coco.dataset, str(self.annotation_file))
+        if problems:
+            raise VinumError(problems)
         self.image_ids = sorted(self.coco.getImgIds())
         self.root = self.annotation_file.parent
 
@@ -98,12 +102,8 @@ class CocoInstances:
         raise VinumError(f"{self.annotation_file}: image '{name}' (id {image_id}) not found next to it or in images/", where=Position(str(self.annotation_file)))
 
     def read_rgb(self, image_id: int) -> np.ndarray:
-        """The RGB image of ``image_id``."""
-        path = self.image_path(image_id)
-        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if bgr is None:
-            raise VinumError(f"cannot decode image {path}", where=Position(str(path)))
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+        """The RGB image of ``image_id`` (its size checked before it is decoded)."""
+        return read_rgb(self.image_path(image_id))
 
     def __getitem__(self, index: int) -> CocoSample:
         image_id = self.image_ids[index]

@@ -122,7 +122,7 @@ def iter_log(path: str | Path) -> tuple[dict[str, Any], Iterator[Event]]:
             where=Position(str(path)),
             hint="give the file written by `vinum run --log FILE`",
         ) from exc
-    first = handle.readline()
+    first = _read_line(handle, path, 1)
     if not first.strip():
         handle.close()
         raise _bad(path, 1, "the trial log is empty", "the run wrote nothing; record again with --log")
@@ -142,7 +142,8 @@ def iter_log(path: str | Path) -> tuple[dict[str, Any], Iterator[Event]]:
 
     def events() -> Iterator[Event]:
         with handle:
-            for number, text in enumerate(handle, start=2):
+            number = 1
+            while text := _read_line(handle, path, number := number + 1):
                 if not text.strip():
                     continue
                 obj = _parse_line(path, number, text)
@@ -155,9 +156,28 @@ def iter_log(path: str | Path) -> tuple[dict[str, Any], Iterator[Event]]:
     return header, events()
 
 
+MAX_LINE_CHARS = 8 * 1024 * 1024
+"""The longest line a trial log may hold (a tick line is a few kilobytes)."""
+
+
+def _read_line(handle: Any, path: Path, number: int) -> str:
+    """Line ``number`` of the log ('' at the end); not UTF-8 text or far too long is a VinumError."""
+    try:
+        text = handle.readline(MAX_LINE_CHARS + 1)
+    except UnicodeDecodeError:
+        handle.close()
+        raise _bad(path, number, "not a vinum trial log: the file is not UTF-8 text", "give the .jsonl file written by `vinum run --log FILE`") from None
+    if len(text) > MAX_LINE_CHARS:
+        handle.close()
+        raise _bad(path, number, f"line longer than {MAX_LINE_CHARS // (1024 * 1024)} MB: not a line vinum writes", "the log was edited or written by another program")
+    return text
+
+
 def _parse_line(path: Path, number: int, text: str) -> dict[str, Any]:
     try:
         obj = json.loads(text)
+    except RecursionError:
+        raise _bad(path, number, "a JSON value nested too deeply", "the log was edited or written by another program") from None
     except json.JSONDecodeError as exc:
         cut = "" if text.endswith("\n") else " (the line is cut short: the run stopped while writing)"
         raise VinumError(

@@ -129,21 +129,7 @@ class Dashboard:
     ) -> None:
         if mode not in ("live", "replay"):
             raise ValueError("mode must be 'live' or 'replay'")
-        if not is_loopback(host) and host not in ("0.0.0.0", "::", ""):
-            try:
-                socket.getaddrinfo(host, None)
-            except (OSError, UnicodeError):
-                raise VinumError(
-                    f"the dashboard host {host!r} is not an address of this machine (it does not resolve)",
-                    hint="use --dashboard HOST:PORT with an IP address, e.g. 127.0.0.1:8765 (or 0.0.0.0:8765 with --token)",
-                ) from None
-        if not is_loopback(host) and not token:
-            raise VinumError(
-                f"the dashboard would be open to the network on {host} without a token",
-                hint="pass --token SECRET (share the printed URL), or bind to 127.0.0.1",
-            )
-        if not 0 <= port < 65536:
-            raise VinumError(f"dashboard port {port} is out of range", hint="use a port between 1 and 65535 (0: any free port)")
+        self.check_binding(host, port, token)
         self.host = host
         self.port = port
         self.token = token or None
@@ -163,6 +149,25 @@ class Dashboard:
         self._failure: BaseException | None = None
         self._done: asyncio.Event | None = None
         self._assets = {path: resources.files("vinum_bt.viz").joinpath("static", name).read_bytes() for path, (name, _) in _ASSETS.items()}
+
+    @staticmethod
+    def check_binding(host: str, port: int, token: str | None) -> None:
+        """Refuse a host that does not resolve, the network without a token, a bad port."""
+        if not is_loopback(host) and host not in ("0.0.0.0", "::", ""):
+            try:
+                socket.getaddrinfo(host, None)
+            except (OSError, UnicodeError):
+                raise VinumError(
+                    f"the dashboard host {host!r} is not an address of this machine (it does not resolve)",
+                    hint="use --dashboard HOST:PORT with an IP address, e.g. 127.0.0.1:8765 (or 0.0.0.0:8765 with --token)",
+                ) from None
+        if not is_loopback(host) and not token:
+            raise VinumError(
+                f"the dashboard would be open to the network on {host} without a token",
+                hint="pass --token SECRET (share the printed URL), or bind to 127.0.0.1",
+            )
+        if not 0 <= port < 65536:
+            raise VinumError(f"dashboard port {port} is out of range", hint="use a port between 1 and 65535 (0: any free port)")
 
     # --- life cycle ----------------------------------------------------------------
 
