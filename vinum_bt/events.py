@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
-from typing import Any
+from typing import Any, Protocol
 
 __all__ = [
     "NodeInfo",
@@ -37,6 +38,7 @@ __all__ = [
     "TickEvent",
     "MissionEvent",
     "Event",
+    "EventSource",
     "jsonable",
     "event_from_dict",
 ]
@@ -170,3 +172,9 @@ def event_from_dict(obj: dict[str, Any]) -> Event:
     if kind == "mission":
         return MissionEvent(obj["t"], obj["name"], dict(obj.get("data") or {}), obj.get("source", ""))
     raise ValueError(f"unknown event kind {kind!r}")
+
+
+class EventSource(Protocol):
+    """What an adapter may do with the run's event stream (:class:`vinum_bt.runner.events.EventStream`): listen."""
+
+    def subscribe(self, subscriber: Callable[[Event], None], *, record: bool = False) -> Callable[[], None]: ...

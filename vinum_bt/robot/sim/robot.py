@@ -27,10 +27,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from vinum_bt.events import EventSource
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
 from vinum_bt.robot.profile import RobotProfile
@@ -42,9 +43,6 @@ from vinum_bt.robot.sim.scoring import Arrival, ScoreReport, Scoring
 from vinum_bt.robot.sim.world import World
 from vinum_bt.tasks import ManualTask, TaskStatus
 from vinum_bt.types import Pose2D
-
-if TYPE_CHECKING:
-    from vinum_bt.runner.events import EventStream
 
 __all__ = ["SimClock", "SimRobot"]
 
@@ -174,7 +172,7 @@ class SimRobot(ClosesOnExit):
         """Call ``callback(arrival)`` on every scored arrival; returns an unsubscribe function."""
         return self.scoring.on_arrival(callback)
 
-    def attach(self, operator: Any, events: EventStream) -> None:
+    def attach(self, operator: Any, events: EventSource) -> None:
         """Score each vine the mission reports reached (its ``reached`` event) at the true pose of that moment."""
         events.subscribe(self._on_event)
 
