@@ -55,14 +55,16 @@ class FrameTap:
         return getattr(self._robot, name)
 
 
-def _mission(robot: Any, tree: str, attach: bool) -> tuple[Any, float]:
+def _mission(robot: Any, tree: str, attach: bool) -> tuple[Any, float, list[str]]:
     context = MissionContext(robot=robot)
+    faults: list[str] = []
+    context.events.subscribe(lambda e: faults.append(str(e.data.get("reason"))) if getattr(e, "name", "") == "fault" else None)
     if attach:
         robot.attach(context.operator, context.events)
     root = build_tree(load_tree(tree), context)
     start = time.perf_counter()
     result = Runner(root, context, rate_hz=10.0, max_time=1800.0).run()
-    return result, time.perf_counter() - start
+    return result, time.perf_counter() - start, faults
 
 
 def in_process(args: argparse.Namespace) -> dict[str, Any]:
@@ -71,11 +73,11 @@ def in_process(args: argparse.Namespace) -> dict[str, Any]:
     robot = make_sim_robot(args.scenario, args.profile, seed=args.seed)
     try:
         tap = FrameTap(robot)
-        result, wall = _mission(tap, args.tree, attach=False)
+        result, wall, faults = _mission(tap, args.tree, attach=False)
         score = robot.score().to_dict()
     finally:
         robot.close()
-    return {"result": result.reason, "score": score, "wall": wall, "ages": tap.ages, "published": None, "received": None, "dropped": 0}
+    return {"result": result.reason, "score": score, "wall": wall, "ages": tap.ages, "published": None, "received": None, "dropped": 0, "faults": faults}
 
 
 def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
@@ -93,7 +95,7 @@ def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
         robot = make_ros2_robot(args.profile)
         try:
             tap = FrameTap(robot)
-            result, wall = _mission(tap, args.tree, attach=True)
+            result, wall, faults = _mission(tap, args.tree, attach=True)
             received, dropped = robot.frames_received, robot.dropped_frames
         finally:
             robot.close()
@@ -106,7 +108,7 @@ def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
     score = json.loads((folder / "serve" / "score.json").read_text())
     served = json.loads((folder / "serve" / "served.json").read_text())
     return {"result": result.reason, "score": score, "wall": wall, "ages": tap.ages, "published": served["frames_published"],
-            "received": received, "dropped": dropped}
+            "received": received, "dropped": dropped, "faults": faults}
 
 
 def _row(name: str, r: dict[str, Any]) -> str:
@@ -134,10 +136,13 @@ def main() -> int:
     print(f"{'':<11s} {'result':>8s} {'vines':>5s} {'mean':>6s} {'std':>6s} {'wall s':>7s} {'pub':>6s} {'recv':>6s} {'drop':>5s} {'seen':>5s}   latency ms mean / max")
     print(_row("in-process", local))
     print(_row("ROS 2", ros))
+    for name, r in (("in-process", local), ("ROS 2", ros)):
+        if r["faults"]:
+            print(f"{name}: {len(r['faults'])} fault event(s), the last: {r['faults'][-1]}")
     ratio = ros["score"]["mean_m"] / local["score"]["mean_m"] if local["score"]["mean_m"] else float("nan")
     all_vines = ros["score"]["visited"] == ros["score"]["total_vines"]
     print(f"mean error ROS 2 / in-process: {ratio:.2f}x (target <= 1.25x); all vines over ROS 2: {all_vines}")
-    return 0 if all_vines and ratio <= 1.25 else 1
+    return 0 if ros["result"] == "success" and all_vines and ratio <= 1.25 else 1
 
 
 if __name__ == "__main__":

@@ -146,7 +146,7 @@ def test_a_frame_newer_than_tf_waits_for_it():
     tf_pub = node.create_publisher(cls("tf2_msgs/msg/TFMessage"), "tf", qos.QoSProfile(depth=100, reliability=qos.ReliabilityPolicy.RELIABLE))
     static = node.create_publisher(cls("tf2_msgs/msg/TFMessage"), "tf_static",
                                    qos.QoSProfile(depth=1, durability=qos.DurabilityPolicy.TRANSIENT_LOCAL, reliability=qos.ReliabilityPolicy.RELIABLE))
-    images = {k: node.create_publisher(cls(t), config[f"camera.{k}_topic"], qos.qos_profile_sensor_data)
+    images = {k: node.create_publisher(cls(t), config[f"camera.{k}_topic"], qos.QoSProfile(depth=5, reliability=qos.ReliabilityPolicy.RELIABLE))
               for k, t in (("colour", "sensor_msgs/msg/Image"), ("depth", "sensor_msgs/msg/Image"), ("info", "sensor_msgs/msg/CameraInfo"))}
     robot = make_ros2_robot(RobotProfile("hyqreal", 1.0, (0.0, 0.3)))
     try:

@@ -20,7 +20,7 @@
       depth_topic: camera/aligned_depth_to_color/image_raw
       depth_encoding: 16UC1          # millimetres, 0 = no return
       info_topic: camera/color/camera_info
-      qos: sensor_data
+      qos: reliable                  # sensor_data (best effort) lost half to 88% of the frames in docs/ros2.md's benchmark
       sync_slop: 0.03                # seconds between colour and depth stamps
     tf_topic: tf
     tf_static_topic: tf_static

@@ -20,7 +20,7 @@
       depth_topic: zed/zed_node/depth/depth_registered
       depth_encoding: 32FC1          # metres, NaN = no return
       info_topic: zed/zed_node/left/camera_info
-      qos: sensor_data
+      qos: reliable                  # sensor_data (best effort) lost half to 88% of the frames in docs/ros2.md's benchmark
       sync_slop: 0.05                # seconds between colour and depth stamps
     tf_topic: tf
     tf_static_topic: tf_static

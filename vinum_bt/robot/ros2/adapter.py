@@ -12,7 +12,7 @@ subclass it). Every name is relative (``--ros-args -r __ns:=/hyqreal`` gives one
 executive per robot) and every name and QoS is a node parameter, declared from the
 robot's ``config/ros2/<robot>.yaml`` (see :mod:`vinum_bt.robot.ros2.config`):
 
-* camera: colour + aligned depth + camera_info with sensor-data QoS, approximate-time
+* camera: colour + aligned depth + camera_info with the QoS ``camera.qos``, approximate-time
   synced; the frame's ``T_map_camera`` is tf (``tf`` + ``tf_static``) at the image stamp.
   A frame newer than the newest tf waits for it (at most ``TF_WAIT`` seconds of ROS
   time, then it is dropped and counted in ``dropped_frames``);
