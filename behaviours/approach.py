@@ -15,7 +15,7 @@ from py_trees.ports import PortInformation
 from behaviours.base import MissionLeaf
 from vinum_bt.errors import VinumError
 from vinum_bt.geometry.approach import approach_pose
-from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
+from vinum_bt.types import ARM_SIDES, Approach, Pose2D, RowLine, VineTrack
 
 __all__ = ["ComputeApproachPose"]
 
@@ -39,7 +39,7 @@ class ComputeApproachPose(MissionLeaf):
         vine: VineTrack = self.get_input("vine")
         d = float(self.get_input("offset_d")) or profile.approach_offset
         side = self.get_input("arm_side") or profile.arm_side
-        if d <= 0 or side not in ("left", "right"):
+        if d <= 0 or side not in ARM_SIDES:
             raise VinumError(
                 f"{self.name}: bad approach geometry d={d!r}, arm_side={side!r}",
                 hint="offset_d must be positive metres and arm_side 'left' or 'right'",

@@ -40,7 +40,7 @@ from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, 
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.tasks import Task, TaskStatus
-from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
+from vinum_bt.types import Approach, Pose2D, RowLine, RowSide, VineTrack
 
 __all__ = ["FrameBatch", "SightVine", "CorrectArrival"]
 
@@ -99,12 +99,12 @@ def _stop_band(leaf: MissionLeaf) -> float:
     return leaf.context.robot.profile.motion.goal_tolerance if band < 0 else band
 
 
-def _approach_geometry(approach: Approach) -> tuple[float, str]:
+def _approach_geometry(approach: Approach) -> tuple[float, RowSide]:
     """The offset d and arm side an :class:`Approach` was computed with."""
     d = math.hypot(approach.arm_base[0] - approach.trunk[0], approach.arm_base[1] - approach.trunk[1])
     c, s = math.cos(approach.goal.yaw), math.sin(approach.goal.yaw)
     tx, ty = approach.trunk[0] - approach.arm_base[0], approach.trunk[1] - approach.arm_base[1]
-    return d, "left" if c * ty - s * tx > 0 else "right"
+    return d, RowSide.LEFT if c * ty - s * tx > 0 else RowSide.RIGHT
 
 
 class SightVine(MissionLeaf):

@@ -83,3 +83,16 @@ def test_the_both_sides_tree_visits_every_vine_of_both_lines_once():
     assert len(pruned) == 16 and len(set(pruned)) == 16, "the second side numbers its vines after the first's (one ledger)"
     assert all(math.cos(a.true_pose.yaw) > 0.9 for a in score.arrivals[:8])
     assert all(math.cos(a.true_pose.yaw) < -0.9 for a in score.arrivals[8:])
+
+
+def test_one_row_side_type_for_lines_the_arm_and_their_json() -> None:
+    from vinum_bt.events import jsonable
+    from vinum_bt.robot.profile import load_profile
+    from vinum_bt.types import RowSide
+
+    fit = fit_row(_alley(), Pose2D(2.0, 0.9, 0.0), method="ransac")
+    assert fit is not None and fit.centre is not None
+    assert {type(line.side) for line in [*fit.lines, fit.centre]} == {RowSide}
+    assert {line.side for line in fit.lines} == {RowSide.LEFT, RowSide.RIGHT} and fit.centre.side is RowSide.CENTRE
+    assert type(load_profile("hyqreal").arm_side) is RowSide
+    assert jsonable(fit.centre)["side"] == "centre" and type(jsonable(fit.centre)["side"]) is str

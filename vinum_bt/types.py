@@ -21,6 +21,8 @@ __all__ = [
     "TrunkDetection",
     "VineTrack",
     "RowLine",
+    "RowSide",
+    "ARM_SIDES",
     "Approach",
     "VineStatus",
     "FINAL",
@@ -102,11 +104,21 @@ class VineTrack:
     last_seen: float = 0.0
 
 
-class RowSide(str, enum.Enum):
-    """Which row line, seen from the robot walking along the row direction."""
+class RowSide(enum.StrEnum):
+    """The one row-side type: which side of the robot, walking along the row direction.
+
+    A fitted row line's ``side`` (``centre`` for the line midway between a row's two
+    sides), and the robot profile's ``arm_side`` (left or right). A ``StrEnum``, so it
+    compares equal to its value (``RowSide.LEFT == "left"``) and serialises to it.
+    """
 
     LEFT = "left"
     RIGHT = "right"
+    CENTRE = "centre"
+
+
+ARM_SIDES = (RowSide.LEFT, RowSide.RIGHT)
+"""The sides an arm (and a single row line) can be on."""
 
 
 @dataclass(frozen=True)
@@ -120,7 +132,7 @@ class RowLine:
 
     point: tuple[float, float]
     direction: tuple[float, float]
-    side: str = RowSide.LEFT.value
+    side: RowSide = RowSide.LEFT
     inlier_ids: tuple[int, ...] = ()
     residual: float = 0.0
     method: str = "determinant"

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 
-from vinum_bt.types import Approach, Pose2D, RowLine
+from vinum_bt.types import ARM_SIDES, Approach, Pose2D, RowLine, RowSide
 
 __all__ = ["approach_pose", "arm_base_of"]
 
@@ -41,12 +41,12 @@ def approach_pose(
     robot_xy: tuple[float, float],
     offset_d: float,
     arm_mount: tuple[float, float] = (0.0, 0.0),
-    arm_side: str = "left",
+    arm_side: RowSide = RowSide.LEFT,
 ) -> Approach:
     """The :class:`Approach` to ``trunk`` on ``row`` for a robot now at ``robot_xy``."""
     if not offset_d > 0:
         raise ValueError(f"the approach offset d must be positive, got {offset_d!r}")
-    if arm_side not in ("left", "right"):
+    if arm_side not in ARM_SIDES:
         raise ValueError(f"arm_side must be 'left' or 'right', got {arm_side!r}")
     ux, uy = row.direction
     nx, ny = -uy, ux  # left normal of the row direction

@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from vinum_bt.types import RowSide
+
 __all__ = ["tls_line", "perpendicular_distances", "along", "side_of", "orient"]
 
 
@@ -46,14 +48,14 @@ def along(points: np.ndarray, point: np.ndarray, direction: np.ndarray) -> np.nd
     return (np.asarray(points, dtype=float) - point) @ direction
 
 
-def side_of(query: tuple[float, float] | np.ndarray, point: np.ndarray, direction: np.ndarray) -> str:
+def side_of(query: tuple[float, float] | np.ndarray, point: np.ndarray, direction: np.ndarray) -> RowSide:
     """Which side of the query the line is on, for someone at ``query`` walking along ``direction``.
 
-    ``"left"`` when the line lies to the walker's left, ``"right"`` otherwise.
+    ``RowSide.LEFT`` when the line lies to the walker's left, ``RowSide.RIGHT`` otherwise.
     """
     rel = np.asarray(point, dtype=float) - np.asarray(query, dtype=float)
     cross = direction[0] * rel[1] - direction[1] * rel[0]
-    return "left" if cross > 0 else "right"
+    return RowSide.LEFT if cross > 0 else RowSide.RIGHT
 
 
 def orient(direction: np.ndarray, reference: np.ndarray) -> np.ndarray:

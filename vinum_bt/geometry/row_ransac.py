@@ -33,7 +33,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from vinum_bt.geometry.linefit import along, orient, perpendicular_distances, side_of, tls_line
-from vinum_bt.types import Pose2D, RowLine
+from vinum_bt.types import Pose2D, RowLine, RowSide
 
 __all__ = ["ransac_inliers", "ransac_rows", "is_other_side", "centre_line"]
 
@@ -158,7 +158,7 @@ def centre_line(a: RowLine, b: RowLine) -> RowLine:
     return RowLine(
         point=(float(mid[0]), float(mid[1])),
         direction=(float(direction[0]), float(direction[1])),
-        side="centre",
+        side=RowSide.CENTRE,
         inlier_ids=(),
         residual=0.0,
         method=a.method,

@@ -35,10 +35,9 @@ their gaps a whole number of spacings: a line of stakes beside the row) is not c
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-
-import math
 
 import numpy as np
 
@@ -46,12 +45,12 @@ from vinum_bt.geometry.linefit import along, orient, perpendicular_distances, si
 from vinum_bt.geometry.row_determinant import determinant_row
 from vinum_bt.geometry.row_gaps import spacing_agreement
 from vinum_bt.geometry.row_ransac import centre_line, is_other_side, ransac_rows
-from vinum_bt.types import Pose2D, RowLine, VineTrack
+from vinum_bt.types import ARM_SIDES, Pose2D, RowLine, VineTrack
 
 __all__ = ["RowFit", "RowPrior", "fit_row", "heading_gap", "ROW_METHODS", "ROW_SIDES"]
 
 ROW_METHODS = ("determinant", "ransac")
-ROW_SIDES = ("nearest", "left", "right")
+ROW_SIDES = ("nearest", *ARM_SIDES)
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from typing import Any
 
 from vinum_bt.errors import Diagnostic, Position, VinumError
 from vinum_bt.resources import config_path
+from vinum_bt.types import ARM_SIDES, RowSide
 from vinum_bt.validate import SectionReader
 from vinum_bt.yamlpos import PosDict, load_yaml
 
@@ -139,7 +140,7 @@ class RobotProfile:
     name: str
     approach_offset: float
     arm_mount: tuple[float, float]
-    arm_side: str = "left"
+    arm_side: RowSide = RowSide.LEFT
     raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     source: str = ""
     body: BodySpec = field(default_factory=BodySpec)
@@ -249,7 +250,7 @@ def load_profile(name_or_path: str | Path) -> RobotProfile:
         raise VinumError(problems)
     d = approach.number("offset_d", positive=True, high=5.0)
     mount = approach.vector("arm_mount", 2, (0.0, 0.0), low=-5.0, high=5.0)
-    side = approach.choice("arm_side", ("left", "right"), "left")
+    side = RowSide(approach.choice("arm_side", tuple(s.value for s in ARM_SIDES), RowSide.LEFT.value))
     approach.check_unknown()
     body = _read_body(top.section("body"))
     camera = _read_camera(top.section("camera"))

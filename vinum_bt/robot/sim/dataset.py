@@ -24,10 +24,10 @@ import numpy as np
 from pycocotools import mask as mask_utils
 from tqdm import tqdm
 
-from vinum_bt.robot.sim.labels import decode, KINDS
+from vinum_bt.robot.sim.labels import KINDS, decode
 from vinum_bt.robot.sim.layout import row_point
 from vinum_bt.robot.sim.robot import SimRobot
-from vinum_bt.types import Pose2D
+from vinum_bt.types import Pose2D, RowSide
 
 __all__ = ["export_dataset", "CATEGORIES"]
 
@@ -41,7 +41,7 @@ def _random_pose(robot: SimRobot, rng: np.random.Generator) -> Pose2D:
     row = int(rng.integers(0, rows.count))
     s = float(rng.uniform(-2.0, (rows.vines - 1) * rows.vine_spacing))
     x, y, heading = row_point(sc, row, s)
-    side = -1.0 if robot.profile.arm_side == "left" else 1.0
+    side = -1.0 if robot.profile.arm_side == RowSide.LEFT else 1.0
     offset = side * float(rng.uniform(0.5, 1.6))
     yaw = heading + float(rng.normal(0.0, 0.25))
     return Pose2D(x - offset * math.sin(heading), y + offset * math.cos(heading), yaw)

@@ -54,7 +54,7 @@ import numpy as np
 
 from vinum_bt.robot.interface import PruneRequest
 from vinum_bt.robot.sim.layout import Layout, Placed
-from vinum_bt.types import Pose2D, RowLine, VineTrack, wrap_angle
+from vinum_bt.types import ARM_SIDES, Pose2D, RowLine, RowSide, VineTrack, wrap_angle
 
 __all__ = ["Arrival", "Scoring", "ScoreReport"]
 
@@ -250,8 +250,8 @@ class Scoring:
     ``beside_radius``: an arm base this close to an object's ideal arm-base point works
     on it; ``match_radius``: otherwise the object this close to the requested trunk
     position is the one meant (the simulator passes a quarter and half the vine
-    spacing). ``arm_side`` (``left``/``right``, the robot profile's) is the side of the body the
-    arm works on; ``""`` accepts objects on either side.
+    spacing). ``arm_side`` (:class:`~vinum_bt.types.RowSide` left/right, the robot profile's) is the side of the body the
+    arm works on; None accepts objects on either side.
     """
 
     def __init__(
@@ -264,10 +264,10 @@ class Scoring:
         profile: str = "",
         match_radius: float = 0.4,
         beside_radius: float = 0.2,
-        arm_side: str = "",
+        arm_side: RowSide | None = None,
     ) -> None:
-        if arm_side not in ("", "left", "right"):
-            raise ValueError(f"arm_side must be 'left', 'right' or '', got {arm_side!r}")
+        if arm_side is not None and arm_side not in ARM_SIDES:
+            raise ValueError(f"arm_side must be 'left', 'right' or None, got {arm_side!r}")
         self.layout = layout
         self.offset_d = offset_d
         self.arm_mount = arm_mount
@@ -295,10 +295,10 @@ class Scoring:
         return (obj.x + self.offset_d * nx, obj.y + self.offset_d * ny)
 
     def _on_arm_side(self, obj: Placed, pose: Pose2D) -> bool:
-        if not self.arm_side:
+        if self.arm_side is None:
             return True
         left = math.cos(pose.yaw) * (obj.y - pose.y) - math.sin(pose.yaw) * (obj.x - pose.x) > 0
-        return left == (self.arm_side == "left")
+        return left == (self.arm_side == RowSide.LEFT)
 
     def arrive(self, stamp: float, request: PruneRequest, true_pose: Pose2D, believed_pose: Pose2D) -> Arrival:
         """Score the robot standing at ``true_pose`` as the arm starts on ``request``.
