@@ -31,6 +31,7 @@ def _description(help_text: str) -> str:
     return body.split("positional arguments:")[0].split("options:")[0].strip()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["validate", "show", "convert", "ledger", "report", "replay", "sim"])
 def test_every_command_says_what_it_does(command: str) -> None:
     proc = _vinum(command, "--help")
@@ -38,6 +39,7 @@ def test_every_command_says_what_it_does(command: str) -> None:
     assert len(_description(proc.stdout)) > 60, proc.stdout
 
 
+@pytest.mark.slow
 def test_report_and_replay_each_have_their_own_description() -> None:
     report, replay = _description(_vinum("report", "--help").stdout), _description(_vinum("replay", "--help").stdout)
     assert report != replay
@@ -45,6 +47,7 @@ def test_report_and_replay_each_have_their_own_description() -> None:
     assert report.startswith("Write the HTML report")
 
 
+@pytest.mark.slow
 def test_sim_help_keeps_its_examples_on_their_own_lines() -> None:
     text = _vinum("sim", "--help").stdout
     for example in ("vinum sim export-dataset --scenario default_row --images 200 out/dataset/",
@@ -106,6 +109,7 @@ def test_a_users_tree_imports_the_built_in_subtrees_by_name(tmp_path: Path, caps
     assert f"{tree}:1:" in err and "no built-in subtree file 'row_misson'" in err and "row_mission" in err
 
 
+@pytest.mark.slow
 def test_plain_output_is_not_wrapped_when_piped_and_has_no_pybullet_noise(tmp_path: Path) -> None:
     proc = _vinum("run", "--view", "plain", "--max-time", "5", "--out", str(tmp_path / "out"))
     lines = proc.stdout.splitlines()

@@ -104,6 +104,7 @@ def test_a_host_that_does_not_resolve_is_refused_for_that_reason(tmp_path: Path,
     assert not any(tmp_path.iterdir())  # refused before the run folder was made
 
 
+@pytest.mark.slow
 def test_pause_then_resume_from_the_dashboard_lets_the_mission_finish() -> None:
     with make_sim_robot(str(SHORT_ROW), "hyqreal", seed=0) as robot:
         context = MissionContext(robot=robot)

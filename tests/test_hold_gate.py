@@ -93,6 +93,7 @@ def movers() -> dict[str, int]:
     return counts
 
 
+@pytest.mark.slow
 def test_the_recording_port_finds_the_leaves_that_move_the_robot(movers):
     assert "?" not in movers  # every motion was traced to a leaf
     assert {"NavigateTo", "PauseForPruning"} <= set(movers)  # the default tree walks and prunes

@@ -21,6 +21,8 @@ from vinum_bt.perception.pipeline import make_detector  # noqa: E402
 from vinum_bt.perception.segmenter import Instance  # noqa: E402
 from vinum_bt.perception.train import TrainSettings, train  # noqa: E402
 
+pytestmark = pytest.mark.slow  # Mask R-CNN training (a module-scoped tiny training run)
+
 TINY = TrainSettings(variant="mobilenet_v3", epochs=100, batch_size=2, min_size=240, max_size=320, device="cpu", flip=False, checkpoint_every=0, rois_per_image=64, max_iterations=20)
 
 
@@ -51,7 +53,6 @@ def test_coco_reader_decodes_masks_boxes_and_labels(trained):
         assert box.tolist() == [xs.min(), ys.min(), xs.max() + 1, ys.max() + 1]
 
 
-@pytest.mark.slow
 def test_tiny_training_loss_is_finite_and_falls(trained):
     _, result = trained
     losses = result.losses
@@ -60,7 +61,6 @@ def test_tiny_training_loss_is_finite_and_falls(trained):
     assert result.checkpoint.is_file() and Path(str(result.checkpoint) + ".loss.png").is_file()
 
 
-@pytest.mark.slow
 def test_checkpoint_loads_and_predicts_instances(trained):
     root, result = trained
     segmenter = MaskRCNNSegmenter(MaskRCNNConfig(checkpoint=str(result.checkpoint), device="cpu", score_threshold=0.0, detections_per_img=5))
@@ -77,14 +77,12 @@ def test_checkpoint_loads_and_predicts_instances(trained):
     assert all(d.source == "maskrcnn" and math.isfinite(d.x) for d in detector.detect(frame))
 
 
-@pytest.mark.slow
 def test_checkpoint_of_another_variant_is_refused(trained):
     _, result = trained
     with pytest.raises(VinumError, match="holds a mobilenet_v3 model"):
         MaskRCNNSegmenter(MaskRCNNConfig(checkpoint=str(result.checkpoint), variant="resnet50_fpn_v2", device="cpu"))
 
 
-@pytest.mark.slow
 def test_resume_continues_the_counters_and_history(trained, tmp_path):
     root, result = trained
     resumed = train(root, tmp_path / "resumed.pt", TrainSettings(**{**TINY.__dict__, "max_iterations": 2}), resume=result.checkpoint, progress=False)
@@ -98,7 +96,6 @@ def test_resnet50_fpn_v2_builds_without_downloading():
     assert model.roi_heads.mask_predictor.mask_fcn_logits.out_channels == 3
 
 
-@pytest.mark.slow
 def test_cli_eval_and_predict(trained, tmp_path, capsys):
     root, result = trained
     assert main(["detector", "eval", "--coco", str(root), "--checkpoint", str(result.checkpoint), "--device", "cpu", "--quiet", "--json", str(tmp_path / "ap.json")]) == 0

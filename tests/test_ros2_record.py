@@ -48,6 +48,7 @@ def recording(tmp_path_factory):
     return path, seq, recorder.counts
 
 
+@pytest.mark.slow
 def test_recording_reads_back_with_rosbags(recording):
     path, ticks, counts = recording
     with AnyReader([path]) as reader:
@@ -76,6 +77,7 @@ def test_recording_reads_back_with_rosbags(recording):
     assert names == ["goal_sent", "arrived"]
 
 
+@pytest.mark.slow
 def test_recording_reads_back_with_mcap_ros2_support(recording):
     path, ticks, _ = recording
     seen: dict[str, int] = {}

@@ -25,6 +25,7 @@ def test_a_missing_prefix_is_one_line_naming_the_build_command(tmp_path, monkeyp
     assert len(text.splitlines()) == 1 and "not built" in text and "vinum ros2 build-interfaces" in text
 
 
+@pytest.mark.slow
 def test_no_cmake_or_no_compiler_is_one_line_and_exit_2(tmp_path):
     env = dict(os.environ, PATH=str(tmp_path))  # neither cmake nor a compiler on PATH
     done = _vinum("ros2", "build-interfaces", "--prefix", str(tmp_path / "prefix"), env=env)

@@ -73,6 +73,7 @@ def test_a_second_sweep_into_the_same_folder_needs_resume(tmp_path, capsys):
     assert "already holds 1 results (hint: pass --resume" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_task_carries_its_files(tmp_path):
     """A worker elsewhere runs a spec's own scenario file: the task ships it (and the tree with its imports)."""
     folder = tmp_path / "spec"

@@ -68,6 +68,7 @@ def assert_btcpp_wiring_is_vinums(spec: TreeSpec, runs, every_port: bool = True)
     return compared
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", TREES, ids=[p.stem for p in TREES])
 def test_shipped_tree_exported_loads_and_ticks_in_btcpp_with_vinums_keys(path: Path) -> None:
     spec = load_tree(path)

@@ -93,6 +93,7 @@ def _stalled_client(port: int) -> socket.socket:
     return sock
 
 
+@pytest.mark.slow
 def test_a_stalled_client_does_not_change_the_tick_rate() -> None:
     baseline, _ = run_trial(speed=0.02)  # a slow walk: many ticks, many frames
     dashboard = Dashboard(port=0, queue_size=8).start()
