@@ -130,3 +130,15 @@ def test_schema_accepts_shipped_trees(validator: jsonschema.Draft202012Validator
     for path in files:
         errors = [e.message for e in validator.iter_errors(load_yaml(path))]
         assert not errors, (path, errors[:3])
+
+
+def test_an_xml_billion_laughs_is_refused_at_its_entity_declarations(tmp_path: Path) -> None:
+    entities = ['<!ENTITY lol0 "lol">'] + [f'<!ENTITY lol{i} "{f"&lol{i - 1};" * 10}">' for i in range(1, 10)]
+    path = tmp_path / "laughs.xml"
+    path.write_text(
+        '<?xml version="1.0"?>\n<!DOCTYPE root [\n' + "\n".join(entities) + ']>\n<root BTCPP_format="4" main_tree_to_execute="M">'
+        '<BehaviorTree ID="M"><SetValue name="A" value="&lol9;" output="{x}"/></BehaviorTree></root>\n'
+    )
+    with pytest.raises(VinumError) as caught:
+        load_tree(path)
+    assert [d.format() for d in caught.value.diagnostics] == [f"{path}:3:0: error: XML entity declarations are not allowed"]
