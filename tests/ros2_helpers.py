@@ -80,7 +80,7 @@ class Processes:
 
 
 class Listener:
-    """A third ROS 2 process's view (the test's own node): tree status, odometry, goal status, pause."""
+    """A third ROS 2 process's view (the test's own node): tree status, odometry, Nav2's and the arm's goal status, pause."""
 
     def __init__(self, rclpy) -> None:
         import json
@@ -104,6 +104,7 @@ class Listener:
         self.node.create_subscription(String, "tree_status", lambda m: self.statuses.append(json.loads(m.data)), latched)
         self.node.create_subscription(Odometry, "odom", self._on_odom, 10)
         self.node.create_subscription(GoalStatusArray, "navigate_to_pose/_action/status", self._on_goals, 10)
+        self.node.create_subscription(GoalStatusArray, "prune_vine/_action/status", self._on_prunes, 10)
         self.pause_client = self.node.create_client(SetBool, "pause")
         self._SetBool = SetBool
         self._executor = SingleThreadedExecutor()
@@ -119,7 +120,11 @@ class Listener:
         self.executing = any(g.status == 2 for g in msg.status_list)
         self.goal_states.update(g.status for g in msg.status_list)
 
+    def _on_prunes(self, msg) -> None:
+        self.pruning = any(g.status == 2 for g in msg.status_list)
+
     executing = False
+    pruning = False
 
     def set_paused(self, paused: bool, timeout: float = 20.0) -> str:
         wait_for(lambda: self.pause_client.service_is_ready(), timeout, "the pause service")

@@ -93,6 +93,19 @@ def test_pause_holds_the_robot_and_ctrl_c_cancels_the_goal_and_exits_130(procs, 
     assert last["status"] == "cancelled"  # the goal active at Ctrl-C, cancelled by the executive
 
 
+def test_sigterm_mid_pruning_cancels_the_arm_goal_and_exits_130(procs, listener):
+    server = _serve(procs, "three_vines")
+    run = procs.start("run", *RUN, "--out", "run", *SIM_TIME)
+    wait_for(lambda: listener.pruning, 180, "the arm pruning the first vine")
+    run.send_signal(signal.SIGTERM)
+    assert run.wait(timeout=60) == 130, procs.output(run)
+    assert "terminate called" not in procs.output(run)
+    server.send_signal(signal.SIGINT)
+    assert server.wait(timeout=60) == 130, procs.output(server)
+    prunes = [g for g in _goals(procs) if g["kind"] == "prune"]
+    assert prunes and prunes[-1]["status"] == "cancelled"  # the arm's goal, cancelled by the executive
+
+
 def test_a_camera_that_stops_publishing_fails_camera_healthy(procs):
     server = _serve(procs, "three_vines_camera_stop")
     run = procs.start("run", *RUN, "--out", "run", "--log", "events.jsonl", "--max-time", "300", *SIM_TIME)
