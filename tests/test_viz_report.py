@@ -49,7 +49,7 @@ def test_html_is_self_contained_with_table_plot_and_stages(trial, tmp_path: Path
     png = re.search(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
     assert png and base64.b64decode(png.group(1))[:8] == b"\x89PNG\r\n\x1a\n"
     assert page.count("<tr><td>#") == 4 and "out of reach" in page and "2.2 ± 0.0 cm" in page
-    assert "Time per mission stage" in page and ">Approach<" in page and "mean_m" in page
+    assert "Time per mission stage" in page and ">Approach<" in page and "<th>score · mean m</th><td>0.02</td>" in page
     saved = json.loads((tmp_path / "r.json").read_text())
     assert saved["summary"] == numbers["summary"] and saved["vines"] == numbers["vines"] and "plot" not in saved
 
@@ -98,4 +98,44 @@ def test_replay_in_the_terminal_plays_the_whole_trial(trial, capsys) -> None:
     out = capsys.readouterr().out
     *_, last_tick, ended = out.splitlines()
     assert last_tick.endswith(f"tree SUCCESS after {result.ticks} ticks")
-    assert ended.endswith(f"run_ended status=SUCCESS reason=success ticks={result.ticks}")
+    assert ended.endswith(f"Run ended: SUCCESS (success) after {result.ticks} ticks")
+
+
+def test_stage_timing_counts_leaves_only(trial) -> None:
+    _, _, events = trial
+    report = build_report(events)
+    tree = next(e for e in events if e.kind == "tree")
+    leaves = {n.name.rsplit(".", 1)[-1] for n in tree.nodes if not n.children}
+    composites = {n.name.rsplit(".", 1)[-1] for n in tree.nodes if n.children}
+    names = {part for st in report["stages"] for part in st["stage"].split(" + ")}
+    assert names and names <= leaves and not names & composites
+
+
+def test_the_run_section_is_a_table_of_rounded_values(trial, tmp_path: Path) -> None:
+    _, _, events = trial
+    extra = {"result": {"status": "SUCCESS", "duration_s": 80.10000000000063}, "score": {"mean_m": 0.041666666666, "arrivals": [{"x": 1.0}] * 8},
+             "params": {"cluster_radius": 0.3, "closed_loop": True, "row_side": None}}
+    write_report(events, tmp_path / "r.html", extra=extra)
+    page = (tmp_path / "r.html").read_text()
+    run = page.split("<h2>Run</h2>", 1)[1]
+    assert "<th>result · duration s</th><td>80.1</td>" in run and "<th>score · mean m</th><td>0.04167</td>" in run
+    assert "<th>score · arrivals</th><td>8 entries</td>" in run and "<th>params · closed loop</th><td>true</td>" in run
+    assert "80.10000000000063" not in page and "{" not in run.split("<footer>")[0]  # no JSON dumped
+
+
+def test_one_colour_per_vine_status_in_the_dashboard_the_report_and_score_png() -> None:
+    from vinum_bt.mission.report import _STATUS_COLOUR
+    from vinum_bt.types import VIEW_COLOURS, VineStatus
+
+    static = Path(__file__).resolve().parent.parent / "vinum_bt" / "viz" / "static"
+    js = re.search(r"const VINE_COLOUR = \{([^}]*)\}", (static / "dashboard.js").read_text()).group(1)
+    page = dict(re.findall(r'(\w+): "(#[0-9a-f]{6})"', js))
+    css = dict(re.findall(r"--(\w+): (#[0-9a-f]{6});", (static / "dashboard.css").read_text()))
+    for status in VineStatus:
+        assert page[status.value] == VIEW_COLOURS[status.value] == _STATUS_COLOUR[status.value], status
+        assert css["failure" if status is VineStatus.FAILED else status.value] == VIEW_COLOURS[status.value], status
+    for part in ("path", "goal", "row"):
+        assert css[part] == VIEW_COLOURS[part]
+    scoring = (Path(__file__).resolve().parent.parent / "vinum_bt" / "robot" / "sim" / "scoring.py").read_text()
+    assert "tab:" not in scoring.split("def plot", 1)[1].split("class Scoring", 1)[0]  # score.png draws with VIEW_COLOURS only
+

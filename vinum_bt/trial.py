@@ -208,7 +208,8 @@ class TrialState:
     attributes hold the state after the last event: ``nodes`` (id -> node info dict, in
     tree order), ``statuses``/``feedback`` (id -> value), ``seq``, ``t``, ``status``,
     ``mission``, ``events`` (every mission event so far), ``path`` (robot ``[x, y]``
-    per tick), ``stage_time`` (seconds spent with each running leaf, by name) and
+    per tick), ``stage_time`` (seconds spent with each running leaf -- leaves only, never
+    a composite or decorator -- by name) and
     ``vine_time`` (seconds spent with each vine as the current vine) and ``blackboard``
     (every port's blackboard key -> its value's text, as last reported).
     """
@@ -338,7 +339,8 @@ class TrialState:
             if not self.path or point != self.path[-1]:
                 self.path.append(point)
         tips = running_leaves(self.nodes, self.statuses)
-        self._stage = " + ".join(self.labels[i] for i in tips) if tips else None
+        leaves = [i for i in tips if not self.nodes[i].get("children")]  # a decorator between two iterations is no stage
+        self._stage = " + ".join(self.labels[i] for i in leaves) if leaves else None
         self.vines = self._merge_vines()
         self.summary = self._summarise(tips)
         frame = {

@@ -26,6 +26,7 @@ __all__ = [
     "Approach",
     "VineStatus",
     "FINAL",
+    "VIEW_COLOURS",
     "VineRecord",
     "wrap_angle",
 ]
@@ -178,6 +179,21 @@ class VineStatus(str, enum.Enum):
         """True once the mission must never approach this vine again."""
         return self is not VineStatus.PENDING
 
+
+VIEW_COLOURS = {
+    "pending": "#cfd8dc",
+    "reached": "#4fc3f7",
+    "pruned": "#66bb6a",
+    "skipped": "#ffca28",
+    "failed": "#ef5350",
+    "suspected_missing": "#ab47bc",
+    "path": "#4fc3f7",
+    "goal": "#ff7043",
+    "row": "#9ccc65",
+    "detection": "#90a4ae",
+}
+"""One colour per vine status (and for the path, goals, row line, detections) in every view:
+the dashboard (viz/static, checked by tests/test_viz_report.py), the report, score.png."""
 
 FINAL = (VineStatus.PRUNED, VineStatus.SKIPPED, VineStatus.FAILED)
 """The outcomes a vine keeps: never changed by a later mark, never visited again on a resumed row."""

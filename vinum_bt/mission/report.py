@@ -14,8 +14,13 @@ agrees with what the operator saw. It holds
 * a top-down plot (matplotlib, embedded as a base64 PNG): the robot's path, the
   detections, the vines coloured by status with their ids, the fitted row line and
   the goals sent;
-* the time per mission stage: seconds spent while each leaf was the running one;
-* anything the caller adds in ``extra`` (run result, simulator score ...).
+* the time per mission stage: seconds spent while each leaf was the running one
+  (leaves only: a composite or decorator is never a stage);
+* anything the caller adds in ``extra`` (run result, simulator score ...), as one
+  table of rounded values.
+
+Vines and the path, goals and row line have the dashboard's colours
+(:data:`vinum_bt.types.VIEW_COLOURS`).
 
 :func:`build_report` returns the numbers as a JSON-able dict; :func:`write_report`
 writes the HTML page (and the JSON next to it when asked).
@@ -41,10 +46,11 @@ from vinum_bt import __version__
 from vinum_bt.errors import Position, VinumError
 from vinum_bt.events import Event, MissionEvent, jsonable
 from vinum_bt.trial import TrialState, goal_pose
+from vinum_bt.types import VIEW_COLOURS, VineStatus
 
 __all__ = ["build_report", "write_report", "render_html"]
 
-_STATUS_COLOUR = {"pending": "#90a4ae", "reached": "#29b6f6", "pruned": "#43a047", "skipped": "#fbc02d", "failed": "#e53935", "suspected_missing": "#8e24aa"}
+_STATUS_COLOUR = {status.value: VIEW_COLOURS[status.value] for status in VineStatus}  # the dashboard's colours
 _MAX_DETECTIONS = 20000  # points drawn in the plot (a long trial sees many more)
 
 
@@ -134,17 +140,17 @@ def _plot_png(report: dict[str, Any]) -> bytes:
     ys: list[float] = []
     if plot["detections"]:
         dx, dy = zip(*plot["detections"])
-        ax.scatter(dx, dy, s=4, c="#b0bec5", alpha=0.5, linewidths=0, label="detections", zorder=1)
+        ax.scatter(dx, dy, s=4, c=VIEW_COLOURS["detection"], alpha=0.5, linewidths=0, label="detections", zorder=1)
         xs += dx
         ys += dy
     if plot["path"]:
         px, py = zip(*plot["path"])
-        ax.plot(px, py, color="#0288d1", lw=1.8, label="robot path", zorder=2)
-        ax.plot(px[-1:], py[-1:], marker="o", color="#01579b", ms=6, zorder=5)
+        ax.plot(px, py, color=VIEW_COLOURS["path"], lw=1.8, label="robot path", zorder=2)
+        ax.plot(px[-1:], py[-1:], marker="o", color=VIEW_COLOURS["path"], markeredgecolor="#263238", ms=6, zorder=5)
         xs += px
         ys += py
     if plot["goals"]:
-        ax.scatter([g["x"] for g in plot["goals"]], [g["y"] for g in plot["goals"]], marker="x", s=40, c="#f4511e", label="goals", zorder=3)
+        ax.scatter([g["x"] for g in plot["goals"]], [g["y"] for g in plot["goals"]], marker="x", s=40, c=VIEW_COLOURS["goal"], label="goals", zorder=3)
     for status, colour in _STATUS_COLOUR.items():
         group = [v for v in report["vines"] if v["status"] == status and v["x"] is not None]
         if group:
@@ -160,7 +166,7 @@ def _plot_png(report: dict[str, Any]) -> bytes:
         reach = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
         along = [(x - x0) * ux + (y - y0) * uy for x, y in zip(xs, ys)]
         lo, hi = min(along) - 0.1 * reach, max(along) + 0.1 * reach
-        ax.plot([x0 + ux * lo, x0 + ux * hi], [y0 + uy * lo, y0 + uy * hi], ls="--", color="#7cb342", lw=1.5, label="row line", zorder=1)
+        ax.plot([x0 + ux * lo, x0 + ux * hi], [y0 + uy * lo, y0 + uy * hi], ls="--", color=VIEW_COLOURS["row"], lw=1.5, label="row line", zorder=1)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m, map)")
     ax.set_ylabel("y (m, map)")
@@ -181,18 +187,35 @@ def _num(value: Any, scale: float = 1.0, digits: int = 1, unit: str = "") -> str
     return f"{value * scale:.{digits}f}{unit}"
 
 
-def _extra_html(value: Any) -> str:
-    if isinstance(value, dict):
-        rows = "".join(f"<tr><th>{html.escape(str(k))}</th><td>{_extra_html(v)}</td></tr>" for k, v in value.items())
-        return f"<table class='kv'>{rows}</table>"
-    if isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
-        keys = list(dict.fromkeys(k for v in value for k in v))
-        head = "".join(f"<th>{html.escape(str(k))}</th>" for k in keys)
-        body = "".join("<tr>" + "".join(f"<td>{_extra_html(v.get(k, ''))}</td>" for k in keys) + "</tr>" for v in value)
-        return f"<table class='grid'><tr>{head}</tr>{body}</table>"
+def _brief(value: Any) -> str:
+    """One cell of the run table: numbers rounded, short lists inline, long ones counted."""
+    if isinstance(value, bool) or value is None:
+        return "–" if value is None else str(value).lower()
     if isinstance(value, float):
-        return html.escape(f"{value:.4g}")
-    return html.escape(json.dumps(value) if isinstance(value, list) else str(value))
+        return f"{value:.4g}" if math.isfinite(value) else "–"
+    if isinstance(value, list):
+        if all(isinstance(v, (int, float, str)) and not isinstance(v, bool) for v in value) and len(value) <= 6:
+            return ", ".join(_brief(v) for v in value) or "none"
+        return f"{len(value)} entries"
+    return str(value)
+
+
+def _run_rows(value: Any, prefix: str = "") -> list[tuple[str, str]]:
+    """The run's facts as (name, value) rows: nested mappings flattened to ``a · b`` names."""
+    rows: list[tuple[str, str]] = []
+    for key, item in value.items():
+        name = f"{prefix}{str(key).replace('_', ' ')}"
+        if isinstance(item, dict) and item:
+            rows += _run_rows(item, f"{name} · ")
+        else:
+            rows.append((name, _brief(item)))
+    return rows
+
+
+def _run_html(extra: dict[str, Any]) -> str:
+    """The run section: one two-column table, each value rounded and short."""
+    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in _run_rows(extra))
+    return f"<table class='kv'>{rows}</table>"
 
 
 def render_html(report: dict[str, Any]) -> str:
@@ -227,7 +250,7 @@ def render_html(report: dict[str, Any]) -> str:
     ) or "<tr><td colspan='4' class='muted'>no leaf was ever running</td></tr>"
     fault_html = "".join(f"<li><b>{e['t']:.1f} s</b> {esc(e['text'])}</li>" for e in report["faults"])
     events_html = ", ".join(f"{esc(k)} × {v}" for k, v in sorted(report["event_counts"].items())) or "none"
-    extra_html = _extra_html(report["extra"]) if report["extra"] else "<p class='muted'>nothing else was recorded</p>"
+    extra_html = _run_html(report["extra"]) if report["extra"] else "<p class='muted'>nothing else was recorded</p>"
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">
 <title>vinum report · {esc(report['tree'])}</title>
@@ -246,8 +269,8 @@ img {{ width: 100%; background: #fff; border-radius: 8px; box-shadow: 0 1px 2px 
 table {{ border-collapse: collapse; width: 100%; background: #fff; border-radius: 8px; overflow: hidden; box-shadow: 0 1px 2px rgba(0,0,0,.08); }}
 th, td {{ padding: 6px 10px; text-align: left; border-bottom: 1px solid #eceff1; font-size: 14px; vertical-align: top; }}
 th {{ background: #eceff1; font-weight: 600; }} td.n {{ text-align: right; font-variant-numeric: tabular-nums; }}
-table.kv th {{ width: 30%; background: #f5f7f8; }} table.kv table, table.grid table {{ box-shadow: none; }}
-.st {{ padding: 1px 8px; border-radius: 10px; font-size: 12px; font-weight: 600; color: #fff; }}
+table.kv th {{ width: 34%; background: #f5f7f8; font-weight: 500; }} table.kv td {{ word-break: break-word; font-variant-numeric: tabular-nums; }}
+.st {{ padding: 1px 8px; border-radius: 10px; font-size: 12px; font-weight: 600; color: #1b2329; }}
 {''.join(f'.st.{k} {{ background: {c}; }}' for k, c in _STATUS_COLOUR.items())}
 .bar {{ background: #eceff1; border-radius: 4px; height: 12px; width: 100%; min-width: 120px; }}
 .bar i {{ display: block; height: 100%; background: #7e57c2; border-radius: 4px; }}

@@ -54,7 +54,7 @@ import numpy as np
 
 from vinum_bt.robot.interface import PruneRequest
 from vinum_bt.robot.sim.layout import Layout, Placed
-from vinum_bt.types import ARM_SIDES, Pose2D, RowLine, RowSide, VineTrack, wrap_angle
+from vinum_bt.types import ARM_SIDES, VIEW_COLOURS, Pose2D, RowLine, RowSide, VineTrack, wrap_angle
 
 __all__ = ["Arrival", "Scoring", "ScoreReport"]
 
@@ -212,23 +212,27 @@ class ScoreReport:
             ax.scatter(c[:, 0], c[:, 1], s=40, c="#a07040", marker="x", label="clutter", zorder=3)
         if tracks:
             t = np.asarray([(tr.x, tr.y) for tr in tracks])
-            ax.scatter(t[:, 0], t[:, 1], s=90, facecolors="none", edgecolors="tab:blue", label="confirmed tracks", zorder=4)
+            ax.scatter(t[:, 0], t[:, 1], s=90, facecolors="none", edgecolors=VIEW_COLOURS["reached"], label="confirmed tracks", zorder=4)
         if row is not None:
             (px, py), (dx, dy) = row.point, row.direction
             span = np.array([-20.0, 20.0])
-            ax.plot(px + span * dx, py + span * dy, "--", c="tab:blue", lw=1, label="fitted row")
+            ax.plot(px + span * dx, py + span * dy, "--", c=VIEW_COLOURS["row"], lw=1.5, label="fitted row")
         for name, path_xy, style in (("true path", self.true_path, "-"), ("believed path", self.believed_path, ":")):
             if path_xy:
                 p = np.asarray(path_xy)
                 ax.plot(p[:, 0], p[:, 1], style, c="k", lw=1, label=name)
         if self.goals:
             g = np.asarray(self.goals)
-            ax.scatter(g[:, 0], g[:, 1], s=30, c="tab:orange", marker="^", label="goals (believed map)", zorder=5)
+            ax.scatter(g[:, 0], g[:, 1], s=40, c=VIEW_COLOURS["goal"], marker="x", label="goals (believed map)", zorder=5)
         if self.arrivals:
             a = np.asarray([a.arm_base for a in self.arrivals])
             d = np.asarray([a.desired for a in self.arrivals])
-            ax.scatter(d[:, 0], d[:, 1], s=25, c="tab:green", marker="+", label="desired arm base", zorder=5)
-            ax.scatter(a[:, 0], a[:, 1], s=25, c="tab:red", marker=".", label="achieved arm base", zorder=6)
+            ax.scatter(d[:, 0], d[:, 1], s=160, facecolors="none", edgecolors="#263238", linewidths=1.2, label="desired arm base", zorder=5)
+            colours = [VIEW_COLOURS["failed"] if arrival.false_vine else VIEW_COLOURS["pruned"] for arrival in self.arrivals]
+            ax.scatter(a[:, 0], a[:, 1], s=70, c=colours, edgecolors="#263238", linewidths=0.8, label="achieved arm base (red: a false vine)", zorder=6)
+            for arrival in self.arrivals:  # the mission's vine numbers: the report's and the dashboard's
+                ax.annotate(f"#{arrival.requested_id}  {100 * arrival.error_m:.1f} cm", arrival.arm_base, textcoords="offset points",
+                            xytext=(0, 10), ha="center", fontsize=8, zorder=7)
         s = self.stats()
         title = f"{self.scenario} / {self.profile}: {self.visited}/{self.total_vines} vines"
         if not math.isnan(s["mean_m"]):

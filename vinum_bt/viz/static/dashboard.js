@@ -10,7 +10,7 @@
   const $ = (id) => document.getElementById(id);
   const SVG = "http://www.w3.org/2000/svg";
   const SYMBOL = { RUNNING: "●", SUCCESS: "✔", FAILURE: "✘", INVALID: "·" };
-  const VINE_COLOUR = { pending: "#cfd8dc", reached: "#4fc3f7", pruned: "#66bb6a", skipped: "#ffca28", failed: "#ef5350" };
+  const VINE_COLOUR = { pending: "#cfd8dc", reached: "#4fc3f7", pruned: "#66bb6a", skipped: "#ffca28", failed: "#ef5350", suspected_missing: "#ab47bc" }; // vinum_bt.types.VIEW_COLOURS
   const EVENT_COLOUR = { vine_confirmed: "#cfd8dc", row_fitted: "#9ccc65", goal_sent: "#ff7043", arrived: "#4fc3f7",
     pruned: "#66bb6a", skipped: "#ffca28", fault: "#ef5350", failed: "#ef5350" };
   const BOX_W = 150, BOX_H = 40, GAP = 34, ROW_H = 50, PAD = 16;
