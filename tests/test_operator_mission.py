@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from field_helpers import SHORT_ROW, pruned_entries, run_mission
 
@@ -92,6 +94,26 @@ def test_a_timeout_policy_proceed_prunes_without_an_answer(tmp_path):
     result, _, records, history = run_mission(robot, tmp_path / "row.sqlite", params=params)
     assert result.reason == "success" and all(r.status is VineStatus.PRUNED for r in records)
     assert [h["who"] for h in history if h["kind"] == "operator"] == ["timeout"] * 4
+
+
+def _waits(events) -> list[float]:
+    """Mission seconds from each confirmation request to its timeout."""
+    asked = {e.data["vine_id"]: e.t for e in events if e.name == "confirm_requested"}
+    return [e.t - asked[e.data["vine_id"]] for e in events if e.name == "operator_decision" and e.data["who"] == "timeout"]
+
+
+@pytest.mark.slow
+def test_a_confirmation_timeout_counts_in_the_operators_time_whatever_the_pace(tmp_path):
+    params = {"autonomy": "supervised", "confirm_timeout": 0.5, "confirm_policy": "proceed"}
+    _, unpaced, _, _ = run_mission(make_sim_robot(SHORT_ROW, "hyqreal", seed=0), tmp_path / "a.sqlite", params=params)
+    start = time.monotonic()
+    result, paced, _, _ = run_mission(make_sim_robot(SHORT_ROW, "hyqreal", seed=0), tmp_path / "b.sqlite", params=params, speed=20.0)
+    wall = time.monotonic() - start
+    assert result.reason == "success"
+    # unpaced, nobody watches: the operator's time is mission time; at 20x, 0.5 operator seconds are 10 mission seconds
+    assert unpaced and all(abs(w - 0.5) <= 0.11 for w in _waits(unpaced)), _waits(unpaced)
+    assert paced and all(abs(w - 10.0) <= 0.11 for w in _waits(paced)), _waits(paced)
+    assert wall >= 0.95 * result.duration / 20.0  # the simulator was held back to 20x real time
 
 
 def test_terminal_keys_and_dashboard_messages_drive_the_operator():

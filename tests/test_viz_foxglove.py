@@ -70,8 +70,8 @@ def test_a_foxglove_client_subscribes_and_gets_tree_status_and_markers_during_a_
             assert info["op"] == "serverInfo" and info["name"] == "vinum"
             channels: dict[int, dict] = {}
             subscribed: dict[int, dict] = {}
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline and not (WANTED <= set(got) and len(got["/vinum/tracks"]) >= 2):
+            deadline = time.monotonic() + 240  # a loaded machine runs the mission slowly
+            while time.monotonic() < deadline and not (WANTED <= set(got) and len(got["/vinum/tracks"]) >= 2 and len(got["/vinum/events"]) >= 3):
                 message = ws.recv(timeout=30)
                 if isinstance(message, str):
                     data = json.loads(message)

@@ -21,6 +21,7 @@
     follow: true, playing: false, playClock: 0, collapsed: new Set(), selected: null,
     bounds: null, dirty: true, layoutDirty: true, nodeEls: new Map(), edgeEls: new Map(),
     followTree: true, view: null, target: null, ended: null, controls: false, bbIndex: new Map(),
+    cost: { frames: 0, ms: 0, layoutMs: 0 }, // main-thread time spent drawing (benchmarks/dashboard_big_tree.py)
   };
   window.vinumDashboard = S; // for the curious (and the browser tests)
 
@@ -195,11 +196,16 @@
       S.nodeEls.set(id, { g, sym, sub, type: node.type, feedbackChars: Math.floor((w - 34) / 5.6) });
     }
     S.layoutDirty = false;
+    panel(true);
     if (!S.view) fitView(true);
   }
 
   // --- the view: translate (x, y) and scale k of the viewport group
-  function panel() { const r = $("tree-scroll"); return { w: r.clientWidth, h: r.clientHeight }; }
+  // the panel's size, read once per layout or resize: reading it after a tick's writes would force a relayout
+  function panel(fresh) {
+    if (fresh || !S.panelSize) { const r = $("tree-scroll"); S.panelSize = { w: r.clientWidth, h: r.clientHeight }; }
+    return S.panelSize;
+  }
   function fitScale() { const p = panel(); return S.treeSize ? Math.min(p.w / S.treeSize.w, p.h / S.treeSize.h, 1.2) : 1; }
   function applyView() {
     if (S.view) $("viewport").setAttribute("transform", `translate(${S.view.x.toFixed(1)},${S.view.y.toFixed(1)}) scale(${S.view.k.toFixed(4)})`);
@@ -314,22 +320,23 @@
   }
 
   function paintTree(statuses) {
+    // every write is skipped when its value did not change: a big tree costs its changes only
     const tips = new Set(runningTips(statuses));
     for (const [id, parts] of S.nodeEls) {
-      let st = (statuses.get(id) || { status: "INVALID", feedback: "" });
+      const st = (statuses.get(id) || { status: "INVALID", feedback: "" });
       let status = st.status;
       if (status !== "RUNNING" && S.collapsed.has(id) && hiddenRunning(id, statuses)) status = "RUNNING";
       const cls = `node ${status.toLowerCase()}${tips.has(id) ? " tip" : ""}${S.selected === id ? " selected" : ""}`;
-      if (parts.g.getAttribute("class") !== cls) parts.g.setAttribute("class", cls);
-      parts.g.dataset.status = st.status;
-      parts.sym.textContent = SYMBOL[status] || "?";
-      const sub = st.feedback && st.status !== "INVALID" ? clip(st.feedback, parts.feedbackChars) : parts.type;
-      if (parts.sub.textContent !== sub) {
-        parts.sub.textContent = sub;
-        parts.sub.setAttribute("class", st.feedback && st.status !== "INVALID" ? "fb" : "type");
-      }
-      const edge = S.edgeEls.get(id);
-      if (edge) edge.setAttribute("class", `edge ${st.status === "RUNNING" ? "running" : st.status === "INVALID" ? "" : st.status.toLowerCase()}`);
+      const shown = st.feedback && st.status !== "INVALID";
+      const sub = shown ? clip(st.feedback, parts.feedbackChars) : parts.type;
+      const edge = `edge ${st.status === "RUNNING" ? "running" : st.status === "INVALID" ? "" : st.status.toLowerCase()}`;
+      const last = parts.last || (parts.last = {});
+      if (last.cls !== cls) { parts.g.setAttribute("class", cls); last.cls = cls; }
+      if (last.status !== st.status) { parts.g.dataset.status = st.status; last.status = st.status; }
+      if (last.sym !== status) { parts.sym.textContent = SYMBOL[status] || "?"; last.sym = status; }
+      if (last.sub !== sub) { parts.sub.textContent = sub; parts.sub.setAttribute("class", shown ? "fb" : "type"); last.sub = sub; }
+      const edgeEl = S.edgeEls.get(id);
+      if (edgeEl && last.edge !== edge) { edgeEl.setAttribute("class", edge); last.edge = edge; }
     }
     if (S.followTree) {
       const target = followTarget([...tips]);
@@ -406,7 +413,7 @@
   function paintMap(f) {
     const canvas = $("map");
     const dpr = window.devicePixelRatio || 1;
-    const w = canvas.clientWidth, h = canvas.clientHeight;
+    const { w, h } = S.sizes.map;
     if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
       canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr);
     }
@@ -550,7 +557,7 @@
     live.classList.toggle("following", S.follow && S.mode === "live");
     live.style.display = S.mode === "live" ? "" : "none";
     const canvas = $("markers");
-    const w = canvas.clientWidth, h = canvas.clientHeight, dpr = window.devicePixelRatio || 1;
+    const { w, h } = S.sizes.markers, dpr = window.devicePixelRatio || 1;
     if (canvas.width !== Math.round(w * dpr)) { canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr); S.markersFor = -1; }
     if (S.markersFor === S.frames.length) return;
     S.markersFor = S.frames.length;
@@ -584,9 +591,13 @@
       S.dirty = true;
     }
     S.lastNow = now;
-    if (S.layoutDirty) layoutTree();
+    if (S.layoutDirty) { const t0 = performance.now(); layoutTree(); S.cost.layoutMs += performance.now() - t0; }
     if (S.dirty) {
+      const t0 = performance.now();
       S.dirty = false;
+      // every size this frame needs, read before anything is written (no forced relayout)
+      const size = (id) => { const c = $(id); return { w: c.clientWidth, h: c.clientHeight }; };
+      S.sizes = { map: size("map"), markers: size("markers") };
       const f = frame();
       const statuses = statusOf(f);
       paintTree(statuses);
@@ -596,6 +607,7 @@
       paintCounters(f);
       paintEvents(f);
       paintTimeline();
+      S.cost.frames += 1; S.cost.ms += performance.now() - t0;
     }
     paintOperator();
     animateView();
@@ -623,7 +635,7 @@
       else if (e.key === "ArrowLeft") { S.playing = false; setCursor(S.cursor - 1); }
       else if (e.key === "ArrowRight") { S.playing = false; setCursor(S.cursor + 1); }
     });
-    window.addEventListener("resize", () => { S.dirty = true; S.markersFor = -1; if (!S.followTree) fitView(true); });
+    window.addEventListener("resize", () => { S.dirty = true; S.markersFor = -1; panel(true); if (!S.followTree) fitView(true); });
     initTreeView();
     connect();
     requestAnimationFrame(step);
