@@ -38,21 +38,18 @@ from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
 from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, step_goal, take_sighting, view_standoff
 from vinum_bt.geometry.clustering import ClusterFilter
+from vinum_bt.geometry.viewing import PointMerger, approach_geometry, half_fov, staging_pose
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.tasks import Task, TaskStatus
-from vinum_bt.types import Approach, Pose2D, RowLine, RowSide, VineTrack
+from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
 
 __all__ = ["FrameBatch", "SightVine", "CorrectArrival"]
-
-_MERGE_RADIUS = 0.15  # detections of one object over a few still frames lie well within this
-
 
 class FrameBatch:
     """Detections of a few new frames from one standpoint, merged per object (non-blocking).
 
-    Each object's point is the mean over the frames (one :class:`ClusterFilter` track);
-    objects seen in fewer than half the frames (flicker) and objects farther than
-    ``max_range`` from the base are dropped: far depth is noisy.
+    Polls the camera; the merging (one point per object, no flicker, nothing beyond
+    ``max_range``) is :class:`~vinum_bt.geometry.viewing.PointMerger`'s.
     """
 
     def __init__(self, sensing: TrunkSensing, frames: int, max_range: float) -> None:
@@ -61,27 +58,20 @@ class FrameBatch:
         self.sensing = sensing
         self.frames = frames
         self.max_range = max_range
-        self._filter = ClusterFilter(_MERGE_RADIUS, 0)
-        self._seen = 0
+        self._merger = PointMerger()
 
     def restart(self) -> None:
         """Forget the frames seen so far."""
-        self._filter = ClusterFilter(_MERGE_RADIUS, 0)
-        self._seen = 0
+        self._merger = PointMerger()
 
     def poll(self, here: Pose2D) -> list[tuple[float, float]] | None:
         """The merged points once ``frames`` new frames are in, else None."""
         detections = self.sensing.poll()
         if detections is not None:
-            self._filter.update_many(detections)
-            self._seen += 1
-        if self._seen < self.frames:
+            self._merger.add(detections)
+        if self._merger.frames < self.frames:
             return None
-        return [
-            (t.x, t.y)
-            for t in self._filter.tracks()
-            if 2 * t.hits >= self.frames and math.hypot(t.x - here.x, t.y - here.y) <= self.max_range
-        ]
+        return self._merger.points(here, self.max_range)
 
 
 _COMMON_PORTS = {
@@ -97,14 +87,6 @@ _COMMON_PORTS = {
 def _stop_band(leaf: MissionLeaf) -> float:
     band = float(leaf.get_input("stop_band"))
     return leaf.context.robot.profile.motion.goal_tolerance if band < 0 else band
-
-
-def _approach_geometry(approach: Approach) -> tuple[float, RowSide]:
-    """The offset d and arm side an :class:`Approach` was computed with."""
-    d = math.hypot(approach.arm_base[0] - approach.trunk[0], approach.arm_base[1] - approach.trunk[1])
-    c, s = math.cos(approach.goal.yaw), math.sin(approach.goal.yaw)
-    tx, ty = approach.trunk[0] - approach.arm_base[0], approach.trunk[1] - approach.arm_base[1]
-    return d, RowSide.LEFT if c * ty - s * tx > 0 else RowSide.RIGHT
 
 
 class SightVine(MissionLeaf):
@@ -144,8 +126,8 @@ class SightVine(MissionLeaf):
     def _standoff(self, goal: Pose2D, target: tuple[float, float]) -> float | None:
         """How far short of ``goal`` the camera still sees ``target`` (the profile's camera), or None."""
         cam = self.context.robot.profile.camera
-        half_fov = math.atan2(min(cam.cx, cam.width - cam.cx), cam.fx) - float(self.get_input("view_margin"))
-        return view_standoff(goal, target, (cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], half_fov, max(cam.depth_min, float(self.get_input("stage_range"))))
+        fov = half_fov(cam.cx, cam.width, cam.fx, float(self.get_input("view_margin")))
+        return view_standoff(goal, target, (cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], fov, max(cam.depth_min, float(self.get_input("stage_range"))))
 
     def update(self) -> Status:
         if not self.get_input("enabled"):
@@ -178,15 +160,14 @@ class SightVine(MissionLeaf):
             self.emit("sighted", vine_id=vine.id, seen=False, objects=len(points or []))
             self.feedback_message = f"vine {vine.id} not seen: walking to its track"
         else:
-            d, side = _approach_geometry(approach)
+            d, side = approach_geometry(approach)
             line = RowLine(point=sighting.target, direction=sighting.direction)
             goal = approach_pose(vine.id, sighting.target, line, (pose.x, pose.y), d, robot.profile.arm_mount, side).goal
             self._set_output("sighting", sighting)
             if self.get_input("stage") and not self._staged and not landmarks_beyond(sighting, float(self.get_input("band"))):
                 back = self._standoff(goal, sighting.target)
                 if back is not None and math.hypot(goal.x - pose.x, goal.y - pose.y) > back + float(self.get_input("stage_slack")):
-                    c, s = math.cos(goal.yaw), math.sin(goal.yaw)
-                    staging = Pose2D(goal.x - back * c, goal.y - back * s, goal.yaw)
+                    staging = staging_pose(goal, back)
                     self._task = robot.navigate(step_goal(pose, (staging.x - pose.x, staging.y - pose.y), _stop_band(self), yaw=staging.yaw))
                     self._staged = True
                     self._started = self.context.now()
@@ -283,7 +264,7 @@ class CorrectArrival(MissionLeaf):
         found = relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
             return self._finish(vine, None, reason="no landmark seen again")
-        d, _ = _approach_geometry(self.get_input("approach"))
+        d, _ = approach_geometry(self.get_input("approach"))
         residual = arm_residual(arm_base_of(pose, robot.profile.arm_mount), found.target, found.direction, d)
         size = math.hypot(*residual)
         if self._tries == 0:
