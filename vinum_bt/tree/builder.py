@@ -20,6 +20,7 @@ from typing import Any
 import py_trees
 from py_trees.common import ParallelPolicy
 
+from vinum_bt.errors import VinumError
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.tree.spec import Catalogue, NodePlan, TreeSpec
 
@@ -67,8 +68,13 @@ def blackboard_condition(key: str, op: str, value: Any) -> Callable[[py_trees.bl
 def _build(plan: NodePlan, factories: dict[str, Callable[..., Any]]) -> py_trees.behaviour.Behaviour:
     spec, kwargs = plan.spec, plan.kwargs
     if spec.kind == "leaf":
-        node = factories[spec.type](name=plan.name, behaviour_class_name=spec.type)
-        node.setup_ports(port_remappings=dict(plan.remappings), subtree_namespace=plan.namespace)
+        try:
+            node = factories[spec.type](name=plan.name, behaviour_class_name=spec.type)
+            node.setup_ports(port_remappings=dict(plan.remappings), subtree_namespace=plan.namespace)
+        except VinumError:
+            raise
+        except Exception as exc:  # a leaf's bug, before the robot moves: one positioned line, not a traceback
+            raise VinumError(f"cannot build {spec.type} '{plan.name}': {type(exc).__name__}: {exc}", where=spec.pos, hint=f"a bug in the leaf's code, module {plan.cls.__module__}") from None
         return node
     children = [_build(child, factories) for child in plan.children]
     if spec.kind == "composite":
