@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import pytest
+from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
 from vinum_bt.robot.ros2.types import jazzy_typestore
@@ -105,9 +106,44 @@ def test_a_foxglove_client_subscribes_and_gets_tree_status_and_markers_during_a_
     assert proc.returncode == 130
 
 
-def test_foxglove_beyond_loopback_is_refused_with_a_way_to_watch(tmp_path: Path) -> None:
+def test_foxglove_beyond_loopback_without_a_token_is_refused(tmp_path: Path) -> None:
     proc, lines = _start("--foxglove", "0.0.0.0:8766", tmp_path=tmp_path)
     proc.wait(timeout=120)
     err = "".join(lines)
     assert proc.returncode == 2 and "Traceback" not in err
-    assert "no access token" in err and "ssh -L" in err
+    assert "without a token" in err and "--token" in err
+
+
+def test_beyond_loopback_only_a_client_with_the_token_gets_in(tmp_path: Path) -> None:
+    from fixtures.viz.trial import WalkingRobot, run_trial
+    from vinum_bt.viz.foxglove import FoxgloveLive
+
+    port = _free_port()
+    live = FoxgloveLive(WalkingRobot(), "0.0.0.0", port, token="s3cret")
+    store = jazzy_typestore()
+    try:
+        assert live.url == f"ws://0.0.0.0:{port}/?token=s3cret"
+        for query in ("", "?token=wrong", "?token=s3cret&token=s3cret"):
+            with pytest.raises(InvalidStatus, match="403"):
+                connect(f"ws://127.0.0.1:{port}/{query}", subprotocols=[SUBPROTOCOL], open_timeout=10).close()
+        with connect(f"ws://127.0.0.1:{port}/?token=s3cret", subprotocols=[SUBPROTOCOL], open_timeout=10, max_size=None) as ws:
+            assert json.loads(ws.recv(timeout=10))["op"] == "serverInfo"
+            runner = threading.Thread(target=lambda: run_trial(live, speed=0.01), daemon=True)  # a slow walk: a long stream
+            runner.start()
+            status = None
+            deadline = time.monotonic() + 120
+            while status is None and time.monotonic() < deadline:
+                message = ws.recv(timeout=30)
+                if isinstance(message, str):
+                    data = json.loads(message)
+                    if data["op"] == "advertise":
+                        wanted = [c for c in data["channels"] if c["topic"] == "/vinum/tree_status"]
+                        if wanted:
+                            channel = wanted[0]
+                            ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": channel["id"]}]}))
+                    continue
+                status = json.loads(store.deserialize_cdr(message[13:], channel["schemaName"]).data)
+            runner.join(timeout=120)
+        assert status is not None and status["tree"] == "test_row"  # relayed through the gate, decoded as Foxglove would
+    finally:
+        live.close()

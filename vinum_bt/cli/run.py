@@ -87,8 +87,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--behaviours", dest="behaviour_dirs", action="append", type=Path, default=[], metavar="DIR", help="extra folder of behaviour modules")
     p.add_argument("--view", choices=("auto", "tui", "plain", "none"), default="auto", help="live view (auto: tui on a terminal, plain lines otherwise)")
     p.add_argument("--dashboard", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT", help="serve the live web dashboard (default 127.0.0.1:8765)")
-    p.add_argument("--token", help="dashboard access token (required to bind beyond loopback)")
-    p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8766", metavar="HOST:PORT", help="stream the trial live to Foxglove (the --record channels; loopback only; default 127.0.0.1:8766; needs the foxglove extra)")
+    p.add_argument("--token", help="access token of the dashboard and Foxglove (required to bind beyond loopback)")
+    p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8766", metavar="HOST:PORT", help="stream the trial live to Foxglove (the --record channels; default 127.0.0.1:8766, beyond loopback with --token; needs the foxglove extra)")
     p.add_argument("--log", type=Path, help="record the event stream as JSONL (default: events.jsonl in the run folder)")
     p.add_argument("--record", type=Path, help="record the trial as a rosbag2 MCAP")
     p.add_argument("--record-raw", action="store_true", help="with --record: also every raw camera, depth, camera_info and tf message, so the trial replays (--robot replay, vinum detect --bag)")
@@ -249,7 +249,7 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
             from vinum_bt.viz.foxglove import FoxgloveLive
 
             fox_host, fox_port = parse_host_port(args.foxglove, 8766, "--foxglove")
-            live = FoxgloveLive(robot, fox_host, fox_port)
+            live = FoxgloveLive(robot, fox_host, fox_port, token=args.token)
             context.events.subscribe(live)
             closers.append(live.close)
             print(f"foxglove: {live.url}", file=sys.stderr)

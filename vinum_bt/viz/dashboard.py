@@ -69,7 +69,7 @@ from vinum_bt.errors import VinumError
 from vinum_bt.events import Event
 from vinum_bt.trial import TrialState
 
-__all__ = ["Dashboard", "is_loopback"]
+__all__ = ["Dashboard", "is_loopback", "token_in_query"]
 
 _ASSETS = {
     "/": ("dashboard.html", "text/html; charset=utf-8"),
@@ -79,6 +79,14 @@ _ASSETS = {
 }
 _PAGE_NEEDS_TOKEN = {"/", "/index.html"}  # the scripts and styles hold no trial data
 _CSP = "default-src 'self'; connect-src 'self' ws: wss:; img-src 'self' data:; style-src 'self'; script-src 'self'"
+
+
+def token_in_query(query: str, token: str) -> bool:
+    """True when the URL query carries exactly one ``token=`` and it is ``token`` (compared in constant time)."""
+    given = parse_qs(query, keep_blank_values=True).get("token", [])
+    if len(given) != 1:  # none, or several: never guess which one counts
+        return False
+    return hmac.compare_digest(given[0].encode(), token.encode())
 
 
 def is_loopback(host: str) -> bool:
@@ -319,10 +327,7 @@ class Dashboard:
     def _token_ok(self, query: str) -> bool:
         if self.token is None:
             return True
-        given = parse_qs(query, keep_blank_values=True).get("token", [])
-        if len(given) != 1:  # none, or several: never guess which one counts
-            return False
-        return hmac.compare_digest(given[0].encode(), self.token.encode())
+        return token_in_query(query, self.token)
 
     def _host_ok(self, host: str | None) -> bool:
         """On loopback: the request names a loopback address (and our port, when it names one)."""
