@@ -63,9 +63,10 @@ def simulate_mission(
         robot.attach(context.operator, context.events)  # arrivals scored when a vine is reached
         residuals: list[float] = []
         missing: list[int] = []
-        context.events.subscribe(lambda e: missing.append(1) if e.kind == "mission" and e.name == "suspected_missing" else None)
 
         def on_event(e: Event) -> None:
+            if isinstance(e, MissionEvent) and e.name == "suspected_missing":
+                missing.append(1)
             if isinstance(e, MissionEvent) and e.name == "residual" and e.data.get("measured"):
                 residuals.append(float(e.data["residual_m"]))
 

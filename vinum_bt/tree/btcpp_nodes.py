@@ -34,8 +34,7 @@ class SequenceWithMemory(py_trees.composites.Sequence):
         if self._resume is not None and self.status != Status.RUNNING:
             self.status = Status.RUNNING  # resume where it stopped (py_trees would restart)
             self.current_child = self._resume
-        for node in super().tick():
-            yield node
+        yield from super().tick()
         self._resume = None if self.status == Status.SUCCESS else self.current_child
 
 
@@ -54,8 +53,7 @@ class Delay(py_trees.decorators.Decorator):
             self.status = Status.RUNNING
             yield self
             return
-        for node in super().tick():
-            yield node
+        yield from super().tick()
         if self.status != Status.RUNNING:
             self._ready_at = None
 
