@@ -142,3 +142,27 @@ def test_an_xml_billion_laughs_is_refused_at_its_entity_declarations(tmp_path: P
     with pytest.raises(VinumError) as caught:
         load_tree(path)
     assert [d.format() for d in caught.value.diagnostics] == [f"{path}:3:0: error: XML entity declarations are not allowed"]
+
+
+@pytest.mark.parametrize(
+    ("text", "where", "words"),
+    [
+        ("a: &a [1, *a]\n", "1:4", "a recursive alias"),
+        ("a: " + "[" * 201 + "]" * 201 + "\n", "1:202", "nested more than 200 deep"),
+        ("a: &a 1\nb: [" + ", ".join(["*a"] * 1001) + "]\n", "2:4", "more than 1000 aliases"),
+    ],
+    ids=["recursive", "deep", "many"],
+)
+def test_yaml_aliases_and_nesting_are_bounded_in_every_file(text: str, where: str, words: str) -> None:
+    from vinum_bt.yamlpos import load_yaml_text
+
+    with pytest.raises(VinumError) as caught:
+        load_yaml_text(text, "x.yaml")
+    assert caught.value.diagnostics[0].format().startswith(f"x.yaml:{where}: error: YAML error: {words}")
+
+
+def test_plain_aliases_and_merge_keys_still_load() -> None:
+    from vinum_bt.yamlpos import load_yaml_text
+
+    data = load_yaml_text("base: &b {speed: 0.4, turn: 0.6}\nfast:\n  <<: *b\n  speed: 0.8\nsame: [*b, *b]\n", "x.yaml")
+    assert data["fast"] == {"speed": 0.8, "turn": 0.6} and data["same"] == [data["base"], data["base"]]

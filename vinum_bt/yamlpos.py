@@ -188,14 +188,18 @@ class _Builder:
             return result
         if node.tag != _MAP or not isinstance(node, yaml.MappingNode):
             raise yaml.constructor.ConstructorError(None, None, f"unsupported tag {node.tag}", node.start_mark)
+        merged = 0  # flatten_mapping puts the merged pairs first; the mapping's own keys override them
         if any(k.tag == _MERGE for k, _ in node.value):
+            own = sum(1 for k, _ in node.value if k.tag != _MERGE)
             self.loader.flatten_mapping(node)
+            merged = len(node.value) - own
+        own_keys: set[Any] = set()
         mapping = PosDict()
         self.done[key] = mapping
         mapping.pos = _mark(self.path, node)
         mapping.key_pos = {}
         mapping.value_pos = {}
-        for key_node, value_node in node.value:
+        for index, (key_node, value_node) in enumerate(node.value):
             k = self.build(key_node)
             try:
                 hash(k)
@@ -203,10 +207,12 @@ class _Builder:
                 raise yaml.constructor.ConstructorError(
                     "while constructing a mapping", node.start_mark, "found an unhashable key", key_node.start_mark
                 ) from None
-            if k in mapping:
-                raise yaml.constructor.ConstructorError(
-                    "while constructing a mapping", node.start_mark, f"found duplicate key '{k}'", key_node.start_mark
-                )
+            if index >= merged:
+                if k in own_keys:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping", node.start_mark, f"found duplicate key '{k}'", key_node.start_mark
+                    )
+                own_keys.add(k)
             mapping[k] = self.build(value_node)
             mapping.key_pos[k] = key_node.start_mark
             mapping.value_pos[k] = value_node.start_mark
