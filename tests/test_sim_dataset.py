@@ -74,3 +74,43 @@ def test_cli_bad_scenario_is_a_positioned_error(capsys) -> None:
     assert main(["sim", "show", "--scenario", str(bad), "-o", "unused.png"]) == 2
     err = capsys.readouterr().err
     assert f"{bad}:4:10: error: rows.count must be >= 1" in err and "Traceback" not in err
+
+
+FOGGY_PATCH = """name: patchy
+rows: {vines: 6, vine_spacing: 0.8}
+faults:
+  - {kind: fog, region: [-20.0, -20.0, 20.0, 20.0], density: 2.0, dropout: 1.0}
+"""
+
+
+def test_export_and_show_work_on_a_scenario_with_faults_and_draw_its_fog_patches(tmp_path: Path) -> None:
+    foggy = tmp_path / "patchy.yaml"
+    foggy.write_text(FOGGY_PATCH)
+    clear = tmp_path / "clear.yaml"
+    clear.write_text(FOGGY_PATCH.split("faults:")[0])
+    assert main(["sim", "show", "--scenario", str(foggy), "-o", str(tmp_path / "top.png"), "--frame", str(tmp_path / "f.png")]) == 0
+    with contextlib.redirect_stderr(io.StringIO()):
+        assert main(["sim", "export-dataset", "--scenario", str(foggy), "--images", "3", str(tmp_path / "fog")]) == 0
+        assert main(["sim", "export-dataset", "--scenario", str(clear), "--images", "3", str(tmp_path / "clear")]) == 0
+    for name in ("000000.png", "000001.png", "000002.png"):
+        fogged = cv2.imread(str(tmp_path / "fog" / "images" / name)).astype(float)
+        plain = cv2.imread(str(tmp_path / "clear" / "images" / name)).astype(float)
+        # the same poses; inside the patch the view fades to the fog colour (200, 200, 205)
+        assert np.abs(fogged - 202).mean() < 0.5 * np.abs(plain - 202).mean()
+
+
+def test_export_merges_several_scenarios_and_profiles(tmp_path: Path) -> None:
+    out = tmp_path / "merged"
+    with contextlib.redirect_stderr(io.StringIO()):
+        code = main(["sim", "export-dataset", "--scenario", "default_row", "--scenario", "two_rows", "--profile", "hyqreal", "--profile", "aliengo", "--images", "4", str(out)])
+    assert code == 0
+    with contextlib.redirect_stdout(io.StringIO()):
+        coco = COCO(str(out / "annotations.json"))
+    infos = [img["vinum"] for img in coco.loadImgs(coco.getImgIds())]
+    assert {(i["scenario"], i["profile"]) for i in infos} == {("default_row", "hyqreal"), ("default_row", "aliengo"), ("two_rows", "hyqreal"), ("two_rows", "aliengo")}
+    assert {(img["width"], img["height"]) for img in coco.loadImgs(coco.getImgIds())} == {(672, 376), (424, 240)}
+
+
+def test_valid_and_held_out_need_randomise(tmp_path: Path, capsys) -> None:
+    assert main(["sim", "export-dataset", "--images", "2", "--held-out", "2", str(tmp_path / "x")]) == 2
+    assert "--valid and --held-out need --randomise" in capsys.readouterr().err

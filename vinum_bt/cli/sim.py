@@ -1,13 +1,18 @@
 """``vinum sim``: look at the simulated vineyards, make training data, serve them as a ROS 2 robot.
 
     vinum sim export-dataset --scenario default_row --images 200 out/dataset/
+    vinum sim export-dataset --randomise --images 600 --valid 60 --held-out 40 out/sim/
     vinum sim show --scenario curved_row -o top.png [--frame frame.png]
     vinum sim serve --ros2 [--scenario S] [--profile P] [--seed N] [--rate-factor F]
 
 ``export-dataset`` writes COCO instance segmentation (RGB PNGs, masks from pybullet's
 segmentation buffer, categories trunk and ball) that ``vinum detector train --coco``
-reads. ``show`` draws the scenario from above (vines, clutter, the robot's start) and,
-with ``--frame``, saves what the robot's camera sees from there (colour and depth).
+reads; ``--scenario`` and ``--profile`` may be repeated (one dataset from several).
+With ``--randomise`` the worlds are domain-randomised (bark, trunks, clutter, light,
+sky, ground, fog, camera; docs/perception.md) and OUT gets ``train/``, ``valid/``
+(the same distribution, other seeds) and ``heldout/CONDITION/`` for each held-out
+condition (unseen_bark, dense_clutter, fog, low_light, close_spacing). ``show`` draws
+the scenario from above (vines, clutter, the robot's start) and, with ``--frame``, saves what the robot's camera sees from there (colour and depth).
 ``serve --ros2`` runs the vineyard as a ROS 2 robot (camera, tf, odom, /clock, Nav2's
 NavigateToPose and the PruneVine action; docs/ros2.md) for ``vinum run --robot ros2``
 in another terminal; when that mission ends (or on Ctrl-C) it prints the paper's
@@ -40,18 +45,36 @@ def _count(text: str) -> int:
     return value
 
 
-def _add_world(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", default="default_row", help="scenario name in config/scenarios or a path (default: default_row)")
-    parser.add_argument("--profile", default="hyqreal", help="robot profile name in config/robots or a path (default: hyqreal)")
+def _add_world(parser: argparse.ArgumentParser, many: bool = False) -> None:
+    if many:
+        parser.add_argument("--scenario", action="append", help="scenario name in config/scenarios or a path; repeat for several (default: default_row)")
+        parser.add_argument("--profile", action="append", help="robot profile name or path; repeat for several (default: hyqreal; with --randomise hyqreal and aliengo)")
+    else:
+        parser.add_argument("--scenario", default="default_row", help="scenario name in config/scenarios or a path (default: default_row)")
+        parser.add_argument("--profile", default="hyqreal", help="robot profile name in config/robots or a path (default: hyqreal)")
     parser.add_argument("--seed", type=SEED, default=0, help="seed of the layout jitter and the sensor noise (default: 0)")
 
 
 def _export(args: argparse.Namespace) -> int:
+    from contextlib import ExitStack
+
     from vinum_bt.robot.sim import make_sim_robot
+
+    scenarios = args.scenario or ["default_row"]
+    profiles = args.profile or (["hyqreal", "aliengo"] if args.randomise else ["hyqreal"])
+    if args.randomise:
+        from vinum_bt.robot.sim.dataset import randomised_splits
+
+        for path, count in randomised_splits(args.out, scenarios, profiles, args.images, valid=args.valid, held_out=args.held_out, seed=args.seed, per_world=args.per_world):
+            print(f"wrote {count} images and {path}")
+        return 0
+    if args.valid or args.held_out:
+        raise VinumError("--valid and --held-out need --randomise", hint="add --randomise, or export a second folder with another --seed")
     from vinum_bt.robot.sim.dataset import export_dataset
 
-    with make_sim_robot(args.scenario, args.profile, seed=args.seed) as robot:
-        path = export_dataset(robot, args.out, args.images, seed=args.seed)
+    with ExitStack() as stack:
+        robots = [stack.enter_context(make_sim_robot(s, p, seed=args.seed)) for s in scenarios for p in profiles]
+        path = export_dataset(robots, args.out, args.images, seed=args.seed)
     print(f"wrote {args.images} images and {path}")
     return 0
 
@@ -127,9 +150,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sim = subparsers.add_parser("sim", help="the simulated vineyard: show scenarios, export training data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", parser_class=type(sim))
     export = sub.add_parser("export-dataset", help="render COCO instance-segmentation data (trunks, balls)")
-    _add_world(export)
-    export.add_argument("--images", type=_count, required=True, help="how many images to render")
-    export.add_argument("out", type=Path, metavar="OUT", help="output folder (images/ and annotations.json)")
+    _add_world(export, many=True)
+    export.add_argument("--images", type=_count, required=True, help="how many (training) images to render")
+    export.add_argument("--randomise", action="store_true", help="domain-randomised worlds; OUT gets train/ (and valid/, heldout/)")
+    export.add_argument("--valid", type=int, default=0, help="with --randomise: also this many in-distribution images in valid/ (default 0)")
+    export.add_argument("--held-out", type=int, default=0, help="with --randomise: also this many images per held-out condition in heldout/NAME/ (default 0)")
+    export.add_argument("--per-world", type=_count, default=4, help="with --randomise: images per randomised world (default 4)")
+    export.add_argument("out", type=Path, metavar="OUT", help="output folder (images/ and annotations.json; splits with --randomise)")
     export.set_defaults(func=_export)
     show = sub.add_parser("show", help="draw a scenario from above; optionally save the camera's view")
     _add_world(show)

@@ -16,12 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from vinum_bt.errors import VinumError
-from vinum_bt.robot.profile import load_profile
+from vinum_bt.robot.profile import RobotProfile, load_profile
 from vinum_bt.robot.sim.robot import SimClock, SimRobot
 from vinum_bt.robot.sim.scenario import Scenario, load_scenario
 from vinum_bt.robot.sim.scoring import Arrival, ScoreReport
 
-__all__ = ["make_sim_robot", "SimRobot", "SimClock", "Scenario", "load_scenario", "ScoreReport", "Arrival", "OVERRIDES"]
+__all__ = ["make_sim_robot", "build_sim_robot", "SimRobot", "SimClock", "Scenario", "load_scenario", "ScoreReport", "Arrival", "OVERRIDES"]
 
 OVERRIDES = ("noise", "render_rate_hz", "step_dt", "start")
 
@@ -37,9 +37,15 @@ def make_sim_robot(scenario: str | Path = "default_row", profile: str | Path = "
     unknown = sorted(set(overrides) - set(OVERRIDES))
     if unknown:
         raise VinumError(f"unknown simulator option(s): {', '.join(unknown)}", hint=f"known options: {', '.join(OVERRIDES)}")
-    robot = SimRobot(load_scenario(scenario), load_profile(profile), seed=seed, **overrides)
-    if robot.scenario.faults:
+    return build_sim_robot(load_scenario(scenario), load_profile(profile), seed=seed, **overrides)
+
+
+def build_sim_robot(scenario: Scenario, profile: RobotProfile, *, seed: int = 0, **overrides: Any) -> SimRobot:
+    """:func:`make_sim_robot` from a loaded scenario and profile: wrapped in a
+    :class:`~vinum_bt.robot.sim.faults.FaultyRobot` when the scenario lists faults."""
+    robot = SimRobot(scenario, profile, seed=seed, **overrides)
+    if scenario.faults:
         from vinum_bt.robot.sim.faults import FaultyRobot
 
-        return FaultyRobot(robot, robot.scenario.faults)  # type: ignore[return-value]
+        return FaultyRobot(robot, scenario.faults)  # type: ignore[return-value]
     return robot

@@ -5,7 +5,10 @@ pose (the camera sees the real scene) and stamps the frame with the pose the rob
 *believes* it has (what a real robot's tf tree gives), so a re-detection reveals the
 base's drift. The pipeline, in order:
 
-1. render with ``ER_TINY_RENDERER`` through a projection built from the intrinsics K;
+1. render with ``ER_TINY_RENDERER`` through a projection built from the intrinsics K,
+   lit by :attr:`SimCamera.lighting`; then :attr:`SimCamera.shade`, when set, repaints
+   the clean colour from the segmentation (the dataset randomiser's bark and ground
+   texture);
 2. depth from the z-buffer: ``z = far * near / (far - (far - near) * zbuf)``, which is
    the distance along the optical axis, as an aligned depth image holds;
 3. fog: colour fades towards the fog colour by ``f = 1 - exp(-density * z)``, and
@@ -22,6 +25,8 @@ light scaling), so rendered depth equals the geometry.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -37,13 +42,25 @@ from vinum_bt.robot.sim.scenario import Scenario
 from vinum_bt.robot.sim.world import World
 from vinum_bt.types import Pose2D
 
-__all__ = ["SimCamera", "camera_pose", "intrinsics"]
+__all__ = ["SimCamera", "Lighting", "camera_pose", "intrinsics"]
 
 # Columns: the optical frame's x (right), y (down), z (forward) in the camera body frame
 # (x forward, y left, z up).
 _R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 _GL_FROM_OPTICAL = np.diag([1.0, -1.0, -1.0, 1.0])
 _NEAR = 0.05
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """pybullet's renderer lighting: direction towards the light (map frame), ambient,
+    diffuse and specular coefficients, and whether bodies cast shadows."""
+
+    direction: tuple[float, float, float] = (0.4, -0.3, 1.0)
+    ambient: float = 0.6
+    diffuse: float = 0.45
+    specular: float = 0.0
+    shadow: bool = False
 
 
 def _rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -97,6 +114,8 @@ class SimCamera:
         self._proj = _projection(spec, self.far)
         self._lut = world.label_lut()
         self.renders = 0
+        self.lighting = Lighting()
+        self.shade: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def render(self, t_map_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Clean ``(rgb, depth, segmentation)`` seen from ``t_map_camera``; depth is inf on the sky."""
@@ -108,11 +127,11 @@ class SimCamera:
             viewMatrix=list(view.T.flatten()),
             projectionMatrix=self._proj,
             renderer=pybullet.ER_TINY_RENDERER,
-            lightDirection=[0.4, -0.3, 1.0],
-            lightAmbientCoeff=0.6,
-            lightDiffuseCoeff=0.45,
-            lightSpecularCoeff=0.0,
-            shadow=0,
+            lightDirection=list(self.lighting.direction),
+            lightAmbientCoeff=self.lighting.ambient,
+            lightDiffuseCoeff=self.lighting.diffuse,
+            lightSpecularCoeff=self.lighting.specular,
+            shadow=int(self.lighting.shadow),
         )
         self.renders += 1
         rgb = np.asarray(rgba, np.uint8).reshape(h, w, 4)[:, :, :3].copy()
@@ -158,6 +177,8 @@ class SimCamera:
         height = self.world.body_spec.base_height
         self.world.place_robot(true_pose)
         rgb, depth, seg = self.render(camera_pose(true_pose, self.spec, height))
+        if self.shade is not None:
+            rgb = self.shade(rgb, seg)
         rgb, depth = self._faults(rgb, depth)
         return RGBDFrame(
             stamp=stamp,

@@ -186,6 +186,13 @@ class SimRobot(ClosesOnExit):
         """The ground-truth score of the run so far."""
         return self.scoring.report(self.clock.now())
 
+    def place(self, pose: Pose2D) -> None:
+        """Stand the robot at ``pose`` (truth and estimate), with no goal, and let one
+        camera period pass so the next ``frame()`` renders from there (dataset export)."""
+        self.base.set_goal(None)
+        self.base.true = self.base.believed = pose
+        self.clock.t += self.render_period
+
     def close(self) -> None:
         """Release the pybullet client."""
         self.world.close()
