@@ -2,11 +2,17 @@
 
 :class:`TrunkSensing` is the shared, non-blocking way to get detections (used by
 ``DetectTrunks`` and ``InitialSearch``): the detector is built once per run and
-configuration (:func:`vinum_bt.perception.pipeline.make_detector`) and cached in the
-mission context's services, a fast (colour) detector runs on the tick, and a slow one
-(Mask R-CNN on a CPU) runs in a :class:`~vinum_bt.perception.pipeline.BackgroundDetector`:
+configuration (:func:`vinum_bt.perception.pipeline.make_detector`, from the perception
+file in ``context.services["perception_config"]`` when ``vinum run --perception-config``
+gave one) and cached in the mission context's services, a fast (colour) detector runs
+on the tick, and a slow one (Mask R-CNN on a CPU) runs in a :class:`~vinum_bt.perception.pipeline.BackgroundDetector`:
 the frame is submitted on one tick and the result collected on a later one, so a tick
-never waits for a forward pass. Each frame is processed at most once (by its stamp).
+never waits for a forward pass; the last result collected is shown to viewers as
+``detector`` (segmenter, results so far, trunks found, wall-clock latency of the frame).
+On a simulated robot (:class:`~vinum_bt.robot.interface.Steppable`) a poll waits up
+to :data:`SIM_PACE_S` for a busy detector, so simulated time does not race ahead of
+a forward pass (a 0.5 s pass costs about 0.5 s of mission time, as on a robot).
+Each frame is processed at most once (by its stamp).
 """
 
 from __future__ import annotations
@@ -19,10 +25,16 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from vinum_bt.perception.pipeline import BackgroundDetector, TrunkDetector, make_detector
+from vinum_bt.robot.interface import Steppable
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import TrunkDetection
 
-__all__ = ["TrunkSensing", "sensing_from_ports", "DetectTrunks", "DETECTOR_PORTS"]
+__all__ = ["TrunkSensing", "sensing_from_ports", "DetectTrunks", "DETECTOR_PORTS", "SIM_PACE_S"]
+
+SIM_PACE_S = 0.1
+"""On a simulated robot, how long a poll waits for a busy background detector (one tick
+at 10 Hz): the simulation then runs no faster than real time while the detector
+thinks, as a real robot's clock would, and a tick still never waits longer."""
 
 DETECTOR_PORTS = {
     "segmenter": PortInformation(str, description="segmenter: bark (simulated bark colour), red_balls (the lab), maskrcnn", default_value="bark"),
@@ -39,7 +51,7 @@ class TrunkSensing:
         key = (segmenter, trunk_point, repr(sorted(options.items())))
         cache: dict[tuple[str, str, str], TrunkDetector | BackgroundDetector] = context.services.setdefault("detectors", {})
         if key not in cache:
-            detector = make_detector(segmenter, trunk_point, **options)
+            detector = make_detector(segmenter, trunk_point, config=context.services.get("perception_config"), **options)
             cache[key] = BackgroundDetector(detector) if detector.slow else detector
         self.detector = cache[key]
         self._last_stamp = -math.inf
@@ -48,8 +60,12 @@ class TrunkSensing:
         """Detections from a frame not seen before, or None while there is none yet."""
         frame = self.context.robot.frame()
         if isinstance(self.detector, BackgroundDetector):
+            if self.detector.busy and isinstance(self.context.adapter, Steppable):
+                # simulated time must not run ahead of a detector thinking in wall time
+                self.detector.wait(SIM_PACE_S)
             result = self.detector.poll()
             if result is not None:
+                self.context.show("detector", {"segmenter": self.detector.detector.source, "results": self.detector.results, "trunks": len(result), "latency_s": self.detector.latency})
                 return result
             if frame is not None and frame.stamp > self._last_stamp and self.detector.submit(frame):
                 self._last_stamp = frame.stamp

@@ -42,7 +42,7 @@ segmenters:
   maskrcnn:                 # torchvision Mask R-CNN; a checkpoint from `vinum detector train`
     kind: maskrcnn
     # variant: mobilenet_v3 # optional check: mobilenet_v3 (light) | resnet50_fpn_v2; the checkpoint knows its own
-    checkpoint: ""          # a file from `vinum detector train` (or make_detector("maskrcnn", checkpoint=...))
+    checkpoint: ""          # a file from `vinum detector train`; "": the cached model of `vinum detector train --preset sim`
     device: auto            # auto (cuda when available) | cpu | cuda | cuda:N
     min_size: 0             # shorter image side the network sees (0: the size it was trained at)
     max_size: 0             # longer-side cap (0: the checkpoint's)
@@ -50,3 +50,4 @@ segmenters:
     mask_threshold: 0.5
     detections_per_img: 20
     label: trunk            # which class the trunk detector keeps
+    threads: 0              # torch CPU threads (0: torch's default; 1 is fastest on a loaded machine)

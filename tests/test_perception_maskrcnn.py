@@ -100,7 +100,7 @@ def test_cli_eval_and_predict(trained, tmp_path, capsys):
     root, result = trained
     assert main(["detector", "eval", "--coco", str(root), "--checkpoint", str(result.checkpoint), "--device", "cpu", "--quiet", "--json", str(tmp_path / "ap.json")]) == 0
     out = capsys.readouterr().out
-    assert "AP50" in out and "segm" in out and "bbox" in out
+    assert "mask AP" in out and "box AP" in out and "in-distribution maskrcnn" in out
     image = root / "valid" / "0001.png"
     assert main(["detector", "predict", str(image), "--segmenter", "red_balls", "-o", str(tmp_path / "o.png")]) == 0
     assert "ball" in capsys.readouterr().out and (tmp_path / "o.png").is_file()
@@ -108,3 +108,103 @@ def test_cli_eval_and_predict(trained, tmp_path, capsys):
     assert "trained 1 iterations" in capsys.readouterr().out and (tmp_path / "cli.pt").is_file()
     assert main(["detector", "predict", str(image), "--checkpoint", str(tmp_path / "missing.pt")]) == 2
     assert "checkpoint not found" in capsys.readouterr().err
+
+
+LITE = TrainSettings(**{**TINY.__dict__, "variant": "mobilenet_v3_lite", "lr": 1e-3, "max_iterations": 0, "epochs": 1})
+
+
+def _empty_image_dataset(root: Path) -> Path:
+    """A COCO folder with one image and no instances (14 % of exported views see no trunk)."""
+    import json
+
+    import cv2
+
+    root.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(root / "empty.png"), np.full((240, 320, 3), 90, np.uint8))
+    (root / "annotations.json").write_text(json.dumps({"images": [{"id": 1, "file_name": "empty.png", "width": 320, "height": 240}], "annotations": [], "categories": [{"id": 1, "name": "trunk"}, {"id": 2, "name": "ball"}]}))
+    return root
+
+
+def test_flipping_an_image_without_trunks_trains(tmp_path):
+    from vinum_bt.perception.train import to_target
+
+    sample = CocoInstances(_empty_image_dataset(tmp_path / "empty"))[0]
+    image, target = to_target(sample, torch.device("cpu"), flip=True)
+    assert target["masks"].shape == (0, 240, 320) and image.shape == (3, 240, 320)
+    settings = TrainSettings(**{**LITE.__dict__, "flip": True, "batch_size": 1, "epochs": 2, "seed": 1})
+    # seed 1 flips the image in its second epoch (the draw is 0.20 < 0.5), the case that crashed
+    result = train([tmp_path / "empty"], tmp_path / "e.pt", settings, progress=False)
+    assert result.iteration == 2
+
+
+def test_the_lite_variant_learns_and_several_datasets_train_as_one(trained, tmp_path):
+    root, _ = trained
+    result = train([root, root / "valid"], tmp_path / "lite.pt", TrainSettings(**{**LITE.__dict__, "epochs": 12, "batch_size": 3}), progress=False)
+    assert result.iteration == 12  # 2 + 1 images, batches of 3
+    assert np.mean(result.losses[-3:]) < 0.7 * np.mean(result.losses[:3])
+
+
+def test_a_budget_stops_and_saves(trained, tmp_path):
+    root, _ = trained
+    result = train(root, tmp_path / "b.pt", TrainSettings(**{**LITE.__dict__, "epochs": 50, "budget_s": 1e-6}), progress=False)
+    assert result.stopped == "budget" and result.iteration == 0 and (tmp_path / "b.pt").is_file()
+
+
+def test_ctrl_c_saves_and_the_run_resumes_from_there(trained, tmp_path):
+    root, _ = trained
+
+    def interrupt(iteration, loss):
+        if iteration == 3:
+            raise KeyboardInterrupt
+
+    settings = TrainSettings(**{**LITE.__dict__, "epochs": 10, "checkpoint_every": 0})
+    result = train(root, tmp_path / "c.pt", settings, progress=False, on_iteration=interrupt, export=tmp_path / "c_weights.pt")
+    assert result.stopped == "interrupted" and result.iteration == 3
+    state = torch.load(tmp_path / "c.pt", weights_only=True)
+    assert state["iteration"] == 3 and len(state["history"]) == 3
+    resumed = train(root, tmp_path / "c.pt", TrainSettings(**{**settings.__dict__, "epochs": 4}), resume=tmp_path / "c.pt", progress=False)
+    assert resumed.iteration == 4 and resumed.stopped == "epochs"
+
+
+def test_the_weights_only_export_predicts_but_cannot_resume(trained, tmp_path, capsys):
+    root, result = trained
+    out = tmp_path / "w.pt"
+    assert main(["detector", "export", str(result.checkpoint), str(out)]) == 0
+    assert "weights only" in capsys.readouterr().out
+    weights = torch.load(out, weights_only=True)
+    assert "optimizer" not in weights and "history" not in weights
+    assert out.stat().st_size < 0.6 * result.checkpoint.stat().st_size
+    segmenter = MaskRCNNSegmenter(MaskRCNNConfig(checkpoint=str(out), device="cpu", score_threshold=0.0))
+    assert segmenter.categories == ["trunk", "ball"]
+    with pytest.raises(VinumError, match="weights-only export and cannot be resumed"):
+        train(root, tmp_path / "x.pt", TINY, resume=out, progress=False)
+
+
+def test_no_checkpoint_means_the_cached_model_or_a_one_line_error(trained, tmp_path, monkeypatch, capsys):
+    _, result = trained
+    monkeypatch.setenv("VINUM_CACHE", str(tmp_path / "cache"))
+    with pytest.raises(VinumError) as caught:
+        make_detector("maskrcnn", device="cpu")
+    message = str(caught.value)
+    assert "vinum detector train --preset sim" in message and str(tmp_path / "cache" / "detector" / "sim.pt") in message and "\n" not in message
+    from vinum_bt.perception.maskrcnn import cached_model
+
+    cached_model().parent.mkdir(parents=True)
+    cached_model().write_bytes(result.checkpoint.read_bytes())
+    threads = torch.get_num_threads()
+    try:
+        detector = make_detector("maskrcnn", device="cpu", threads=1)
+        assert detector.segmenter.config.checkpoint == str(cached_model()) and torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(threads)
+
+
+def test_the_learning_rate_warms_up_then_follows_the_cosine():
+    from vinum_bt.perception.train import learning_rate
+
+    s = TrainSettings(lr=1e-3, schedule="cosine", warmup=10)
+    assert learning_rate(s, 0, 0.0) == pytest.approx(1e-4)
+    assert learning_rate(s, 9, 0.0) == pytest.approx(1e-3)
+    assert learning_rate(s, 100, 0.5) == pytest.approx(1e-3 * (0.05 + 0.95 * 0.5))
+    assert learning_rate(s, 100, 1.0) == pytest.approx(5e-5)
+    assert learning_rate(TrainSettings(lr=3e-4), 100, 0.9) == pytest.approx(3e-4)

@@ -75,9 +75,10 @@ def test_unknown_names_are_user_errors_with_hints():
         make_detector("bark", min_areaa=3)
 
 
-def test_maskrcnn_without_a_checkpoint_is_a_user_error():
+def test_maskrcnn_without_a_checkpoint_or_cached_model_is_a_user_error(tmp_path, monkeypatch):
     pytest.importorskip("torch")  # the detector extra
-    with pytest.raises(VinumError, match="needs a checkpoint"):
+    monkeypatch.setenv("VINUM_CACHE", str(tmp_path))
+    with pytest.raises(VinumError, match="no trained Mask R-CNN.*vinum detector train --preset sim"):
         make_detector("maskrcnn")
 
 

@@ -97,6 +97,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--row", help="the vineyard/row id, recorded in a --ledger and checked on --resume (default: the simulated scenario)")
     p.add_argument("--force-resume", action="store_true", help="--resume a ledger written for another tree, profile or row (journalled)")
     p.add_argument("--out", type=Path, help="folder for the score, plot and report (default runs/<tree>-<time>)")
+    p.add_argument("--perception-config", type=Path, help="perception settings file for the detectors (default config/perception.yaml), e.g. a Mask R-CNN checkpoint and threads")
     p.set_defaults(func=run_command)
 
 
@@ -197,6 +198,8 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
 
     context = MissionContext(robot=robot, speed=pace)  # puts the hold gate in front of the adapter
     operator = context.operator
+    if args.perception_config is not None:
+        context.services["perception_config"] = args.perception_config
     context.events.subscribe(OperatorJournal(operator, context))
     closers: list[Callable[[], None]] = []
     events: list = []

@@ -30,15 +30,18 @@ __all__ = [
     "override",
 ]
 
-VARIANTS = ("mobilenet_v3", "resnet50_fpn_v2")
-"""The Mask R-CNN variants: a light MobileNetV3-Large FPN one and torchvision's R50-FPN v2."""
+VARIANTS = ("mobilenet_v3_lite", "mobilenet_v3", "resnet50_fpn_v2")
+"""The Mask R-CNN variants: the CPU-trainable MobileNetV3 one with a slim FPN and heads,
+torchvision's MobileNetV3-Large FPN layout, and torchvision's R50-FPN v2."""
 
 
 @dataclass(frozen=True)
 class MaskRCNNConfig:
     """How a Mask R-CNN segmenter is built and run.
 
-    ``checkpoint`` is a file written by ``vinum detector train`` (required to run);
+    ``checkpoint`` is a file written by ``vinum detector train`` (empty: the cached
+    simulator model of ``vinum detector train --preset sim``); ``threads`` is torch's
+    CPU thread count (0: torch's default; 1 is fastest on a loaded machine);
     the checkpoint knows its variant, so ``variant`` (empty: take the checkpoint's) is a
     check that it holds the model a config expects; ``min_size`` / ``max_size`` 0 mean
     the sizes the checkpoint was trained at;
@@ -55,6 +58,7 @@ class MaskRCNNConfig:
     detections_per_img: int = 20
     label: str = "trunk"
     checkpoint: str = ""
+    threads: int = 0
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,7 @@ LIMITS: dict[str, Range] = {
     "score_threshold": Range(0.0, 1.0),
     "mask_threshold": Range(0.0, 1.0),
     "detections_per_img": Range(1, 1000, integer=True),
+    "threads": Range(0, 256, integer=True),
     "band": Range(0.0, 1.0, positive=True),
     "edge_margin_px": Range(0, 4096, integer=True),
 }

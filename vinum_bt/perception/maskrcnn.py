@@ -8,7 +8,14 @@ share one code path:
 ``mobilenet_v3``
     a light Mask R-CNN on a MobileNetV3-Large FPN backbone (torchvision has the
     Faster R-CNN of it; the mask head is added here), with extra tall anchors for
-    thin trunks and 300 proposals per image at test time; usable on a CPU.
+    thin trunks and 300 proposals per image at test time; usable on a CPU. Like
+    torchvision's, its FPN reads two stride-32 maps only;
+``mobilenet_v3_lite``
+    the one that trains on a CPU (docs/perception.md, the measured comparison):
+    the MobileNetV3-Large features read at strides 8, 16 and 32 (a trunk 10 px wide
+    is more than one cell of the finest map), a 64-channel FPN, box and mask heads
+    of 64 channels (256-wide box MLP), anchors of aspect ratio 1 to 16 (tall, thin
+    trunks), 600/300 proposals in training and 300/100 at test time.
 
 Nothing is ever downloaded: models are built with ``weights=None`` and
 ``weights_backbone=None`` and get their weights from a checkpoint written by
@@ -19,23 +26,67 @@ input size and the state dict, plus the optimiser state and progress for resumin
 
 from __future__ import annotations
 
+import os
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
+from torchvision.models import mobilenet_v3_large
 from torchvision.models.detection import MaskRCNN, maskrcnn_resnet50_fpn_v2
 from torchvision.models.detection.anchor_utils import AnchorGenerator
-from torchvision.models.detection.backbone_utils import mobilenet_backbone
+from torchvision.models.detection.backbone_utils import BackboneWithFPN, mobilenet_backbone
+from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
+from torchvision.models.detection.mask_rcnn import MaskRCNNHeads, MaskRCNNPredictor
+from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
 
 from vinum_bt.errors import Position, VinumError
 from vinum_bt.perception.config import VARIANTS, MaskRCNNConfig
 from vinum_bt.perception.segmenter import Instance
 
-__all__ = ["CHECKPOINT_FORMAT", "build_model", "resolve_device", "load_checkpoint", "save_checkpoint", "model_from_checkpoint", "MaskRCNNSegmenter"]
+__all__ = ["CHECKPOINT_FORMAT", "build_model", "resolve_device", "load_checkpoint", "save_checkpoint", "export_weights", "model_from_checkpoint", "cache_dir", "cached_model", "MaskRCNNSegmenter"]
 
 CHECKPOINT_FORMAT = "vinum_bt.maskrcnn/1"
+_LITE_CHANNELS = 64
+
+
+def cache_dir() -> Path:
+    """Where trained models and generated datasets are kept (see the module docstring)."""
+    if os.environ.get("VINUM_CACHE"):
+        return Path(os.environ["VINUM_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "vinum_bt"
+
+
+def cached_model(name: str = "sim") -> Path:
+    """The path of the cached model ``name`` (it may not exist yet)."""
+    return cache_dir() / "detector" / f"{name}.pt"
+
+
+def _lite(num_classes: int, common: dict[str, Any]) -> MaskRCNN:
+    features = mobilenet_v3_large(weights=None, norm_layer=nn.BatchNorm2d).features
+    # the last block before each downsampling (strides 8 and 16) and the last one (32)
+    strided = [i for i, b in enumerate(features) if getattr(b, "_is_cn", False)]
+    taps = [strided[2] - 1, strided[3] - 1, len(features) - 1]
+    in_channels = [features[i].out_channels for i in taps]
+    backbone = BackboneWithFPN(features, {str(i): str(k) for k, i in enumerate(taps)}, in_channels, _LITE_CHANNELS, extra_blocks=LastLevelMaxPool())
+    anchors = AnchorGenerator(sizes=((16, 24), (32, 48), (64, 96), (128, 256)), aspect_ratios=((1.0, 2.0, 4.0, 8.0, 16.0),) * 4)
+    return MaskRCNN(
+        backbone,
+        rpn_anchor_generator=anchors,
+        rpn_pre_nms_top_n_train=600,
+        rpn_post_nms_top_n_train=300,
+        rpn_pre_nms_top_n_test=300,
+        rpn_post_nms_top_n_test=100,
+        box_head=TwoMLPHead(_LITE_CHANNELS * 7 * 7, 256),
+        box_predictor=FastRCNNPredictor(256, num_classes),
+        mask_head=MaskRCNNHeads(_LITE_CHANNELS, (_LITE_CHANNELS,) * 4, 1),
+        mask_predictor=MaskRCNNPredictor(_LITE_CHANNELS, _LITE_CHANNELS, num_classes),
+        num_classes=None,
+        **common,
+    )
 
 
 def build_model(variant: str, num_classes: int, min_size: int = 480, max_size: int = 640, score_threshold: float = 0.05, detections_per_img: int = 100) -> MaskRCNN:
@@ -55,6 +106,8 @@ def build_model(variant: str, num_classes: int, min_size: int = 480, max_size: i
         # A row view holds a few trunks: 300 proposals after NMS (not 1000) keep the box
         # head, the costliest part of a CPU forward pass, a third of the work.
         return MaskRCNN(backbone, rpn_anchor_generator=anchors, rpn_pre_nms_top_n_test=600, rpn_post_nms_top_n_test=300, **common)
+    if variant == "mobilenet_v3_lite":
+        return _lite(num_classes, {k: v for k, v in common.items() if k != 'num_classes'})
     raise VinumError(f"unknown Mask R-CNN variant '{variant}'", hint=f"use one of {', '.join(VARIANTS)}")
 
 
@@ -88,6 +141,20 @@ def save_checkpoint(path: Path, model: MaskRCNN, variant: str, categories: list[
     tmp.replace(path)
 
 
+_WEIGHTS_KEYS = ("format", "variant", "categories", "min_size", "max_size", "model", "iteration", "epoch", "seconds")
+
+
+def export_weights(checkpoint: str | Path, out: str | Path) -> Path:
+    """Write the weights-only copy of ``checkpoint`` (no optimiser state or history) to ``out``."""
+    data = load_checkpoint(checkpoint)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    torch.save({k: v for k, v in data.items() if k in _WEIGHTS_KEYS}, tmp)
+    tmp.replace(out)
+    return out
+
+
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
     """Read a checkpoint written by :func:`save_checkpoint`; a bad file is a :class:`VinumError`."""
     p = Path(path)
@@ -117,12 +184,20 @@ class MaskRCNNSegmenter:
     """A :class:`~vinum_bt.perception.segmenter.Segmenter` running a trained Mask R-CNN.
 
     The checkpoint decides the variant; a ``config.variant`` that differs is an error,
-    so a config never silently runs something else. ``slow`` is True on a CPU.
+    so a config never silently runs something else. No ``config.checkpoint`` means
+    the cached simulator model (``vinum detector train --preset sim``);
+    ``config.threads`` (0: torch's default) sets torch's CPU threads for the process.
+    ``slow`` is True on a CPU.
     """
 
     def __init__(self, config: MaskRCNNConfig, name: str = "maskrcnn") -> None:
         if not config.checkpoint:
-            raise VinumError("the Mask R-CNN segmenter needs a checkpoint", hint="pass checkpoint=PATH (CLI: --checkpoint PATH); train one with `vinum detector train`")
+            cached = cached_model("sim")
+            if not cached.is_file():
+                raise VinumError(f"no trained Mask R-CNN: the cached simulator model {cached} does not exist", where=Position(str(cached)), hint="make it with `vinum detector train --preset sim` (or pass checkpoint=PATH)")
+            config = replace(config, checkpoint=str(cached))
+        if config.threads:
+            torch.set_num_threads(config.threads)
         data = load_checkpoint(config.checkpoint)
         if config.variant and data["variant"] != config.variant:
             raise VinumError(

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -114,6 +115,8 @@ class BackgroundDetector:
     ``submit(frame)`` starts a detection unless one is running (then it returns False);
     ``poll()`` returns the finished detections once (None until then). An exception
     in the worker is re-raised by the ``poll`` that would have returned its result.
+    ``latency`` is the wall-clock seconds the last finished detection took, ``results``
+    how many have finished.
     """
 
     def __init__(self, detector: TrunkDetector) -> None:
@@ -122,6 +125,8 @@ class BackgroundDetector:
         self._thread: threading.Thread | None = None
         self._result: list[TrunkDetection] | None = None
         self._error: BaseException | None = None
+        self.latency = math.nan
+        self.results = 0
 
     @property
     def busy(self) -> bool:
@@ -139,6 +144,7 @@ class BackgroundDetector:
             return True
 
     def _work(self, frame: RGBDFrame) -> None:
+        started = time.perf_counter()
         try:
             result = self.detector.detect(frame)
         except BaseException as exc:  # handed to the tick thread by poll()
@@ -147,6 +153,8 @@ class BackgroundDetector:
             return
         with self._lock:
             self._result = result
+            self.latency = time.perf_counter() - started
+            self.results += 1
 
     def poll(self) -> list[TrunkDetection] | None:
         """The detections of the last submitted frame once ready (each result once), else None."""
