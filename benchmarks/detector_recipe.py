@@ -38,6 +38,14 @@ def _cpu(fn) -> float:
     return time.process_time() - start
 
 
+def _step(model: torch.nn.Module, optimiser: torch.optim.Optimizer, batch: list) -> None:
+    images, targets = zip(*batch)
+    loss = sum(model(list(images), list(targets)).values())
+    optimiser.zero_grad()
+    loss.backward()
+    optimiser.step()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--coco", required=True, help="a COCO export (its train/ split is read)")
@@ -56,17 +64,10 @@ def main() -> None:
         optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
         model.train()
 
-        def step(batch) -> None:
-            images, targets = zip(*batch)
-            loss = sum(model(list(images), list(targets)).values())
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
-
-        train_times = [_cpu(lambda b=b: step(b)) for b in batches][1:]
+        train_times = [_cpu(lambda b=b, m=model, o=optimiser: _step(m, o, b)) for b in batches][1:]
         model.eval()
         with torch.inference_mode():
-            infer_times = [_cpu(lambda b=b: model([b[0][0]])) for b in batches][1:]
+            infer_times = [_cpu(lambda b=b, m=model: m([b[0][0]])) for b in batches][1:]
         params = sum(p.numel() for p in model.parameters()) / 1e6
         print(f"{variant:20}{size:9d}{rois:6d}{params:10.1f}{statistics.median(train_times):14.2f}{statistics.median(infer_times):13.3f}")
 

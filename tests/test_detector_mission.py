@@ -17,9 +17,9 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from vinum_bt.perception.train import TrainSettings, train  # noqa: E402
 from vinum_bt.robot.sim import make_sim_robot  # noqa: E402
 from vinum_bt.robot.sim.dataset import export_dataset  # noqa: E402
-from vinum_bt.perception.train import TrainSettings, train  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent / "fixtures" / "perception"))
-from scenes import Scene, render  # noqa: E402
+from scenes import Scene, render
 
 from vinum_bt.errors import VinumError
 from vinum_bt.perception.config import load_perception_config

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
 from pycocotools.coco import COCO
 
 from vinum_bt.cli import main
