@@ -22,6 +22,7 @@ from vinum_bt.robot.sim import make_sim_robot  # noqa: E402
 from vinum_bt.robot.sim.dataset import export_dataset  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow  # training and whole missions
 
 
 @pytest.fixture(scope="module")

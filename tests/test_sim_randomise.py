@@ -19,6 +19,8 @@ from vinum_bt.robot.sim.labels import mask_of
 from vinum_bt.robot.sim.randomise import CONDITIONS, TRAIN, Randomiser
 from vinum_bt.types import Pose2D
 
+pytestmark = pytest.mark.slow  # renders about 60 images
+
 
 @pytest.fixture(scope="module")
 def export(tmp_path_factory) -> Path:
