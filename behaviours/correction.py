@@ -8,7 +8,10 @@ is sighted *before* the walk, is in :mod:`vinum_bt.geometry.arrival`):
 * ``SightVine`` (between ``ComputeApproachPose`` and ``NavigateTo``) looks at a few
   frames from where the robot stands, finds the target trunk near its track, keeps
   the other trunks and stakes seen with it as landmarks, recomputes the approach
-  goal from this close, fresh sighting and aims it through the controller's stopping
+  goal from this close, fresh sighting -- the heading from the row's confirmed vines
+  around the target (``filter``, ``tangent_window``:
+  :func:`~vinum_bt.geometry.arrival.row_tangent`), not from the 2-3 jittered trunks
+  in view -- and aims it through the controller's stopping
   band so the base stops at the goal rather than a band short of it; when the
   sighting has no landmark beyond the target (a row's end) and the target is far, it
   first walks to a staging pose from which the camera still sees the target at
@@ -27,6 +30,7 @@ which the report reads); viewers see ``residual`` through ``context.show``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -36,7 +40,7 @@ from py_trees.ports import PortInformation
 from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
-from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, step_goal, take_sighting, view_standoff
+from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.viewing import PointMerger, approach_geometry, half_fov, staging_pose
 from vinum_bt.runner.context import MissionContext
@@ -99,6 +103,8 @@ class SightVine(MissionLeaf):
         "approach": PortInformation(Approach, description="the approach computed from the vine's track (ComputeApproachPose)"),
         "associate_radius": PortInformation(float, description="the target is the object seen nearest the track within this (metres): drift tolerance", default_value=0.35),
         "band": PortInformation(float, description="objects within this distance (metres) of the row line refine the local row direction", default_value=0.3),
+        "filter": PortInformation(ClusterFilter, required=False, description="the row's clustering filter: its confirmed vines give the row direction at the target (tangent_window)"),
+        "tangent_window": PortInformation(float, description="the row direction at the target is fitted through the confirmed vines this far (metres) either side of it (1.7 against jitter); 0: through the objects in view only", default_value=0.0),
         "stage": PortInformation(bool, description="with no landmark beyond the target, walk first to a staging pose that still sees it and sight it again there", default_value=True),
         "view_margin": PortInformation(float, description="the staging pose keeps the target this far (radians) inside the camera's horizontal field of view", default_value=0.2),
         "stage_range": PortInformation(float, description="the staging pose keeps the target at least this far (metres) from the camera: its foot in view, its depth good", default_value=0.8),
@@ -153,7 +159,13 @@ class SightVine(MissionLeaf):
             return Status.RUNNING
         vine: VineTrack = self.get_input("vine")
         approach: Approach = self.get_input("approach")
-        sighting = take_sighting(vine.id, points or [], (vine.x, vine.y), self.get_input("row"), float(self.get_input("associate_radius")), float(self.get_input("band")))
+        row: RowLine = self.get_input("row")
+        sighting = take_sighting(vine.id, points or [], (vine.x, vine.y), row, float(self.get_input("associate_radius")), float(self.get_input("band")))
+        if sighting is not None and self.blackboard_client.exists("filter"):
+            confirmed = [(t.x, t.y) for t in self.get_input("filter").confirmed()]
+            tangent = row_tangent(confirmed, sighting.target, row, float(self.get_input("band")), float(self.get_input("tangent_window")))
+            if tangent is not None:
+                sighting = dataclasses.replace(sighting, direction=tangent)
         goal = approach.goal
         if sighting is None:
             self.reset_port("sighting")

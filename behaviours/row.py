@@ -25,7 +25,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
-from vinum_bt.geometry.rowfit import RowPrior, fit_row
+from vinum_bt.geometry.rowfit import RowFit, RowPrior, fit_row
 from vinum_bt.types import RowLine, VineTrack
 from vinum_bt.validate import Range
 
@@ -82,39 +82,45 @@ class FitRow(MissionLeaf):
         heading = pose.yaw + (0.0 if previous is not None else float(self.get_input("row_heading")))
         tolerance = float(self.get_input("heading_tolerance"))
         prior = RowPrior(heading, max_angle=tolerance, spacing=float(self.get_input("spacing"))) if tolerance < math.pi / 2 else None
-        fit = fit_row(
-            tracks,
-            pose,
-            method=method,
-            epsilon=float(self.get_input("epsilon")),
-            min_points=int(self.get_input("min_points")),
-            ransac_threshold=float(self.get_input("ransac_threshold")),
-            ransac_iterations=int(self.get_input("ransac_iterations")),
-            seed=int(self.get_input("seed")),
-            previous=previous,
-            band=float(self.get_input("band")),
-            side=side,
-            prior=prior,
-        )
-        if fit is None:
+        def fit(with_prior: RowPrior | None) -> RowFit | None:
+            return fit_row(
+                tracks,
+                pose,
+                method=method,
+                epsilon=float(self.get_input("epsilon")),
+                min_points=int(self.get_input("min_points")),
+                ransac_threshold=float(self.get_input("ransac_threshold")),
+                ransac_iterations=int(self.get_input("ransac_iterations")),
+                seed=int(self.get_input("seed")),
+                previous=previous,
+                band=float(self.get_input("band")),
+                side=side,
+                prior=with_prior,
+            )
+
+        found = fit(prior)
+        if found is None:
             self.feedback_message = f"no row line through {len(tracks)} vine(s)" + ("" if side == "nearest" else f" on the {side}")
-            if prior is not None:
-                self.feedback_message += f" within {tolerance:.2f} rad of heading {heading:.2f} rad" + (f" keeping the {prior.spacing:g} m spacing" if prior.spacing > 0 else "")
+            rejected = fit(None) if prior is not None else None
+            if prior is not None and rejected is not None:
+                self.feedback_message = (f"row line at heading {rejected.heading:.2f} rad through {len(rejected.working.inlier_ids)} vine(s) rejected: "
+                                         f"the row runs within {tolerance:.2f} rad of {heading:.2f} rad" + (f" with vines {prior.spacing:g} m apart" if prior.spacing > 0 else ""))
+                self.emit("row_rejected", heading=rejected.heading, expected=heading, tolerance=tolerance, spacing=prior.spacing, inliers=list(rejected.working.inlier_ids))
             return Status.FAILURE
-        row = fit.working
+        row = found.working
         self._set_output("row", row)
         self.context.show("row", row)
-        self.context.show("row_sides", fit)
+        self.context.show("row_sides", found)
         self.emit(
             "row_fitted",
             method=row.method,
             point=row.point,
             direction=row.direction,
-            heading=fit.heading,
+            heading=found.heading,
             side=row.side,
             inliers=list(row.inlier_ids),
             residual=row.residual,
-            sides=len(fit.lines),
+            sides=len(found.lines),
             updated=previous is not None,
         )
         self.feedback_message = f"{row.method}: {len(row.inlier_ids)} vines, residual {row.residual:.3f} m"

@@ -82,3 +82,37 @@ def test_spacing_agreement_and_suspected_missing_vines():
     missing = suspected_missing([(0.0, 0.0), (0.8, 0.0), (3.2, 0.1), (4.0, 0.1)], line, expected_vines=7)
     assert np.allclose(missing, [(1.6, 0.0333), (2.4, 0.0667), (4.8, 0.1)], atol=1e-3)
     assert not suspected_missing([(0.8 * k + 0.05 * math.sin(k), 0.0) for k in range(6)], line)
+
+
+def test_the_approach_heading_comes_from_the_row_around_the_vine_not_two_jittered_trunks(tmp_path):
+    # 6 cm lateral jitter: the heading refitted through 2-3 trunks in view was off by up to
+    # 0.24 rad at the first vine (20.8 cm at the arm on main, seed 1)
+    row = write_variant(tmp_path / "jitter.yaml", "default_row", {"rows": {"vines": 6, "jitter": 0.06}})
+    robot = make_sim_robot(row, "hyqreal", seed=1)
+    context = MissionContext(robot=robot)
+    robot.attach(context.operator, context.events)
+    result = Runner(build_tree(load_tree("vineyard_row", params={"tangent_window": 1.7}), context), context, rate_hz=10.0, max_time=400.0).run()
+    score = robot.score()
+    robot.close()
+    assert result.reason == "success" and score.visited == 6
+    assert max(score.errors_m) < 0.15
+    assert max(abs(a.heading_error_rad) for a in score.arrivals) < 0.12
+
+
+def test_row_tangent_averages_jitter_and_follows_a_curve():
+    from vinum_bt.geometry.arrival import row_tangent
+
+    rng = np.random.default_rng(3)
+    line = RowLine(point=(0.0, 0.0), direction=(1.0, 0.0))
+    jittered = [(0.8 * k, float(rng.normal(0, 0.06))) for k in range(8)]
+    d = row_tangent(jittered, jittered[3], line, band=0.3, window=1.7)
+    assert d is not None and abs(math.atan2(d[1], d[0])) < 0.06
+    first = row_tangent(jittered, jittered[0], line, band=0.3, window=1.7)  # the row's start: one-sided, longer
+    assert first is not None and abs(math.atan2(first[1], first[0])) < 0.08
+    radius = 12.5  # curvature 0.08 / m
+    arc = [(radius * math.sin(0.8 * k / radius), radius * (1 - math.cos(0.8 * k / radius))) for k in range(10)]
+    at = 5
+    tangent = 0.8 * at / radius
+    d = row_tangent(arc, arc[at], RowLine(point=arc[0], direction=(math.cos(tangent), math.sin(tangent))), band=0.3, window=1.7)
+    assert d is not None and abs(math.atan2(d[1], d[0]) - tangent) < 0.01
+    assert row_tangent(arc[:2], arc[0], line, band=0.3, window=1.7) is None  # too few vines: the caller keeps its own

@@ -15,6 +15,7 @@ params:
   sight_frames: 2             # frames per sighting / per residual measurement
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
   stage: true                 # closed loop, no landmark beyond a far target: sight it again from a staging pose first
+  tangent_window: 0.0         # > 0: the approach heading from the row's confirmed vines this far (m) either side of the target (1.7 against jitter, docs/accuracy.md); 0: the objects in view only
 subtrees:
   arrive:
     tree:
@@ -24,7 +25,7 @@ subtrees:
         children:
           - SightVine:
               name: SightVine
-              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", sighting: "{sighting}", goal: "{goal}"}
+              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}"}
           - retry:
               name: Reach
               num_failures: ${nav_attempts}

@@ -11,7 +11,10 @@ whatever the odometry believes. Closing the loop uses that:
    stakes in view (the *landmarks*), all in the same, current map frame. The target
    is the detection nearest to the vine's track (the track may be smeared by
    drift); the local row direction is the total-least-squares line through the
-   target and the landmarks near the row.
+   target and the landmarks near the row, or -- robust to trunks that stand off the
+   line (jitter) -- :func:`row_tangent`: the line through the row's confirmed vines
+   in a window centred on the target (the whole row seen so far; centred, so on a
+   curved row the chord stays parallel to the tangent).
 2. **Relocation** (after arriving, :func:`relocate`): the camera of a quadruped looks
    ahead, so the target beside the arm base is out of view, but the landmarks ahead
    are not. Matching them to the sighting's landmarks gives the rigid motion
@@ -47,7 +50,7 @@ import numpy as np
 from vinum_bt.geometry.linefit import orient, perpendicular_distances, tls_line
 from vinum_bt.types import Pose2D, RowLine
 
-__all__ = ["Sighting", "take_sighting", "rigid_fit", "relocate", "arm_residual", "step_goal", "Relocation", "landmarks_beyond", "view_standoff"]
+__all__ = ["Sighting", "take_sighting", "row_tangent", "rigid_fit", "relocate", "arm_residual", "step_goal", "Relocation", "landmarks_beyond", "view_standoff"]
 
 
 @dataclass(frozen=True)
@@ -111,6 +114,35 @@ def take_sighting(
         direction = orient(fitted, direction)
     others = tuple((float(p[0]), float(p[1])) for i, p in enumerate(pts) if i != k)
     return Sighting(vine_id, (float(pts[k, 0]), float(pts[k, 1])), others, (float(direction[0]), float(direction[1])))
+
+
+def row_tangent(
+    points: Sequence[tuple[float, float]], at: tuple[float, float], row: RowLine, band: float, window: float, min_points: int = 4
+) -> tuple[float, float] | None:
+    """The row direction at ``at``: the TLS line through the ``points`` within ``band`` of the
+    row line through ``at`` and ``window`` metres either side of it along the row.
+
+    Centred, the chord of a curved row stays parallel to its tangent at ``at``. At a
+    row's end (fewer than a third of them on one side) it reaches ``2 * window`` on
+    the side that has vines, with ``at`` itself (more vines against jitter; on a curved
+    row the one-sided chord turns off the tangent by about the curvature times the
+    window). None with fewer than ``min_points`` vines in the window.
+    """
+    if not points or window <= 0:
+        return None
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    here, d0 = np.asarray(at, dtype=float), np.asarray(row.direction, dtype=float)
+    s = (pts - here) @ d0
+    lateral = perpendicular_distances(pts, here, d0) <= band
+    near = lateral & (np.abs(s) <= window)
+    ahead, behind = int((near & (s > 0.05)).sum()), int((near & (s < -0.05)).sum())
+    if min(ahead, behind) < int(near.sum()) // 3:  # a row's end: the one-sided chord
+        near = lateral & (np.abs(s) <= 2 * window) & ((s >= -0.05) if ahead > behind else (s <= 0.05))
+    if int(near.sum()) < min_points:
+        return None
+    _, fitted, _ = tls_line(pts[near])
+    direction = orient(fitted, d0)
+    return (float(direction[0]), float(direction[1]))
 
 
 def rigid_fit(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
