@@ -46,9 +46,10 @@ class Diagnostic:
     severity: str = "error"
 
     def format(self) -> str:
-        """``path:line:col: error: message (hint: ...)``."""
+        """``path:line:col: error: message (hint: ...)``, always one line."""
         text = f"{self.where}: {self.severity}: {self.message}"
-        return f"{text} (hint: {self.hint})" if self.hint else text
+        text = f"{text} (hint: {self.hint})" if self.hint else text
+        return " ".join(text.splitlines())
 
 
 class VinumError(Exception):

@@ -188,8 +188,8 @@ class SectionReader:
             return 0 if default is _REQUIRED else default
         return value
 
-    def vector(self, key: str, length: int, default: Any = _REQUIRED, *, low: float | None = None, high: float | None = None) -> tuple[float, ...]:
-        """A list of ``length`` finite numbers (each within ``[low, high]`` when given)."""
+    def vector(self, key: str, length: int, default: Any = _REQUIRED, *, low: float | None = None, high: float | None = None, integer: bool = False) -> tuple[float, ...]:
+        """A list of ``length`` finite numbers (each within ``[low, high]``, and whole if ``integer``)."""
         present, value = self._fetch(key, default)
         zero = tuple([0.0] * length)
         fallback = zero if default in (_REQUIRED, None) else tuple(float(v) for v in default)
@@ -200,7 +200,7 @@ class SectionReader:
             return fallback
         ok = True
         for i, item in enumerate(value):
-            problem = check_number(item, low=low, high=high)
+            problem = check_number(item, low=low, high=high, integer=integer)
             if problem:
                 where = value.pos_of(i) if isinstance(value, PosList) else self.data.pos_of(key)
                 self.problems.append(Diagnostic(where, f"{self._label(key)}[{i}] {problem}", number_hint(item)))

@@ -114,10 +114,10 @@ def check_coco(dataset: Any, path: str) -> list[Diagnostic]:
         sizes[image_id] = (h, w) if w is not None else None
     for i, ann in enumerate(annotations):
         label = f"annotations[{i}] (id {str(ann.get('id'))[:20]})"
-        if ann.get("image_id") not in sizes:
+        if not _whole(ann.get("image_id"), 0, 2**62) or ann.get("image_id") not in sizes:
             bad(f"{label} names image {str(ann.get('image_id'))[:20]}, which is not in 'images'")
             continue
-        if ann.get("category_id") not in category_ids:
+        if not _whole(ann.get("category_id"), 0, 2**62) or ann.get("category_id") not in category_ids:
             bad(f"{label} has category {str(ann.get('category_id'))[:20]}, which is not in 'categories'", f"categories: {', '.join(str(c) for c in sorted(category_ids, key=str))}")
         bbox = ann.get("bbox")
         if bbox is not None and not (isinstance(bbox, list) and len(bbox) == 4 and all(_number(v) for v in bbox) and bbox[2] >= 0 and bbox[3] >= 0):

@@ -169,7 +169,7 @@ def _read_body(r: SectionReader) -> BodySpec:
 
 def _read_camera(r: SectionReader) -> CameraSpec:
     d = CameraSpec()
-    width, height = r.vector("resolution", 2, (d.width, d.height), low=8, high=MAX_PIXELS)
+    width, height = r.vector("resolution", 2, (d.width, d.height), low=8, high=MAX_PIXELS, integer=True)
     intr = r.section("intrinsics")
     mount = r.section("mount")
     depth_min, depth_max = r.vector("depth_range", 2, (d.depth_min, d.depth_max), low=0.0, high=100.0)
