@@ -150,3 +150,12 @@ def test_the_rule_itself() -> None:
     assert check_number(0, positive=True) and not check_number(1e-9, positive=True)
     assert number_hint("1e6") == "YAML reads 1e6 as text; write it as 1.0e+6"
     assert number_hint("six") == ""
+
+
+def test_a_missing_urdf_is_reported_at_the_profile_line(tmp_path: Path, capsys) -> None:
+    text = (ROOT / "config" / "robots" / "aliengo.yaml").read_text()
+    assert "urdf: aliengo/aliengo.urdf" in text
+    profile = tmp_path / "robot.yaml"
+    profile.write_text(text.replace("urdf: aliengo/aliengo.urdf", "urdf: aliengo/nope.urdf"))
+    line = _refused_in_one_line(["run", "--profile", str(profile), "--view", "none", "--out", str(tmp_path / "out")], capsys)
+    assert line.startswith(f"{profile}:11:9: error: body.urdf names 'aliengo/nope.urdf'")

@@ -13,6 +13,7 @@ at most 4096 x 4096 pixels, speeds a legged robot reaches, ...), unknown keys re
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -150,6 +151,13 @@ class RobotProfile:
     pruning: PruningSpec = field(default_factory=PruningSpec)
 
 
+def _urdf_exists(name: str) -> bool:
+    """True when the simulator will find ``name``: under pybullet_data, or as a path."""
+    spec = importlib.util.find_spec("pybullet_data")
+    folders = list(spec.submodule_search_locations or []) if spec is not None else []
+    return Path(name).is_file() or any((Path(folder) / name).is_file() for folder in folders)
+
+
 def _read_body(r: SectionReader) -> BodySpec:
     d = BodySpec()
     kind = r.choice("kind", ("box", "urdf"), d.kind)
@@ -163,6 +171,8 @@ def _read_body(r: SectionReader) -> BodySpec:
     )
     if kind == "urdf" and not spec.urdf:
         r.problems.append(Diagnostic(r.data.pos, "body.kind is 'urdf' but body.urdf is missing", "add urdf: aliengo/aliengo.urdf"))
+    elif kind == "urdf" and not _urdf_exists(spec.urdf):
+        r.bad("urdf", f"names {spec.urdf!r}, which is neither in pybullet_data nor a file", "use a path relative to pybullet_data, e.g. aliengo/aliengo.urdf")
     r.check_unknown()
     return spec
 
