@@ -25,19 +25,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from vinum_bt.cli.argtypes import number
 from vinum_bt.cli.sweep import add_executor_args, executor_from_args
 
 __all__ = ["register"]
 
 
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
-    return value
+_count = number(int, low=1, high=10_000)  # seeds per case: 10 000 runs of a case is beyond any benchmark
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

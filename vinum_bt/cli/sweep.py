@@ -20,19 +20,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from vinum_bt.cli.argtypes import positive
+from vinum_bt.cli.argtypes import number, positive
 
 __all__ = ["register", "add_executor_args", "executor_from_args"]
 
 
-def _retries(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text}")
-    return value
+_retries = number(int, low=0, high=100)  # runs again a lost task at most this often
 
 
 def add_executor_args(p: argparse.ArgumentParser) -> None:
