@@ -105,9 +105,10 @@ def test_a_host_that_does_not_resolve_is_refused_for_that_reason(tmp_path: Path,
 
 
 @pytest.mark.slow
-def test_pause_then_resume_from_the_dashboard_lets_the_mission_finish() -> None:
+@pytest.mark.parametrize("speed", [None, pytest.param(4.0, marks=pytest.mark.slow)], ids=["flat-out", "paced"])
+def test_pause_then_resume_from_the_dashboard_lets_the_mission_finish(speed: float | None) -> None:
     with make_sim_robot(str(SHORT_ROW), "hyqreal", seed=0) as robot:
-        context = MissionContext(robot=robot)
+        context = MissionContext(robot=robot, speed=speed)  # paced: 4 x real time, the pacing a watched run uses
         context.events.subscribe(OperatorJournal(context.operator, context))
         root = build_tree(load_tree("vineyard_row"), context)
         dashboard = Dashboard(port=0, operator=context.operator).start()
