@@ -114,7 +114,7 @@ def test_plain_output_is_not_wrapped_when_piped_and_has_no_pybullet_noise(tmp_pa
     proc = _vinum("run", "--view", "plain", "--max-time", "5", "--out", str(tmp_path / "out"))
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("tree 'vineyard_row'"), lines[:3]  # nothing of pybullet's before it
-    assert not any("pybullet build time" in line or line.startswith("argv[0]") for line in lines)
+    assert not any("pybullet build time" in line or line.startswith("argv[0]") for line in lines + proc.stderr.splitlines())
     events = [line for line in lines if re.match(r"\[\s*\d+\.\d\d\] ", line)]
     assert max(len(line) for line in events) > 80  # long lines stay whole...
     assert all(re.match(r"\[\s*\d+\.\d\d\] |tree |vineyard_row: |report: |[a-z]", line) for line in lines)  # ...no wrapped stubs

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 import pytest
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
 from vinum_bt.robot.ros2.types import jazzy_typestore
@@ -72,8 +72,11 @@ def test_a_foxglove_client_subscribes_and_gets_tree_status_and_markers_during_a_
             channels: dict[int, dict] = {}
             subscribed: dict[int, dict] = {}
             deadline = time.monotonic() + 240  # a loaded machine runs the mission slowly
-            while time.monotonic() < deadline and not (WANTED <= set(got) and len(got["/vinum/tracks"]) >= 2 and len(got["/vinum/events"]) >= 3):
-                message = ws.recv(timeout=30)
+            while time.monotonic() < deadline and not (WANTED <= set(got) and len(got["/vinum/tracks"]) >= 2):
+                try:
+                    message = ws.recv(timeout=30)
+                except ConnectionClosed:  # the run ended: check what came
+                    break
                 if isinstance(message, str):
                     data = json.loads(message)
                     if data["op"] == "advertise":

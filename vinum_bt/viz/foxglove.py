@@ -13,8 +13,9 @@ dashboard, binding beyond loopback needs a token (``--token``): then a small gat
 (:class:`_TokenGate`, the ``websockets`` library) listens on ``HOST:PORT``, refuses
 (403) a connection without ``?token=...`` and relays the others, byte for byte, to the
 SDK's loopback server; open ``ws://HOST:PORT/?token=...`` (``url`` carries it).
-Channels are advertised as their first message is sent; the SDK keeps no history,
-so a client sees the trial from when it connects (markers are re-sent on change).
+Every channel is opened at start (seen here: a channel created while a client is connected can
+race its subscription in the SDK: "Unknown channel ID"); the SDK keeps no history, so
+a client sees the trial from when it connects (markers are re-sent on change).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from websockets.http11 import Request, Response
 
 from vinum_bt.errors import VinumError
 from vinum_bt.robot.interface import Robot
-from vinum_bt.robot.ros2.record import TrialTopics
+from vinum_bt.robot.ros2.record import TOPICS, TrialTopics
 from vinum_bt.viz.dashboard import is_loopback, token_in_query
 
 __all__ = ["FoxgloveLive", "DEFAULT_PORT"]
@@ -127,6 +128,8 @@ class FoxgloveLive(TrialTopics):
             except OSError as exc:
                 self._server.stop()
                 raise VinumError(f"cannot serve Foxglove on {host}:{port}: {exc.strerror or exc}", hint="choose another port with --foxglove HOST:PORT, or stop what is using it") from None
+        for key in TOPICS:  # every channel before any client: the SDK refuses a subscription that races a new channel's advertisement
+            self._channel(key)
         self.host = host
         self.token = token if gated else None
         self.port = self._gate.port if self._gate is not None else self._server.port

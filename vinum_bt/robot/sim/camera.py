@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from vinum_bt.robot.sim.quiet import c_stdout_quiet
+from vinum_bt.robot.sim.quiet import c_output_quiet
 
-with c_stdout_quiet():
+with c_output_quiet():
     import pybullet  # prints its build time from C
 
 from vinum_bt.frames import RGBDFrame

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from vinum_bt.robot.sim.quiet import c_stdout_quiet
+from vinum_bt.robot.sim.quiet import c_output_quiet
 
-with c_stdout_quiet():
+with c_output_quiet():
     import pybullet  # prints its build time from C
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
@@ -53,7 +53,7 @@ class World:
         self.scenario = scenario
         self.layout = layout
         self.body_spec = body
-        with c_stdout_quiet():  # pybullet prints argv[0]= on connect
+        with c_output_quiet():  # pybullet prints argv[0]= on connect
             self.client = BulletClient(connection_mode=pybullet.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.labels: dict[int, Label] = {}
