@@ -12,7 +12,8 @@ in the vine book and the ledger (:func:`vinum_bt.geometry.row_gaps.suspected_mis
 The row is **complete** when no more than ``max_skipped`` vines were skipped,
 ``max_failed`` failed, ``max_missing`` are suspected missing, no confirmed vine on the
 row line was left unvisited, no line of unvisited confirmed trunks (at least
-``min_line``, and half as many as the vines handled) runs parallel to the row within ``beside`` metres of it (the row line may have
+``min_line``, and three quarters as many as the vines handled: a rival row, not three
+stakes that happen to line up) runs parallel to the row within ``beside`` metres of it (the row line may have
 followed clutter while the vines stood beside it; with ``spacing`` known, only a line
 that keeps it), and at least ``expected_vines``
 (when known) were handled.
@@ -110,9 +111,9 @@ class RowComplete(MissionLeaf):
         return sorted(t.id for t, n in zip(tracks, near, strict=True) if n)
 
     def _line_beside(self, tracks: list[VineTrack], row: RowLine, handled: int) -> list[int]:
-        """Ids of the unvisited trunks (at least ``min_line`` and half as many as were handled) lined up parallel to the row within ``beside`` m."""
+        """Ids of the unvisited trunks (at least ``min_line`` and three quarters as many as were handled) lined up parallel to the row within ``beside`` m."""
         reach = float(self.get_input("beside"))
-        need = max(int(self.get_input("min_line")), math.ceil(0.5 * handled))
+        need = max(int(self.get_input("min_line")), math.ceil(0.75 * handled))
         if reach <= 0 or len(tracks) < need:
             return []
         pts = np.array([[t.x, t.y] for t in tracks])
