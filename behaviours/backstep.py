@@ -22,6 +22,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from vinum_bt.events import Backstep
 from vinum_bt.geometry.next_vine import back_step_pose
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.runner.context import MissionContext
@@ -64,6 +65,6 @@ class BackStepGoal(MissionLeaf):
         goal = back_step_pose(self.get_input("row"), self.context.robot.base_pose(), distance)
         self._set_output("goal", goal)
         self.context.show("goal", goal)
-        self.emit("backstep", vine_id=vine.id, distance=distance, goal=[goal.x, goal.y])
+        self.emit(Backstep(vine_id=vine.id, distance=distance, goal=[goal.x, goal.y]))
         self.feedback_message = f"vine {vine.id}: stepping back {distance:.2f} m to look again"
         return Status.SUCCESS

@@ -6,6 +6,7 @@ from typing import Any, ClassVar
 
 from py_trees.ports import BehaviourWithPorts
 
+from vinum_bt.events import MissionEvent
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.tasks import Task
 from vinum_bt.validate import Range
@@ -38,6 +39,6 @@ class MissionLeaf(BehaviourWithPorts):
         super().__init__(name=name, **kwargs)
         self.context = context
 
-    def emit(self, event: str, **data: Any) -> None:
+    def emit(self, event: MissionEvent) -> None:
         """Publish a mission event from this leaf."""
-        self.context.emit(event, source=self.name, **data)
+        self.context.emit(event, source=self.name)

@@ -39,6 +39,7 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
+from vinum_bt.events import Corrected, Residual, Sighted, Staged
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
 from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff
 from vinum_bt.geometry.clustering import ClusterFilter
@@ -169,7 +170,7 @@ class SightVine(MissionLeaf):
         goal = approach.goal
         if sighting is None:
             self.reset_port("sighting")
-            self.emit("sighted", vine_id=vine.id, seen=False, objects=len(points or []))
+            self.emit(Sighted(vine_id=vine.id, seen=False, objects=len(points or [])))
             self.feedback_message = f"vine {vine.id} not seen: walking to its track"
         else:
             d, side = approach_geometry(approach)
@@ -183,11 +184,11 @@ class SightVine(MissionLeaf):
                     self._task = robot.navigate(step_goal(pose, (staging.x - pose.x, staging.y - pose.y), _stop_band(self), yaw=staging.yaw))
                     self._staged = True
                     self._started = self.context.now()
-                    self.emit("staged", vine_id=vine.id, goal=staging, standoff_m=back)
+                    self.emit(Staged(vine_id=vine.id, goal=staging, standoff_m=back))
                     self.feedback_message = f"vine {vine.id}: no landmark beyond it, staging {back:.2f} m short of the goal"
                     return Status.RUNNING
             moved = math.hypot(sighting.target[0] - vine.x, sighting.target[1] - vine.y)
-            self.emit("sighted", vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved, staged=self._staged)
+            self.emit(Sighted(vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved, staged=self._staged))
             self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)"
         aimed = step_goal(pose, (goal.x - pose.x, goal.y - pose.y), _stop_band(self), yaw=goal.yaw)
         self._set_output("goal", aimed)
@@ -236,7 +237,7 @@ class CorrectArrival(MissionLeaf):
         self._set_output("residual", size)
         record = {"vine_id": vine.id, "residual_m": size, "initial_m": self._first, "tries": self._tries, "measured": residual is not None, **data}
         self.context.show("residual", record)
-        self.emit("residual", **record)
+        self.emit(Residual(**record))
         self.feedback_message = f"vine {vine.id}: residual {size * 100:.1f} cm after {self._tries} step(s)" if residual else f"vine {vine.id}: residual not measured"
         return Status.SUCCESS
 
@@ -290,7 +291,7 @@ class CorrectArrival(MissionLeaf):
         self._task = robot.navigate(goal)
         self._tries += 1
         self._since = self.context.now()
-        self.emit("corrected", vine_id=vine.id, residual_m=size, step=self._tries, goal=goal, landmarks=found.matched)
+        self.emit(Corrected(vine_id=vine.id, residual_m=size, step=self._tries, goal=goal, landmarks=found.matched))
         self.context.show("residual", {"vine_id": vine.id, "residual_m": size, "tries": self._tries, "measured": True})
         self.feedback_message = f"residual {size * 100:.1f} cm: corrective step {self._tries}"
         return Status.RUNNING

@@ -17,6 +17,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from vinum_bt.events import VineConfirmed
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.types import TrunkDetection, VineTrack
 
@@ -33,7 +34,7 @@ def feed_filter(leaf: MissionLeaf, cluster: ClusterFilter, detections: Sequence[
     pose = leaf.context.robot.base_pose()
     updates = cluster.update_many(detections, viewpoint=(pose.x, pose.y))
     for track in sorted((cluster.track(u.track_id) for u in updates if u.confirmed_now), key=lambda t: t.id):
-        leaf.emit("vine_confirmed", vine_id=track.id, x=track.x, y=track.y, hits=track.hits, spread=track.spread)
+        leaf.emit(VineConfirmed(vine_id=track.id, x=track.x, y=track.y, hits=track.hits, spread=track.spread))
     leaf.context.show("tracks", cluster.tracks())
     return cluster.confirmed()
 

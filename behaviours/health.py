@@ -17,6 +17,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from vinum_bt.events import Fault
 from vinum_bt.validate import MAX_SECONDS, Range
 
 __all__ = ["CameraHealthy"]
@@ -47,7 +48,7 @@ class CameraHealthy(MissionLeaf):
     def update(self) -> Status:
         problem = self._problem()
         if problem:
-            self.emit("fault", stage="camera", reason=f"{problem}; cannot tell whether the row is done, stopping")
+            self.emit(Fault(stage="camera", reason=f"{problem}; cannot tell whether the row is done, stopping"))
             self.feedback_message = problem
             return Status.FAILURE
         self.feedback_message = "camera ok"

@@ -26,6 +26,7 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from vinum_bt.errors import VinumError
+from vinum_bt.events import Reached, Resumed, Skipped
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import FINAL, VineRecord, VineStatus, VineTrack
 
@@ -50,9 +51,9 @@ def mark_vine(leaf: MissionLeaf, vine: VineTrack, book: VineBook, status: VineSt
         ledger.record(vine.id, vine.x, vine.y, status, leaf.context.now(), reason)
     record = _mark_book(leaf, vine, book, status, reason)
     if status is VineStatus.REACHED and (current is None or current.status is VineStatus.PENDING):
-        leaf.emit("reached", vine_id=vine.id, x=vine.x, y=vine.y)
+        leaf.emit(Reached(vine_id=vine.id, x=vine.x, y=vine.y))
     if status in (VineStatus.SKIPPED, VineStatus.FAILED):
-        leaf.emit("skipped", vine_id=vine.id, x=vine.x, y=vine.y, status=status.value, reason=reason)
+        leaf.emit(Skipped(vine_id=vine.id, x=vine.x, y=vine.y, status=status.value, reason=reason))
     return record
 
 
@@ -97,7 +98,7 @@ class ClaimVine(MissionLeaf):
         if record.status in FINAL:
             reason = f"{record.status.value} in an earlier run" + (f" ({record.reason})" if record.reason else "")
             _mark_book(self, vine, self.get_input("book"), record.status, reason)
-            self.emit("resumed", vine_id=vine.id, ledger_id=record.id, status=record.status.value, reason=record.reason)
+            self.emit(Resumed(vine_id=vine.id, ledger_id=record.id, status=record.status.value, reason=record.reason))
             self.feedback_message = f"vine {vine.id} = ledger vine {record.id}, {reason}: not visited again"
             return Status.FAILURE
         unfinished = ledger.prune_open(vine.id)

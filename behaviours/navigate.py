@@ -33,6 +33,7 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.operator import MissionTimer
+from vinum_bt.events import Arrived, Fault, GoalSent
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.tasks import Task, TaskStatus
 from vinum_bt.types import Pose2D, VineTrack, wrap_angle
@@ -86,7 +87,7 @@ class NavigateTo(MissionLeaf):
         self._goal = self.get_input("goal")
         self._task = self.context.robot.navigate(self._goal)
         self._progress_pose, self._progress_at = self.context.robot.base_pose(), self._timer.elapsed
-        self.emit("goal_sent", vine_id=self._vine_id(), goal=self._goal)
+        self.emit(GoalSent(vine_id=self._vine_id(), goal=self._goal))
         self.feedback_message = f"goal sent ({self._goal.x:.2f}, {self._goal.y:.2f})"
 
     def _fail(self, reason: str) -> Status:
@@ -94,7 +95,7 @@ class NavigateTo(MissionLeaf):
         target = self._target()
         self._failures = self._failures + 1 if target == self._failed_target else 1
         self._failed_target = target
-        self.emit("fault", stage="navigate", vine_id=self._vine_id(), reason=reason, attempt=self._failures)
+        self.emit(Fault(stage="navigate", vine_id=self._vine_id(), reason=reason, attempt=self._failures))
         self.feedback_message = reason
         return Status.FAILURE
 
@@ -110,7 +111,7 @@ class NavigateTo(MissionLeaf):
     def update(self) -> Status:
         jump = self._timer.advance()
         if jump is not None:
-            self.emit("fault", stage="clock", vine_id=self._vine_id(), reason=f"mission clock jumped by {jump:+.1f} s; not counted")
+            self.emit(Fault(stage="clock", vine_id=self._vine_id(), reason=f"mission clock jumped by {jump:+.1f} s; not counted"))
         if self._timer.elapsed < self._wait:
             self.feedback_message = f"retrying in {self._wait - self._timer.elapsed:.1f} s (attempt {self._failures + 1})"
             return Status.RUNNING
@@ -122,13 +123,14 @@ class NavigateTo(MissionLeaf):
         if status is TaskStatus.SUCCEEDED:
             pose = self.context.robot.base_pose()
             self.emit(
-                "arrived",
-                vine_id=self._vine_id(),
-                goal=self._goal,
-                pose=pose,
-                position_error=pose.distance_to(self._goal),
-                heading_error=abs(wrap_angle(pose.yaw - self._goal.yaw)),
-                duration=self._timer.elapsed,
+                Arrived(
+                    vine_id=self._vine_id(),
+                    goal=self._goal,
+                    pose=pose,
+                    position_error=pose.distance_to(self._goal),
+                    heading_error=abs(wrap_angle(pose.yaw - self._goal.yaw)),
+                    duration=self._timer.elapsed,
+                )
             )
             self._failures, self._failed_target = 0, None
             self.feedback_message = "arrived"

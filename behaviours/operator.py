@@ -21,7 +21,6 @@ leaf runs. Two things here:
 from __future__ import annotations
 
 import enum
-
 from typing import Any
 
 from py_trees.common import Status
@@ -29,6 +28,7 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from behaviours.mark import mark_vine
+from vinum_bt.events import ConfirmRequested, Fault, OperatorDecision
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import VineStatus, VineTrack
@@ -97,7 +97,7 @@ class AwaitConfirmation(MissionLeaf):
         ledger = self.context.services.get("ledger")
         if ledger is not None:
             ledger.decision(vine.id, who, decision, self.context.now(), reason)
-        self.emit("operator_decision", vine_id=vine.id, who=who, decision=decision, reason=reason)
+        self.emit(OperatorDecision(vine_id=vine.id, who=who, decision=decision, reason=reason))
 
     def update(self) -> Status:
         vine: VineTrack = self.get_input("vine")
@@ -109,14 +109,14 @@ class AwaitConfirmation(MissionLeaf):
         if self._asked is None:
             operator.ask(vine.id)
             self._asked = vine.id
-            self.emit("confirm_requested", vine_id=vine.id, x=vine.x, y=vine.y, timeout=float(self.get_input("timeout")), on_timeout=policy)
+            self.emit(ConfirmRequested(vine_id=vine.id, x=vine.x, y=vine.y, timeout=float(self.get_input("timeout")), on_timeout=policy))
         answer = operator.take_answer(vine.id)
         if answer is not None:
             self._asked = None
             return self._decide(vine, answer.what, answer.who, answer.reason)
         jump = self._timer.advance()
         if jump is not None:
-            self.emit("fault", stage="clock", vine_id=vine.id, reason=f"mission clock jumped by {jump:+.1f} s; not counted")
+            self.emit(Fault(stage="clock", vine_id=vine.id, reason=f"mission clock jumped by {jump:+.1f} s; not counted"))
         timeout = float(self.get_input("timeout"))
         waited = self.context.operator_seconds(self._timer.elapsed)
         if timeout > 0 and waited >= timeout:

@@ -27,6 +27,7 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.operator import MissionTimer
+from vinum_bt.events import Fault, Pruned, PruneStarted
 from vinum_bt.robot.interface import PruneRequest
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.tasks import Task, TaskStatus
@@ -63,11 +64,11 @@ class PauseForPruning(MissionLeaf):
             if ledger is not None:
                 ledger.prune_started(vine.id, vine.x, vine.y, self.context.now())
             self._task = self.context.robot.prune(PruneRequest(vine.id, vine.x, vine.y))
-        self.emit("prune_started", vine_id=vine.id, dwell=dwell)
+        self.emit(PruneStarted(vine_id=vine.id, dwell=dwell))
         self.feedback_message = f"pruning vine {vine.id}" if dwell <= 0 else f"dwelling {dwell:g} s at vine {vine.id}"
 
     def _fail(self, vine: VineTrack, reason: str) -> Status:
-        self.emit("fault", stage="prune", vine_id=vine.id, reason=reason)
+        self.emit(Fault(stage="prune", vine_id=vine.id, reason=reason))
         self.feedback_message = reason
         return Status.FAILURE
 
@@ -79,16 +80,16 @@ class PauseForPruning(MissionLeaf):
             return Status.RUNNING
         jump = self._timer.advance()
         if jump is not None:
-            self.emit("fault", stage="clock", vine_id=vine.id, reason=f"mission clock jumped by {jump:+.1f} s; not counted")
+            self.emit(Fault(stage="clock", vine_id=vine.id, reason=f"mission clock jumped by {jump:+.1f} s; not counted"))
         elapsed = self._timer.elapsed
         if self._task is None:
             if elapsed < dwell:
                 return Status.RUNNING
-            self.emit("pruned", vine_id=vine.id, duration=elapsed, dwell=True)
+            self.emit(Pruned(vine_id=vine.id, duration=elapsed, dwell=True))
             return Status.SUCCESS
         status = self._task.status()
         if status is TaskStatus.SUCCEEDED:
-            self.emit("pruned", vine_id=vine.id, duration=elapsed, dwell=False, result=self._task.result())
+            self.emit(Pruned(vine_id=vine.id, duration=elapsed, dwell=False, result=self._task.result()))
             self.feedback_message = f"vine {vine.id} pruned"
             return Status.SUCCESS
         if status.done:

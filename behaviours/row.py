@@ -25,6 +25,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from vinum_bt.events import RowFitted, RowRejected
 from vinum_bt.geometry.rowfit import RowFit, RowPrior, fit_row
 from vinum_bt.types import RowLine, VineTrack
 from vinum_bt.validate import Range
@@ -105,23 +106,24 @@ class FitRow(MissionLeaf):
             if prior is not None and rejected is not None:
                 self.feedback_message = (f"row line at heading {rejected.heading:.2f} rad through {len(rejected.working.inlier_ids)} vine(s) rejected: "
                                          f"the row runs within {tolerance:.2f} rad of {heading:.2f} rad" + (f" with vines {prior.spacing:g} m apart" if prior.spacing > 0 else ""))
-                self.emit("row_rejected", heading=rejected.heading, expected=heading, tolerance=tolerance, spacing=prior.spacing, inliers=list(rejected.working.inlier_ids))
+                self.emit(RowRejected(heading=rejected.heading, expected=heading, tolerance=tolerance, spacing=prior.spacing, inliers=list(rejected.working.inlier_ids)))
             return Status.FAILURE
         row = found.working
         self._set_output("row", row)
         self.context.show("row", row)
         self.context.show("row_sides", found)
         self.emit(
-            "row_fitted",
-            method=row.method,
-            point=row.point,
-            direction=row.direction,
-            heading=found.heading,
-            side=row.side,
-            inliers=list(row.inlier_ids),
-            residual=row.residual,
-            sides=len(found.lines),
-            updated=previous is not None,
+            RowFitted(
+                method=row.method,
+                point=row.point,
+                direction=row.direction,
+                heading=found.heading,
+                side=row.side,
+                inliers=list(row.inlier_ids),
+                residual=row.residual,
+                sides=len(found.lines),
+                updated=previous is not None,
+            )
         )
         self.feedback_message = f"{row.method}: {len(row.inlier_ids)} vines, residual {row.residual:.3f} m"
         return Status.SUCCESS

@@ -31,6 +31,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from vinum_bt.events import RowCompleted, SuspectedMissing
 from vinum_bt.geometry.linefit import perpendicular_distances
 from vinum_bt.geometry.row_gaps import spacing_agreement, suspected_missing
 from vinum_bt.geometry.row_ransac import ransac_inliers
@@ -99,7 +100,7 @@ class RowComplete(MissionLeaf):
         if not complete:
             headline = "ROW INCOMPLETE: " + "; ".join(problems)
             self.context.incomplete(headline)
-        self.emit("row_complete", counts=counts, vines=len(book), unvisited=unvisited, unvisited_on_row=on_row, unvisited_beside=beside, missing=[list(p) for p in missing], complete=complete, headline=headline, records=book.records())
+        self.emit(RowCompleted(counts=counts, vines=len(book), unvisited=unvisited, unvisited_on_row=on_row, unvisited_beside=beside, missing=[list(p) for p in missing], complete=complete, headline=headline, records=book.records()))
         self.feedback_message = headline
         return Status.SUCCESS
 
@@ -139,7 +140,7 @@ class RowComplete(MissionLeaf):
             if ledger is not None:
                 ledger.suspected_missing(x, y, now, reason)
             book.mark(next_id, x, y, VineStatus.MISSING, now, reason)
-            self.emit("suspected_missing", vine_id=next_id, x=x, y=y, reason=reason)
+            self.emit(SuspectedMissing(vine_id=next_id, x=x, y=y, reason=reason))
             next_id -= 1
         if missing:
             self.context.show("vines", book.records())

@@ -27,6 +27,7 @@ from py_trees.ports import PortInformation
 from behaviours.base import MissionLeaf, cancel_unfinished
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from behaviours.filtering import feed_filter
+from vinum_bt.events import Fault, SearchStep
 from vinum_bt.geometry.arrival import step_goal
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.runner.context import MissionContext
@@ -73,7 +74,7 @@ class InitialSearch(MissionLeaf):
             move = (step * math.cos(pose.yaw), step * math.sin(pose.yaw))
             goal = step_goal(pose, move, robot.profile.motion.goal_tolerance)
             self._walk = robot.navigate(goal)
-            self.emit("search_step", distance=step, goal=[goal.x, goal.y])
+            self.emit(SearchStep(distance=step, goal=[goal.x, goal.y]))
         elif self._walk is not None and self._walk.status().done:
             self._walked = True
 
@@ -92,7 +93,7 @@ class InitialSearch(MissionLeaf):
         waited = self.context.now() - self._started
         if waited >= float(self.get_input("timeout")):
             self.feedback_message = f"only {len(confirmed)}/{needed} vines after {waited:.1f} s"
-            self.emit("fault", stage="initial_search", reason=self.feedback_message)
+            self.emit(Fault(stage="initial_search", reason=self.feedback_message))
             return Status.FAILURE
         self.feedback_message = f"searching: {len(confirmed)}/{needed} vines, {len(cluster)} tracks" + ("" if self._walked else ", stepping")
         return Status.RUNNING

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from rich.console import Console
 
-from vinum_bt.events import MissionEvent, NodeInfo, NodeStatus, TickEvent, TreeEvent
+from vinum_bt.events import GoalSent, MissionEvent, NodeInfo, NodeStatus, TickEvent, TreeEvent
 from vinum_bt.runner.events import EventStream
 from vinum_bt.runner.log import JsonlRecorder
 from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
@@ -44,7 +44,7 @@ def _events(n: int) -> tuple[TreeEvent, list[TickEvent | MissionEvent]]:
         statuses = tuple(NodeStatus(str(i), "RUNNING" if i == k % 60 else "SUCCESS", "ok") for i in range(60))
         out.append(TickEvent(k + 1, k * 0.1, "RUNNING", statuses, {**mission, "pose": Pose2D(k * 0.01, 0.4)}))
         if k % 20 == 0:
-            out.append(MissionEvent(k * 0.1, "goal_sent", {"vine_id": k // 20}))
+            out.append(GoalSent(t=k * 0.1, vine_id=k // 20))
     return tree, out
 
 

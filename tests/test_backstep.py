@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from vinum_bt.events import Backstep, Sighted, Skipped
 from vinum_bt.geometry.next_vine import back_step_pose
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.robot.sim.labels import mask_of
@@ -100,7 +101,7 @@ def test_a_vine_whose_first_approach_fails_is_visited_after_the_back_step():
     assert names.count("pruned") == 8
     score = robot.score()
     assert score.visited == 8 and not score.skipped and not score.visited_twice and score.false_vines == 0
-    step = next(e for e in events if e.name == "backstep")
+    step = next(e for e in events if isinstance(e, Backstep))
     assert names.index("backstep") < max(i for i, n in enumerate(names) if n == "pruned")
     assert step.data["distance"] == pytest.approx(0.6)
 
@@ -112,7 +113,7 @@ def test_with_backstep_zero_the_same_vine_is_skipped():
     assert result.reason == "incomplete"  # a skipped vine: exit 4, not SUCCESS
     names = [e.name for e in events]
     assert "backstep" not in names
-    skipped = [e for e in events if e.name == "skipped"]
+    skipped = [e for e in events if isinstance(e, Skipped)]
     assert len(skipped) == 1 and skipped[0].data["reason"] == "unreachable"
     assert names.count("pruned") == 7
 
@@ -125,7 +126,7 @@ def test_the_back_step_is_tried_once_per_vine_then_the_vine_is_skipped():
     names = [e.name for e in events]
     assert names.count("backstep") == 1
     assert robot.refused >= 4  # both attempts of the first visit and of the second
-    assert [e.data["reason"] for e in events if e.name == "skipped"] == ["unreachable"]
+    assert [e.data["reason"] for e in events if isinstance(e, Skipped)] == ["unreachable"]
     assert names.count("pruned") == 7
 
 
@@ -136,7 +137,7 @@ def test_a_vine_lost_from_the_frames_on_its_approach_is_still_visited():
     result, events = _run(robot, {})
     assert result.reason == "success"
     assert robot.hidden > 0
-    assert any(e.name == "sighted" and not e.data["seen"] for e in events), "the dropout hid the target from the sighting"
+    assert any(isinstance(e, Sighted) and not e.data["seen"] for e in events), "the dropout hid the target from the sighting"
     score = robot.score()
     assert score.visited == 8 and not score.skipped and score.false_vines == 0
 

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from vinum_bt.events import Pruned
 from vinum_bt.geometry.next_vine import turn_around_pose
 from vinum_bt.geometry.rowfit import fit_row
 from vinum_bt.robot.sim import make_sim_robot
@@ -79,7 +80,7 @@ def test_the_both_sides_tree_visits_every_vine_of_both_lines_once():
     order = [rows[a.vine_id] for a in score.arrivals]
     assert order == [1] * 8 + [0] * 8
     assert [e.name for e in events].count("row_complete") == 2
-    pruned = [e.data["vine_id"] for e in events if e.name == "pruned"]
+    pruned = [e.data["vine_id"] for e in events if isinstance(e, Pruned)]
     assert len(pruned) == 16 and len(set(pruned)) == 16, "the second side numbers its vines after the first's (one ledger)"
     assert all(math.cos(a.true_pose.yaw) > 0.9 for a in score.arrivals[:8])
     assert all(math.cos(a.true_pose.yaw) < -0.9 for a in score.arrivals[8:])

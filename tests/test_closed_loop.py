@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from vinum_bt.events import Corrected, Residual, Sighted, Staged
 from vinum_bt.geometry.arrival import Sighting, arm_residual, relocate, rigid_fit, step_goal
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.robot.profile import ErrorSpec, MotionSpec
@@ -97,14 +98,14 @@ def test_the_correction_converges_with_hyqreal_and_beats_the_open_loop():
     result, score, events = _mission(closed_loop=True)
     assert result.reason == "success"
     assert score.visited == 8 and score.false_vines == 0 and not score.visited_twice
-    residuals = [e.data for e in events if e.name == "residual"]
+    residuals = [e.data for e in events if isinstance(e, Residual)]
     measured = [r for r in residuals if r["measured"]]
     assert len(residuals) == 8 and len(measured) >= 6
     assert all(r["residual_m"] <= 0.03 for r in measured), "every measured arrival ends within the tolerance"
-    assert any(e.name == "corrected" for e in events), "HyQReal's 15 cm stopping band needs corrective steps"
+    assert any(isinstance(e, Corrected) for e in events), "HyQReal's 15 cm stopping band needs corrective steps"
     assert all(r["initial_m"] >= r["residual_m"] for r in measured if r["tries"])
     _, open_score, open_events = _mission(closed_loop=False)
-    assert not [e for e in open_events if e.name in ("residual", "corrected", "sighted")]
+    assert not [e for e in open_events if isinstance(e, (Residual, Corrected, Sighted))]
     closed_mean, open_mean = score.stats()["mean_m"], open_score.stats()["mean_m"]
     assert closed_mean < 0.06 and closed_mean < 0.5 * open_mean
 
@@ -124,9 +125,9 @@ def test_a_far_row_end_vine_is_sighted_again_from_a_staging_pose_and_corrected()
     finally:
         robot.close()
         py_trees.blackboard.Blackboard.clear()
-    staged = [e.data["vine_id"] for e in events if e.name == "staged"]
+    staged = [e.data["vine_id"] for e in events if isinstance(e, Staged)]
     assert staged, "a far target with no landmark beyond it is approached in two legs"
-    residuals = {e.data["vine_id"]: e.data for e in events if e.name == "residual"}
+    residuals = {e.data["vine_id"]: e.data for e in events if isinstance(e, Residual)}
     for vine_id in staged:
         assert residuals[vine_id]["measured"] and residuals[vine_id]["residual_m"] <= 0.03
     assert score.stats()["max_m"] < 0.15

@@ -6,6 +6,8 @@ import pytest
 from field_helpers import FIELD, SHORT_ROW, pruned_entries, run_mission
 
 from vinum_bt.errors import VinumError
+from vinum_bt.events import Fault as FaultEvent
+from vinum_bt.events import GoalSent
 from vinum_bt.robot.sim import load_scenario, make_sim_robot
 from vinum_bt.robot.sim.faults import Fault, FaultyRobot
 from vinum_bt.types import VineStatus
@@ -20,7 +22,7 @@ def _run(tmp_path, faults, **kw):
 
 
 def _faults(events, stage=None):
-    return [e.data["reason"] for e in events if e.name == "fault" and (stage is None or e.data.get("stage") == stage)]
+    return [e.data["reason"] for e in events if isinstance(e, FaultEvent) and (stage is None or e.stage == stage)]
 
 
 @pytest.mark.slow
@@ -55,7 +57,7 @@ def test_a_goal_aborted_on_every_try_skips_that_vine_with_a_reason(tmp_path):
     skipped = next(r for r in records.values() if r.status is VineStatus.SKIPPED)
     assert skipped.reason == "unreachable"
     # retries were spaced by the backoff: 2 s, then 4 s of mission time
-    sent = [e.t for e in events if e.name == "goal_sent"][:3]
+    sent = [e.t for e in events if isinstance(e, GoalSent)][:3]
     assert sent[1] - sent[0] >= 2.0 and sent[2] - sent[1] >= 4.0
 
 

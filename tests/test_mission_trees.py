@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from vinum_bt.events import Residual, RowFitted, RunEnded, Sighted, Skipped
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
@@ -37,7 +38,7 @@ def test_the_tree_visits_every_vine_and_ends_in_success(tree, scenario, profile,
     assert score.total_vines == vines and score.visited == vines
     assert not score.visited_twice and not score.skipped and score.false_vines == 0
     assert score.stats()["mean_m"] * 100 < error_cm
-    names = [e.name for e in events if e.name != "run_ended"]
+    names = [e.name for e in events if not isinstance(e, RunEnded)]
     assert names[-1] == "row_complete"
     assert names.count("pruned") == vines
     assert "row_fitted" in names and "vine_confirmed" in names
@@ -49,8 +50,8 @@ def test_the_papers_method_is_one_set_of_params_away():
     result, events = _run("vineyard_row", robot, paper)
     assert result.reason == "success"
     assert robot.score().visited == 8
-    assert not [e for e in events if e.name in ("sighted", "residual")], "open loop: nothing is sighted or corrected"
-    assert {e.data["method"] for e in events if e.name == "row_fitted"} == {"determinant"}
+    assert not [e for e in events if isinstance(e, (Sighted, Residual))], "open loop: nothing is sighted or corrected"
+    assert {e.data["method"] for e in events if isinstance(e, RowFitted)} == {"determinant"}
 
 
 class _Unreachable:
@@ -89,6 +90,6 @@ def test_an_unreachable_vine_is_skipped_with_a_reason_the_row_goes_on_and_ends_i
     (headline,) = result.incomplete
     assert headline.startswith("ROW INCOMPLETE: 1 vine(s) skipped")
     assert robot.refused >= 4  # both attempts, a back-step and both again (once), then skipped
-    skipped = [e for e in events if e.name == "skipped"]
+    skipped = [e for e in events if isinstance(e, Skipped)]
     assert len(skipped) == 1 and skipped[0].data["reason"] == "unreachable"
     assert [e.name for e in events].count("pruned") == 7  # the rest of the row was still worked

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from vinum_bt.events import Fault, RowFitted, SearchStep, VineConfirmed
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
@@ -26,8 +27,8 @@ def _run(params: dict):
 def test_with_a_step_back_two_viewpoints_confirm_the_row_and_every_vine_is_visited():
     robot, result, events = _run({"search_step": -0.4, "min_views": 2})
     assert result.reason == "success"
-    fitted = next(i for i, e in enumerate(events) if e.name == "row_fitted")
-    steps = [i for i, e in enumerate(events) if e.name == "search_step"]
+    fitted = next(i for i, e in enumerate(events) if isinstance(e, RowFitted))
+    steps = [i for i, e in enumerate(events) if isinstance(e, SearchStep)]
     assert len(steps) == 1 and steps[0] < fitted, "the search stepped once, before the row was fitted"
     assert events[steps[0]].data["distance"] == pytest.approx(-0.4)
     score = robot.score()
@@ -38,6 +39,6 @@ def test_with_a_step_back_two_viewpoints_confirm_the_row_and_every_vine_is_visit
 def test_standing_still_two_viewpoints_never_come_and_the_search_fails():
     robot, result, events = _run({"search_step": 0.0, "min_views": 2, "search_timeout": 5.0})
     assert result.reason != "success"
-    faults = [e for e in events if e.name == "fault"]
+    faults = [e for e in events if isinstance(e, Fault)]
     assert faults and faults[0].data["stage"] == "initial_search"
-    assert not [e for e in events if e.name == "vine_confirmed"]
+    assert not [e for e in events if isinstance(e, VineConfirmed)]

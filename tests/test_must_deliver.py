@@ -24,7 +24,7 @@ import pytest
 
 from vinum_bt.cli import main
 from vinum_bt.errors import RECORD_EXIT_CODE, RecordError
-from vinum_bt.events import MissionEvent
+from vinum_bt.events import Arrived, GoalSent
 from vinum_bt.mission.ledger import Ledger
 from vinum_bt.runner.events import EventStream
 from vinum_bt.types import VineStatus
@@ -188,9 +188,9 @@ def test_a_broken_viewer_is_dropped_with_a_warning_and_the_records_go_on(capsys)
 
     stream.subscribe(broken_viewer)
     stream.subscribe(lambda e: seen.append(e.name), record=True)
-    stream.publish(MissionEvent(0.0, "one"))
-    stream.publish(MissionEvent(1.0, "two"))
-    assert seen == ["one", "two"] and failures == [] and stream.failure is None
+    stream.publish(GoalSent(t=0.0, vine_id=1))
+    stream.publish(Arrived(t=1.0, vine_id=1))
+    assert seen == ["goal_sent", "arrived"] and failures == [] and stream.failure is None
     err = capsys.readouterr().err
     assert err.count("warning: viewer") == 1 and "broken_viewer" in err and "draw failed" in err
 
@@ -206,9 +206,9 @@ def test_a_failing_record_is_reported_at_once_and_dropped() -> None:
         raise RecordError("the trial log", "/x/trial.jsonl", OSError(28, "No space left on device"))
 
     stream.subscribe(log, record=True)
-    stream.publish(MissionEvent(0.0, "one"))
-    stream.publish(MissionEvent(1.0, "two"))
-    assert calls == ["one"]
+    stream.publish(GoalSent(t=0.0, vine_id=1))
+    stream.publish(Arrived(t=1.0, vine_id=1))
+    assert calls == ["goal_sent"]
     assert [str(f) for f in failures] == ["cannot write the trial log /x/trial.jsonl: No space left on device (ENOSPC)"]
     assert stream.failure is failures[0]
 

@@ -7,6 +7,7 @@ import time
 import pytest
 from field_helpers import SHORT_ROW, pruned_entries, run_mission
 
+from vinum_bt.events import ConfirmRequested, Fault, GoalSent, OperatorDecision, PruneStarted
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.types import VineStatus
 from vinum_bt.viz.dashboard import Dashboard
@@ -19,7 +20,7 @@ def test_pause_cancels_the_goal_and_the_tree_resumes_where_it_was(tmp_path):
     seen = {"paused_at": None, "moved_while_paused": 0.0, "pose": None}
 
     def drive(event, operator):
-        if event.kind == "mission" and event.name == "goal_sent" and event.data.get("vine_id") is not None and seen["paused_at"] is None:
+        if isinstance(event, GoalSent) and event.data.get("vine_id") is not None and seen["paused_at"] is None:
             seen["paused_at"] = robot.clock.now()  # robot time: the mission clock stands still while held
             operator.pause(who="test")
         if event.kind == "tick" and seen["paused_at"] is not None and operator.paused:
@@ -34,7 +35,7 @@ def test_pause_cancels_the_goal_and_the_tree_resumes_where_it_was(tmp_path):
     assert result.reason == "success"
     assert all(r.status is VineStatus.PRUNED for r in records) and len(records) == 4
     assert seen["moved_while_paused"] < 0.05  # the goal was cancelled: the robot stood still
-    assert not [e for e in events if e.name == "fault" and e.data.get("stage") == "navigate"]  # the pause timed nothing out
+    assert not [e for e in events if isinstance(e, Fault) and e.data.get("stage") == "navigate"]  # the pause timed nothing out
     decisions = [(h["who"], h["decision"]) for h in history if h["kind"] == "operator"]
     assert decisions == [("test", "pause"), ("test", "resume")]
 
@@ -48,7 +49,7 @@ def test_an_estop_holds_the_mission_until_cleared(tmp_path):
     robot.prune = lambda vine: (prunes.append(vine.vine_id), send(vine))[1]
 
     def drive(event, operator):
-        if event.kind == "mission" and event.name == "prune_started" and state["stopped_at"] is None:
+        if isinstance(event, PruneStarted) and state["stopped_at"] is None:
             state["stopped_at"] = robot.clock.now()
             operator.estop(who="test")
         if event.kind == "tick" and operator.estopped and robot.clock.now() - state["stopped_at"] > 10.0:
@@ -69,7 +70,7 @@ def test_supervised_pruning_waits_for_confirm_or_skip_and_journals_each_answer(t
     answers = iter(["confirm", "skip", None, "confirm"])  # None: leave it unanswered (timeout)
 
     def drive(event, operator):
-        if event.kind == "mission" and event.name == "confirm_requested":
+        if isinstance(event, ConfirmRequested):
             what = next(answers)
             if what is not None:
                 operator.answer(what, who="test")
@@ -98,8 +99,8 @@ def test_a_timeout_policy_proceed_prunes_without_an_answer(tmp_path):
 
 def _waits(events) -> list[float]:
     """Mission seconds from each confirmation request to its timeout."""
-    asked = {e.data["vine_id"]: e.t for e in events if e.name == "confirm_requested"}
-    return [e.t - asked[e.data["vine_id"]] for e in events if e.name == "operator_decision" and e.data["who"] == "timeout"]
+    asked = {e.data["vine_id"]: e.t for e in events if isinstance(e, ConfirmRequested)}
+    return [e.t - asked[e.data["vine_id"]] for e in events if isinstance(e, OperatorDecision) and e.data["who"] == "timeout"]
 
 
 @pytest.mark.slow

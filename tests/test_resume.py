@@ -7,6 +7,7 @@ import pytest
 from field_helpers import SHORT_ROW, pruned_entries, run_mission
 
 from vinum_bt.cli import main
+from vinum_bt.events import PruneStarted, Resumed
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.types import VineStatus
 
@@ -19,7 +20,7 @@ def test_a_row_killed_mid_pruning_resumes_without_repeating_a_vine(tmp_path):
     started = []
 
     def kill_at_second_prune(event, _operator):
-        if event.kind == "mission" and event.name == "prune_started":
+        if isinstance(event, PruneStarted):
             started.append(event.data["vine_id"])
             if len(started) == 2:
                 raise KeyboardInterrupt  # the process dies with the arm working on vine 2
@@ -39,7 +40,7 @@ def test_a_row_killed_mid_pruning_resumes_without_repeating_a_vine(tmp_path):
     assert result.reason == "success"
     assert len(records) == 4 and all(r.status is VineStatus.PRUNED for r in records)  # no vine lost or added
     assert pruned_entries(history) == {r.id: 1 for r in records}  # each pruned exactly once
-    resumed = [e.data["ledger_id"] for e in events if e.name == "resumed"]
+    resumed = [e.data["ledger_id"] for e in events if isinstance(e, Resumed)]
     assert set(resumed) == done_before
     # the vines pruned before were never approached again: the arm went only to the others
     arrivals = second.score().arrivals

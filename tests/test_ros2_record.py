@@ -11,7 +11,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from vinum_bt.errors import VinumError
-from vinum_bt.events import MissionEvent, NodeInfo, NodeStatus, TickEvent, TreeEvent
+from vinum_bt.events import Arrived, GoalSent, NodeInfo, NodeStatus, TickEvent, TreeEvent
 from vinum_bt.geometry.rowfit import RowFit
 from vinum_bt.robot.ros2.record import TOPICS, McapRecorder
 from vinum_bt.robot.sim import make_sim_robot
@@ -30,7 +30,7 @@ def recording(tmp_path_factory):
     events.publish(TreeEvent("row", "row.yaml", nodes))
     goal = Pose2D(1.0, -1.0, 0.0)
     task = sim.navigate(goal)
-    events.publish(MissionEvent(sim.clock.now(), "goal_sent", {"vine_id": 1, "goal": goal}))
+    events.publish(GoalSent(t=sim.clock.now(), vine_id=1, goal=goal))
     row = RowLine((0.0, 0.0), (1.0, 0.0), inlier_ids=(1, 2, 3))
     seq = 0
     while not task.status().done and seq < 200:
@@ -41,7 +41,7 @@ def recording(tmp_path_factory):
                  "detections": [TrunkDetection(sim.clock.now(), 0.01, 0.0, 0.3)], "pose": sim.base_pose()}
         status = (NodeStatus("1", "RUNNING"), NodeStatus("2", "RUNNING", "walking"))
         events.publish(TickEvent(seq, sim.clock.now(), "RUNNING", status, shown))
-    events.publish(MissionEvent(sim.clock.now(), "arrived", {"vine_id": 1, "goal": goal, "pose": sim.base_pose()}))
+    events.publish(Arrived(t=sim.clock.now(), vine_id=1, goal=goal, pose=sim.base_pose()))
     recorder.close()
     sim.close()
     assert not events.errors

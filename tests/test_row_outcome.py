@@ -10,6 +10,7 @@ import math
 
 import pytest
 
+from vinum_bt.events import PruneStarted, RowCompleted, RunEnded, SuspectedMissing
 from vinum_bt.mission.ledger import Ledger, RowLedger
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.robot.sim.variants import write_variant
@@ -41,7 +42,7 @@ def test_an_inspection_pass_is_scored_at_each_arrival(tmp_path):
     row = write_variant(tmp_path / "short.yaml", "default_row", {"rows": {"vines": 4}})
     result, score, events = _mission(row, {"dwell": 2.0})
     assert result.reason == "success" and result.exit_code == 0
-    assert not [e for e in events if e.name == "prune_started" and not e.data["dwell"]], "dwell: the arm never runs"
+    assert not [e for e in events if isinstance(e, PruneStarted) and not e.data["dwell"]], "dwell: the arm never runs"
     assert score.visited == 4 and score.pruned == 0 and not score.visited_twice
     assert len(score.errors_m) == 4 and max(score.errors_m) < 0.1
 
@@ -54,11 +55,11 @@ def test_a_missing_vine_is_suspected_where_the_spacing_expects_it_and_the_row_is
     assert score.visited == 4
     (headline,) = result.incomplete
     assert headline.startswith("ROW INCOMPLETE: 1 vine(s) suspected missing")
-    (missing,) = [e.data for e in events if e.name == "suspected_missing"]
+    (missing,) = [e.data for e in events if isinstance(e, SuspectedMissing)]
     assert math.hypot(missing["x"] - 1.6, missing["y"]) < 0.25  # vine 2 of a 0.8 m row
     records = [r for r in ledger.ledger.records() if r.status is VineStatus.MISSING]
     assert len(records) == 1 and math.hypot(records[0].x - 1.6, records[0].y) < 0.25
-    ended = [e for e in events if e.name == "run_ended"][-1]
+    ended = [e for e in events if isinstance(e, RunEnded)][-1]
     assert ended.data["incomplete"] == [headline]
 
 
@@ -66,5 +67,5 @@ def test_a_tree_author_sets_what_counts_as_complete(tmp_path):
     row = write_variant(tmp_path / "gap.yaml", "default_row", {"rows": {"vines": 5, "missing": [2]}})
     result, _, events = _mission(row, {"max_missing": 1})
     assert result.reason == "success" and result.exit_code == 0
-    (done,) = [e.data for e in events if e.name == "row_complete"]
+    (done,) = [e.data for e in events if isinstance(e, RowCompleted)]
     assert done["complete"] and len(done["missing"]) == 1

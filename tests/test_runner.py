@@ -7,7 +7,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
-from vinum_bt.events import MissionEvent, TickEvent, TreeEvent
+from vinum_bt.events import GoalSent, RunEnded, TickEvent, TreeEvent
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
@@ -71,7 +71,7 @@ class Walk(MissionLeaf, register=False):
 
     def initialise(self) -> None:
         self.task = self.context.robot.navigate(Pose2D(1.0, 0.0))
-        self.emit("goal_sent", x=1.0)
+        self.emit(GoalSent(x=1.0))
 
     def update(self) -> Status:
         status = self.task.status()
@@ -108,7 +108,7 @@ def test_success_publishes_tree_then_ticks_and_exits_zero() -> None:
     assert len(ticks) == result.ticks
     assert [t.seq for t in ticks] == list(range(1, result.ticks + 1))
     assert ticks[-1].status == "SUCCESS"
-    assert sum(isinstance(e, MissionEvent) and e.name == "goal_sent" for e in seen) == 2
+    assert sum(isinstance(e, GoalSent) for e in seen) == 2
     # simulated time moved by one period per tick, not by the wall clock
     assert abs(result.duration - (result.ticks - 1) * 0.1) < 1e-9
 
@@ -132,7 +132,7 @@ def test_stop_request_terminates_the_running_leaf_and_cancels_its_goal() -> None
     assert task.status() == TaskStatus.CANCELLED
     assert root.status == Status.INVALID
     assert robot.halted == 1
-    ended = [e for e in seen if isinstance(e, MissionEvent) and e.name == "run_ended"]
+    ended = [e for e in seen if isinstance(e, RunEnded)]
     assert ended[-1].data["reason"] == "interrupted" and ended[-1].data["terminated"] == ["Mission/Walk0"]
 
 
@@ -188,7 +188,7 @@ def test_a_leaf_that_raises_ends_the_run_naming_it_and_stops_what_runs() -> None
     assert result.reason == "error" and result.exit_code == 1 and result.status == Status.FAILURE
     assert result.fault == "Both/Crash: KeyError: 'no such vine'"
     assert robot.tasks[0][1].status() == TaskStatus.CANCELLED and robot.halted == 1  # Walk0 was terminated
-    ended = [e for e in seen if isinstance(e, MissionEvent) and e.name == "run_ended"]
+    ended = [e for e in seen if isinstance(e, RunEnded)]
     assert ended[-1].data["reason"] == "error" and ended[-1].data["error"] == result.fault
 
 

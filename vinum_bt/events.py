@@ -13,13 +13,16 @@ flows on it. Three kinds of event exist:
     after every tick: a :class:`TickEvent` with each node's status and feedback,
     plus the mission values a viewer shows (``mission``: robot pose, vines, row...).
 ``mission``
-    whenever a leaf reports something: :class:`MissionEvent` (``vine_confirmed``,
-    ``row_fitted``, ``goal_sent``, ``arrived``, ``pruned``, ``skipped``, ``fault``,
-    ``score`` ...), with a free-form JSON-able ``data`` dict.
+    whenever a leaf reports something: one frozen subclass of :class:`MissionEvent`
+    per event (:class:`VineConfirmed`, :class:`RowFitted`, :class:`GoalSent`,
+    :class:`Arrived`, :class:`Pruned`, :class:`Skipped`, :class:`Fault` ...), each
+    with typed fields, registered under its wire ``name``. Producers build the class;
+    consumers dispatch on it (``isinstance``/``match``), never on the name string.
 
 Every event turns into one JSON object with :meth:`to_dict`; the JSONL log
 (:mod:`vinum_bt.runner.log`) is these objects, one per line, and
-:func:`event_from_dict` reads them back. :func:`jsonable` is the one place a mission
+:func:`event_from_dict` reads them back (a mission event as its class; a name this
+version does not define as :class:`UnknownEvent`, name and data kept). :func:`jsonable` is the one place a mission
 value becomes JSON (enums become their values).
 """
 
@@ -29,7 +32,9 @@ import enum
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol, get_type_hints
+
+from vinum_bt.types import Pose2D, VineRecord
 
 __all__ = [
     "NodeInfo",
@@ -37,6 +42,8 @@ __all__ = [
     "TreeEvent",
     "TickEvent",
     "MissionEvent",
+    "UnknownEvent",
+    "mission_events",
     "Event",
     "EventSource",
     "jsonable",
@@ -132,18 +139,409 @@ class TickEvent:
         }
 
 
-@dataclass(frozen=True)
-class MissionEvent:
-    """Something that happened in the mission (a vine confirmed, a goal sent, ...)."""
+def optional(default: Any = None) -> Any:
+    """A mission event field left out of the event's ``data`` while it is ``None``."""
+    return field(default=default, metadata={"optional": True})
 
-    t: float
-    name: str
-    data: dict[str, Any] = field(default_factory=dict)
+
+def wire_key(key: str) -> Any:
+    """A required mission event field written under another ``data`` key (``kind`` is the event's own)."""
+    return field(metadata={"key": key})
+
+
+_EVENTS: dict[str, type[MissionEvent]] = {}
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionEvent:
+    """Something that happened in the mission; one subclass per event name (below).
+
+    ``t`` (mission clock seconds) and ``source`` (the emitting leaf's name) are filled
+    in by :meth:`vinum_bt.runner.context.MissionContext.emit`; a producer builds the
+    subclass with its typed fields only. The wire form is ``{"kind": "mission", "t",
+    "name", "source", "data"}``: ``name`` is the class's :attr:`name`, ``data`` its
+    other fields (an :func:`optional` field only while it is not ``None``).
+    """
+
+    t: float = 0.0
     source: str = ""
-    kind: str = "mission"
+    kind: ClassVar[str] = "mission"
+    name: ClassVar[str] = ""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if isinstance(cls.__dict__.get("name"), str):
+            if cls.name in _EVENTS:
+                raise TypeError(f"mission event {cls.name!r} defined twice ({_EVENTS[cls.name].__name__}, {cls.__name__})")
+            _EVENTS[cls.name] = cls
+
+    @property
+    def data(self) -> dict[str, Any]:
+        """The event's fields as its wire ``data`` keys (values not yet JSON)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name in ("t", "source"):
+                continue
+            value = getattr(self, f.name)
+            if value is None and f.metadata.get("optional"):
+                continue
+            out[f.metadata.get("key", f.name)] = value
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "t": self.t, "name": self.name, "source": self.source, "data": jsonable(self.data)}
+
+    @classmethod
+    def from_data(cls, t: float, source: str, data: dict[str, Any]) -> MissionEvent:
+        """Rebuild this event from its wire ``data`` (a ``Pose2D`` field from its ``{x, y, yaw}``)."""
+        hints = get_type_hints(cls)
+        known = {f.metadata.get("key", f.name): f for f in fields(cls) if f.name not in ("t", "source")}
+        extra = sorted(set(data) - set(known))
+        if extra:
+            raise ValueError(f"mission event {cls.name!r} has no field {', '.join(map(repr, extra))}")
+        values: dict[str, Any] = {}
+        for key, f in known.items():
+            if key not in data:
+                continue  # a required one is reported by the constructor
+            value = data[key]
+            if isinstance(value, dict) and "Pose2D" in str(hints.get(f.name)):
+                value = Pose2D(**value)
+            values[f.name] = value
+        try:
+            return cls(t=t, source=source, **values)
+        except TypeError as exc:
+            raise ValueError(f"mission event {cls.name!r}: {exc}") from None
+
+
+@dataclass(frozen=True, kw_only=True)
+class UnknownEvent(MissionEvent):
+    """A mission event whose name this vinum_bt does not define (a log from another version): name and data kept as read."""
+
+    event_name: str
+    fields_: dict[str, Any] = field(default_factory=dict)
+
+    @property  # type: ignore[override]
+    def name(self) -> str:  # type: ignore[override]
+        return self.event_name
+
+    @property
+    def data(self) -> dict[str, Any]:
+        return dict(self.fields_)
+
+
+Point = tuple[float, float]
+
+
+# --- perception and the row -------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class VineConfirmed(MissionEvent):
+    """A trunk track became a confirmed vine."""
+
+    name: ClassVar[str] = "vine_confirmed"
+    vine_id: int
+    x: float
+    y: float
+    hits: int | None = optional()
+    spread: float | None = optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class RowFitted(MissionEvent):
+    """The row line was fitted (or refitted: ``updated``)."""
+
+    name: ClassVar[str] = "row_fitted"
+    method: str | None = optional()
+    point: Point | None = optional()
+    direction: Point | None = optional()
+    heading: float
+    side: int | None = optional()
+    inliers: list[int] | None = optional()
+    residual: float
+    sides: int | None = optional()
+    updated: bool | None = optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class RowRejected(MissionEvent):
+    """A row fit was rejected: its heading is off the expected one by more than ``tolerance``."""
+
+    name: ClassVar[str] = "row_rejected"
+    heading: float
+    expected: float
+    tolerance: float
+    spacing: float
+    inliers: list[int]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SearchStep(MissionEvent):
+    """The initial search walked ``distance`` metres on to look for the row."""
+
+    name: ClassVar[str] = "search_step"
+    distance: float
+    goal: Point
+
+
+# --- walking to a vine ------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class GoalSent(MissionEvent):
+    """A navigation goal was sent (``vine_id`` None: not a vine's)."""
+
+    name: ClassVar[str] = "goal_sent"
+    vine_id: int | None = None
+    goal: Pose2D | None = optional()
+    x: float | None = optional()
+    y: float | None = optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Arrived(MissionEvent):
+    """The robot reached a goal; errors from its own pose estimate."""
+
+    name: ClassVar[str] = "arrived"
+    vine_id: int | None = None
+    goal: Pose2D | None = optional()
+    pose: Pose2D | None = optional()
+    position_error: float | None = optional()
+    heading_error: float | None = optional()
+    duration: float | None = optional()
+    error_m: float | None = optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Backstep(MissionEvent):
+    """A goal ``distance`` metres back up the row, to try a vine again."""
+
+    name: ClassVar[str] = "backstep"
+    vine_id: int
+    distance: float
+    goal: Point
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sighted(MissionEvent):
+    """The camera looked for the target trunk (``seen``) before the approach."""
+
+    name: ClassVar[str] = "sighted"
+    vine_id: int
+    seen: bool
+    objects: int | None = optional()
+    target: Point | None = optional()
+    landmarks: int | None = optional()
+    track_offset_m: float | None = optional()
+    staged: bool | None = optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Staged(MissionEvent):
+    """The robot walks first to a staging pose ``standoff_m`` short of the goal that still sees the target."""
+
+    name: ClassVar[str] = "staged"
+    vine_id: int
+    goal: Pose2D
+    standoff_m: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Corrected(MissionEvent):
+    """A corrective step toward the re-sighted trunk."""
+
+    name: ClassVar[str] = "corrected"
+    vine_id: int
+    residual_m: float
+    step: int
+    goal: Pose2D
+    landmarks: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class Residual(MissionEvent):
+    """The arrival residual after correction (``measured`` False: ``reason`` says why not)."""
+
+    name: ClassVar[str] = "residual"
+    vine_id: int
+    residual_m: float
+    initial_m: float
+    tries: int
+    measured: bool
+    reason: str | None = optional()
+    landmarks: int | None = optional()
+    landmark_rms_m: float | None = optional()
+    drift_m: float | None = optional()
+
+
+# --- at a vine --------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class Reached(MissionEvent):
+    """The mission says it stands at vine ``vine_id`` (the simulator scores the true pose now)."""
+
+    name: ClassVar[str] = "reached"
+    vine_id: int
+    x: float
+    y: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Skipped(MissionEvent):
+    """A vine was given up (``status``: the ledger's status, ``reason`` why)."""
+
+    name: ClassVar[str] = "skipped"
+    vine_id: int
+    x: float | None = optional()
+    y: float | None = optional()
+    status: str | None = optional()
+    reason: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class Resumed(MissionEvent):
+    """A vine was settled in an earlier run (the ledger's record ``ledger_id``); not done again."""
+
+    name: ClassVar[str] = "resumed"
+    vine_id: int
+    ledger_id: int
+    status: str
+    reason: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class PruneStarted(MissionEvent):
+    """Pruning began (``dwell``: standing still for the prune time instead of running the arm)."""
+
+    name: ClassVar[str] = "prune_started"
+    vine_id: int
+    dwell: bool
+
+
+@dataclass(frozen=True, kw_only=True)
+class Pruned(MissionEvent):
+    """A vine was pruned in ``duration`` seconds (``result``: the arm's, when it ran)."""
+
+    name: ClassVar[str] = "pruned"
+    vine_id: int
+    duration: float | None = optional()
+    dwell: bool | None = optional()
+    result: Any = optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scored(MissionEvent):
+    """The simulator scored an arrival against the ground truth (:class:`vinum_bt.robot.sim.scoring.Arrival`)."""
+
+    name: ClassVar[str] = "scored"
+    stamp: float
+    requested_id: int
+    vine_id: int
+    target_kind: str = wire_key("kind")
+    error_m: float
+    heading_error_rad: float
+    true_pose: Pose2D
+    believed_pose: Pose2D
+    arm_base: Point
+    desired: Point
+    vine_number: int | None
+    false_vine: bool
+
+
+# --- the operator -----------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConfirmRequested(MissionEvent):
+    """The mission asks the operator to confirm vine ``vine_id`` (``on_timeout`` after ``timeout`` s)."""
+
+    name: ClassVar[str] = "confirm_requested"
+    vine_id: int
+    x: float
+    y: float
+    timeout: float
+    on_timeout: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperatorDecision(MissionEvent):
+    """The answer to a confirmation (``who``: operator or timeout)."""
+
+    name: ClassVar[str] = "operator_decision"
+    vine_id: int
+    who: str
+    decision: str
+    reason: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class OperatorCommand(MissionEvent):
+    """An operator command (pause, resume, stop, skip ...); ``source`` is who gave it."""
+
+    name: ClassVar[str] = "operator"
+    decision: str
+    vine_id: int | None = None
+    reason: str = ""
+
+
+# --- faults and the end -----------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class Fault(MissionEvent):
+    """Something failed at ``stage`` (navigate, prune, clock, camera, initial_search ...)."""
+
+    name: ClassVar[str] = "fault"
+    stage: str
+    vine_id: int | None = optional()
+    reason: str
+    attempt: int | None = optional()
+
+
+@dataclass(frozen=True, kw_only=True)
+class SuspectedMissing(MissionEvent):
+    """No vine where the row's spacing expects one: recorded as missing under a negative id."""
+
+    name: ClassVar[str] = "suspected_missing"
+    vine_id: int
+    x: float
+    y: float
+    reason: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class RowCompleted(MissionEvent):
+    """The row's outcome: counts per status, what was never visited, and whether the row is done."""
+
+    name: ClassVar[str] = "row_complete"
+    counts: dict[str, int]
+    vines: int
+    unvisited: list[int]
+    unvisited_on_row: list[int]
+    unvisited_beside: list[int]
+    missing: list[list[float]]
+    complete: bool
+    headline: str
+    records: list[VineRecord]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunEnded(MissionEvent):
+    """The last event of a run: the root's status, why it stopped, what was left undone."""
+
+    name: ClassVar[str] = "run_ended"
+    status: str
+    reason: str
+    ticks: int
+    terminated: bool
+    incomplete: list[str]
+    error: str | None = optional()
+
+
+def mission_events() -> dict[str, type[MissionEvent]]:
+    """Every mission event class by its wire name."""
+    return dict(_EVENTS)
 
 
 Event = TreeEvent | TickEvent | MissionEvent
@@ -170,7 +568,11 @@ def event_from_dict(obj: dict[str, Any]) -> Event:
         statuses = tuple(NodeStatus(i, s, f) for i, s, f in obj["nodes"])
         return TickEvent(obj["seq"], obj["t"], obj["status"], statuses, dict(obj.get("mission") or {}))
     if kind == "mission":
-        return MissionEvent(obj["t"], obj["name"], dict(obj.get("data") or {}), obj.get("source", ""))
+        name, data, t, source = obj["name"], dict(obj.get("data") or {}), obj["t"], obj.get("source", "")
+        cls = _EVENTS.get(name)
+        if cls is None:
+            return UnknownEvent(t=t, source=source, event_name=str(name), fields_=data)
+        return cls.from_data(t, source, data)
     raise ValueError(f"unknown event kind {kind!r}")
 
 

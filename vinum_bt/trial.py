@@ -35,7 +35,36 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from vinum_bt.events import Event
+from vinum_bt.events import (
+    Arrived,
+    Backstep,
+    ConfirmRequested,
+    Corrected,
+    Event,
+    Fault,
+    GoalSent,
+    MissionEvent,
+    OperatorCommand,
+    OperatorDecision,
+    Pruned,
+    PruneStarted,
+    Reached,
+    Residual,
+    Resumed,
+    RowCompleted,
+    RowFitted,
+    RunEnded,
+    Scored,
+    SearchStep,
+    Sighted,
+    Skipped,
+    Staged,
+    SuspectedMissing,
+    UnknownEvent,
+    VineConfirmed,
+    event_from_dict,
+    jsonable,
+)
 
 __all__ = [
     "VISITED",
@@ -43,6 +72,7 @@ __all__ = [
     "vine_id_of",
     "arrival_error_of",
     "describe_event",
+    "typed_event",
     "goal_pose",
     "running_leaves",
     "short_name",
@@ -52,15 +82,13 @@ __all__ = [
 VISITED = frozenset({"reached", "pruned", "skipped", "failed"})
 
 # The vine status a mission event implies.
-_EVENT_STATUS = {
-    "vine_confirmed": "pending",
-    "arrived": "reached",
-    "reached": "reached",
-    "suspected_missing": "suspected_missing",
-    "pruned": "pruned",
-    "skipped": "skipped",
-    "failed": "failed",
-    "vine_failed": "failed",
+_EVENT_STATUS: dict[type[MissionEvent], str] = {
+    VineConfirmed: "pending",
+    Arrived: "reached",
+    Reached: "reached",
+    SuspectedMissing: "suspected_missing",
+    Pruned: "pruned",
+    Skipped: "skipped",
 }
 # A status never goes back to an earlier one of these (a late re-confirmation of a
 # pruned vine must not make it pending again).
@@ -141,46 +169,55 @@ def _vine(data: dict[str, Any]) -> str:
     return f"vine {vine}" if vine is not None else "the row"
 
 
-# One sentence per mission event name (the data as the leaves emit it); others get the
-# generic "name key=value ..." line.
-_SENTENCES: dict[str, Callable[[dict[str, Any]], str]] = {
-    "vine_confirmed": lambda d: f"Vine {vine_id_of(d)} confirmed{_at(d)} ({d.get('hits', '?')} sightings)",
-    "goal_sent": lambda d: f"Goal sent{_goal(d)} for {_vine(d)}",
-    "staged": lambda d: f"Staged before vine {vine_id_of(d)}, {_cm(d.get('standoff_m'))} back",
-    "sighted": lambda d: f"Vine {vine_id_of(d)} " + ("in sight again" if d.get("seen") else "not in sight from here"),
-    "corrected": lambda d: f"Corrected the approach to vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} off, step {d.get('step', '?')}",
-    "residual": lambda d: f"Vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} from the goal after {d.get('tries', 0)} correction(s)",
-    "row_fitted": lambda d: ("Row line updated" if d.get("updated") else "Row line fitted") + f" ({d.get('method', '?')}): {len(d.get('inliers') or [])} vines, heading {math.degrees(float(d['heading'])):.1f}°, residual {_cm(d.get('residual'))}",
-    "arrived": lambda d: "Arrived" + (f" at vine {vine_id_of(d)}" if vine_id_of(d) is not None else "") + (f", {_cm(arrival_error_of(d))} off" if arrival_error_of(d) is not None else ""),
-    "confirm_requested": lambda d: f"Asked the operator to confirm pruning vine {vine_id_of(d)}" + (f" ({float(d['timeout']):g} s, then {d.get('on_timeout', 'skip')})" if _number(d.get("timeout")) else ""),
-    "operator_decision": lambda d: f"Vine {vine_id_of(d)}: {d.get('decision', '?')} by {d.get('who', 'the operator')}{_why(d)}",
-    "operator": lambda d: f"Operator: {str(d.get('decision', '?')).replace('_', ' ')}",
-    "prune_started": lambda d: f"Pruning vine {vine_id_of(d)}",
-    "pruned": lambda d: f"Vine {vine_id_of(d)} pruned" + (f" in {float(d['duration']):.1f} s" if _number(d.get("duration")) is not None else ""),
-    "skipped": lambda d: f"Vine {vine_id_of(d)} skipped{_why(d)}",
-    "failed": lambda d: f"Vine {vine_id_of(d)} failed{_why(d)}",
-    "vine_failed": lambda d: f"Vine {vine_id_of(d)} failed{_why(d)}",
-    "scored": lambda d: f"Simulator: arm base {_cm(d.get('error_m'))} from where it should be at vine {vine_id_of(d)}",
-    "fault": lambda d: f"Fault in {str(d.get('stage', '?')).replace('_', ' ')}" + (f" (vine {vine_id_of(d)})" if vine_id_of(d) is not None else "") + _why(d),
-    "search_step": lambda d: f"Searching: a step{_goal(d)}",
-    "backstep": lambda d: f"Stepping back from vine {vine_id_of(d)} to look again",
-    "resumed": lambda d: f"Vine {vine_id_of(d)} already {d.get('status', 'done')} in the ledger: not visited again",
-    "row_complete": lambda d: f"Row complete: {d.get('vines', '?')} vines",
-    "run_ended": lambda d: f"Run ended: {d.get('status', '?')} ({d.get('reason', '?')}) after {d.get('ticks', '?')} ticks",
+# One sentence per mission event class (from its JSON data, tolerant of a log's
+# missing keys); others get the generic "name key=value ..." line.
+_SENTENCES: dict[type[MissionEvent], Callable[[dict[str, Any]], str]] = {
+    VineConfirmed: lambda d: f"Vine {vine_id_of(d)} confirmed{_at(d)} ({d.get('hits', '?')} sightings)",
+    GoalSent: lambda d: f"Goal sent{_goal(d)} for {_vine(d)}",
+    Staged: lambda d: f"Staged before vine {vine_id_of(d)}, {_cm(d.get('standoff_m'))} back",
+    Sighted: lambda d: f"Vine {vine_id_of(d)} " + ("in sight again" if d.get("seen") else "not in sight from here"),
+    Corrected: lambda d: f"Corrected the approach to vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} off, step {d.get('step', '?')}",
+    Residual: lambda d: f"Vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} from the goal after {d.get('tries', 0)} correction(s)",
+    RowFitted: lambda d: ("Row line updated" if d.get("updated") else "Row line fitted") + f" ({d.get('method', '?')}): {len(d.get('inliers') or [])} vines, heading {math.degrees(float(d['heading'])):.1f}°, residual {_cm(d.get('residual'))}",
+    Arrived: lambda d: "Arrived" + (f" at vine {vine_id_of(d)}" if vine_id_of(d) is not None else "") + (f", {_cm(arrival_error_of(d))} off" if arrival_error_of(d) is not None else ""),
+    ConfirmRequested: lambda d: f"Asked the operator to confirm pruning vine {vine_id_of(d)}" + (f" ({float(d['timeout']):g} s, then {d.get('on_timeout', 'skip')})" if _number(d.get("timeout")) else ""),
+    OperatorDecision: lambda d: f"Vine {vine_id_of(d)}: {d.get('decision', '?')} by {d.get('who', 'the operator')}{_why(d)}",
+    OperatorCommand: lambda d: f"Operator: {str(d.get('decision', '?')).replace('_', ' ')}",
+    PruneStarted: lambda d: f"Pruning vine {vine_id_of(d)}",
+    Pruned: lambda d: f"Vine {vine_id_of(d)} pruned" + (f" in {float(d['duration']):.1f} s" if _number(d.get("duration")) is not None else ""),
+    Skipped: lambda d: f"Vine {vine_id_of(d)} skipped{_why(d)}",
+    Scored: lambda d: f"Simulator: arm base {_cm(d.get('error_m'))} from where it should be at vine {vine_id_of(d)}",
+    Fault: lambda d: f"Fault in {str(d.get('stage', '?')).replace('_', ' ')}" + (f" (vine {vine_id_of(d)})" if vine_id_of(d) is not None else "") + _why(d),
+    SearchStep: lambda d: f"Searching: a step{_goal(d)}",
+    Backstep: lambda d: f"Stepping back from vine {vine_id_of(d)} to look again",
+    Resumed: lambda d: f"Vine {vine_id_of(d)} already {d.get('status', 'done')} in the ledger: not visited again",
+    RowCompleted: lambda d: f"Row complete: {d.get('vines', '?')} vines",
+    RunEnded: lambda d: f"Run ended: {d.get('status', '?')} ({d.get('reason', '?')}) after {d.get('ticks', '?')} ticks",
 }
 
 
-def describe_event(event: dict[str, Any]) -> str:
-    """One readable sentence for a mission event dict (its name and data)."""
-    data = event.get("data") or {}
-    sentence = _SENTENCES.get(event.get("name", ""))
+def typed_event(obj: dict[str, Any]) -> MissionEvent:
+    """The mission event class of a ``mission`` event dict; one whose data does not fit its class (another program's log) is an :class:`UnknownEvent`."""
+    try:
+        event = event_from_dict({**obj, "kind": "mission", "t": obj.get("t", 0.0)})
+    except (KeyError, TypeError, ValueError):
+        event = None
+    if isinstance(event, MissionEvent):
+        return event
+    return UnknownEvent(t=obj.get("t", 0.0), source=str(obj.get("source", "")), event_name=str(obj.get("name", "")), fields_=dict(obj.get("data") or {}))
+
+
+def describe_event(event: MissionEvent) -> str:
+    """One readable sentence for a mission event."""
+    data = jsonable(event.data)
+    sentence = _SENTENCES.get(type(event))
     if sentence is not None:
         try:
             return sentence(data)
         except (TypeError, ValueError, KeyError):
             pass  # unexpected data: the generic line below still says it all
     parts = [f"{k}={_format_value(v)}" for k, v in data.items() if not isinstance(v, (list, dict)) and v is not None]
-    text = event.get("name", "?")
+    text = event.name or "?"
     return f"{text} {' '.join(parts)}" if parts else text
 
 
@@ -252,10 +289,10 @@ class TrialState:
         if kind == "tick":
             return self._tick(obj)
         if kind == "mission":
-            event = self._mission_event(obj)
-            if event["name"] == "run_ended":
-                data = event["data"]
-                return {"type": "ended", "t": event["t"], "status": data.get("status", self.status), "reason": data.get("reason", ""), "event": event}
+            typed = typed_event(obj)
+            event = self._mission_event(obj, typed)
+            if isinstance(typed, RunEnded):
+                return {"type": "ended", "t": event["t"], "status": typed.status, "reason": typed.reason, "event": event}
         return None
 
     # --- folding ------------------------------------------------------------------
@@ -277,7 +314,7 @@ class TrialState:
         frame["blackboard_keys"] = self.blackboard_keys
         return frame
 
-    def _mission_event(self, obj: dict[str, Any]) -> dict[str, Any]:
+    def _mission_event(self, obj: dict[str, Any], typed: MissionEvent) -> dict[str, Any]:
         event = {
             "seq": self.seq + 1,
             "t": obj.get("t", self.t),
@@ -285,7 +322,8 @@ class TrialState:
             "source": obj.get("source", ""),
             "data": obj.get("data") or {},
         }
-        event["text"] = describe_event(event)
+        event["text"] = describe_event(typed)
+        event["level"] = "error" if isinstance(typed, Fault) else "warning" if isinstance(typed, Skipped) else ""
         self.events.append(event)
         self.recent.append(event)
         self._new.append(event)
@@ -297,15 +335,15 @@ class TrialState:
         if _number(data.get("x")) is not None and _number(data.get("y")) is not None:
             entry.setdefault("x", float(data["x"]))
             entry.setdefault("y", float(data["y"]))
-        if event["name"] == "vine_confirmed":
+        if isinstance(typed, VineConfirmed):
             entry["confirmed"] = True
-        status = _EVENT_STATUS.get(event["name"])
+        status = _EVENT_STATUS.get(type(typed))
         if status is not None and _RANK[status] >= _RANK.get(entry.get("status", "pending"), 0):
             entry["status"] = status
             if data.get("reason"):
                 entry["reason"] = str(data["reason"])
         error = arrival_error_of(data)
-        if error is not None and event["name"] in ("arrived", "scored"):
+        if error is not None and isinstance(typed, (Arrived, Scored)):
             entry["error_m"] = error
         return event
 

@@ -49,9 +49,9 @@ def simulate_mission(
     """Run ``tree`` with ``params`` on the simulated ``scenario`` with ``profile`` and ``seed``; score it."""
     import py_trees
 
+    from vinum_bt.events import Event, Residual, SuspectedMissing
     from vinum_bt.robot.sim import make_sim_robot
     from vinum_bt.runner.context import MissionContext
-    from vinum_bt.events import Event, MissionEvent
     from vinum_bt.runner.loop import Runner
     from vinum_bt.tree import build_tree, load_tree
 
@@ -65,10 +65,10 @@ def simulate_mission(
         missing: list[int] = []
 
         def on_event(e: Event) -> None:
-            if isinstance(e, MissionEvent) and e.name == "suspected_missing":
+            if isinstance(e, SuspectedMissing):
                 missing.append(1)
-            if isinstance(e, MissionEvent) and e.name == "residual" and e.data.get("measured"):
-                residuals.append(float(e.data["residual_m"]))
+            if isinstance(e, Residual) and e.measured:
+                residuals.append(float(e.residual_m))
 
         context.events.subscribe(on_event)
         root = build_tree(load_tree(tree, params=params), context)

@@ -49,6 +49,7 @@ from pathlib import Path
 from typing import Any
 
 from vinum_bt.errors import Position, RecordError, VinumError
+from vinum_bt.events import Arrived, Scored, VineConfirmed
 from vinum_bt.geometry.georef import Georeference
 from vinum_bt.types import FINAL, VineRecord, VineStatus
 
@@ -559,12 +560,9 @@ class RowLedger:
 
     def __call__(self, event: Any) -> None:
         """Event-stream subscriber: claim confirmed vines, remember arrival errors."""
-        if getattr(event, "kind", "") != "mission":
-            return
-        data = event.data
-        if event.name == "vine_confirmed":
-            self.claim(int(data["vine_id"]), float(data["x"]), float(data["y"]), event.t)
-        elif event.name == "arrived" and data.get("vine_id") is not None and data.get("position_error") is not None:
-            self._goal_error[int(data["vine_id"])] = float(data["position_error"])
-        elif event.name == "scored" and data.get("requested_id") is not None:
-            self._truth[int(data["requested_id"])] = (data.get("error_m"), data.get("heading_error_rad"))
+        if isinstance(event, VineConfirmed):
+            self.claim(int(event.vine_id), float(event.x), float(event.y), event.t)
+        elif isinstance(event, Arrived) and event.vine_id is not None and event.position_error is not None:
+            self._goal_error[int(event.vine_id)] = float(event.position_error)
+        elif isinstance(event, Scored):
+            self._truth[int(event.requested_id)] = (event.error_m, event.heading_error_rad)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from vinum_bt.events import OperatorCommand
 from vinum_bt.runner.operator import CONTROLS, Operator
 
 __all__ = ["OperatorJournal"]
@@ -34,4 +35,4 @@ class OperatorJournal:
             ledger = self.context.services.get("ledger")
             if ledger is not None and decision.what in CONTROLS:
                 ledger.decision(None, decision.who, decision.what, self.context.now(), decision.reason)
-            self.context.emit("operator", source=decision.who, decision=decision.what, vine_id=decision.vine_id, reason=decision.reason)
+            self.context.emit(OperatorCommand(decision=decision.what, vine_id=decision.vine_id, reason=decision.reason), source=decision.who)

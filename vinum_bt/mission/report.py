@@ -44,8 +44,8 @@ from matplotlib.figure import Figure
 
 from vinum_bt import __version__
 from vinum_bt.errors import Position, VinumError
-from vinum_bt.events import Event, MissionEvent, jsonable
-from vinum_bt.trial import TrialState, goal_pose
+from vinum_bt.events import Event, Fault, RunEnded, jsonable
+from vinum_bt.trial import TrialState, describe_event, goal_pose
 from vinum_bt.types import VIEW_COLOURS, VineStatus
 
 __all__ = ["build_report", "write_report", "render_html"]
@@ -61,9 +61,12 @@ def build_report(events: Iterable[Event], extra: dict[str, Any] | None = None) -
     goals: list[dict[str, float]] = []
     rows: list[dict[str, Any]] = []
     incomplete: list[str] = []
+    faults: list[dict[str, Any]] = []
     for event in events:
-        if isinstance(event, MissionEvent) and event.name == "run_ended":
-            incomplete = list(event.data.get("incomplete") or [])
+        if isinstance(event, RunEnded):
+            incomplete = list(event.incomplete)
+        if isinstance(event, Fault):
+            faults.append({"t": event.t, "text": describe_event(event), "source": event.source})
         frame = state.feed(event)
         if frame is None or frame["type"] != "tick":
             continue
@@ -118,12 +121,12 @@ def build_report(events: Iterable[Event], extra: dict[str, Any] | None = None) -
             "arrival_error_max_m": max(errors) if errors else None,
             "distance_m": state.distance_m,
             "mission_events": len(state.events),
-            "faults": sum(1 for e in state.events if e["name"] == "fault"),
+            "faults": len(faults),
         },
         "vines": vines,
         "stages": stages,
         "event_counts": dict(Counter(e["name"] for e in state.events)),
-        "faults": [{"t": e["t"], "text": e["text"], "source": e["source"]} for e in state.events if e["name"] == "fault"],
+        "faults": faults,
         "plot": {"path": state.path, "detections": detections, "goals": goals, "row": rows[0] if rows else None},
         "extra": jsonable(extra or {}),
     }

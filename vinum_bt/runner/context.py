@@ -16,7 +16,7 @@ skipped, failed or suspected missing, a row that failed its checks -- says so wi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from vinum_bt.events import MissionEvent
@@ -71,9 +71,9 @@ class MissionContext:
         """``mission_seconds`` in the operator's time (what an operator timeout counts)."""
         return mission_seconds / self.speed if self.speed else mission_seconds
 
-    def emit(self, name: str, source: str = "", **data: Any) -> None:
-        """Publish a mission event ``name`` with ``data`` at the current time."""
-        self.events.publish(MissionEvent(self.now(), name, data, source))
+    def emit(self, event: MissionEvent, source: str = "") -> None:
+        """Publish the mission ``event`` stamped with the current time and ``source``."""
+        self.events.publish(replace(event, t=self.now(), source=source or event.source))
 
     def incomplete(self, headline: str) -> None:
         """Record that the mission did not do all of its job (``headline`` says what is missing)."""

@@ -46,7 +46,7 @@ from py_trees.common import Status
 from py_trees.ports import PortsMixin
 
 from vinum_bt.errors import RECORD_EXIT_CODE, RecordError, VinumError
-from vinum_bt.events import NodeInfo, NodeStatus, TickEvent, TreeEvent
+from vinum_bt.events import NodeInfo, NodeStatus, RunEnded, TickEvent, TreeEvent
 from vinum_bt.robot.interface import Steppable
 from vinum_bt.runner.blackboard import PortValues
 from vinum_bt.runner.context import MissionContext
@@ -263,5 +263,5 @@ class Runner:
         undone = tuple(self.context.shortfalls)
         result = RunResult(final, self.ticks, self.context.now() - start, reason, events.failure, fault, undone)
         failed = {"error": str(events.failure)} if events.failure is not None else {"error": fault} if fault else {}
-        self.context.emit("run_ended", source="runner", status=final.name, reason=reason, ticks=self.ticks, terminated=terminated, incomplete=list(undone), **failed)
+        self.context.emit(RunEnded(status=final.name, reason=reason, ticks=self.ticks, terminated=terminated, incomplete=list(undone), **failed), source="runner")
         return result

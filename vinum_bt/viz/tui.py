@@ -299,7 +299,7 @@ class TerminalView:
         table.add_column(style="grey50", justify="right")
         table.add_column()
         for event in self.state.recent:
-            style = "red" if event["name"] in ("fault", "failed", "vine_failed") else ("yellow" if event["name"] == "skipped" else "")
+            style = {"error": "red", "warning": "yellow"}.get(event.get("level", ""), "")
             table.add_row(f"{event['t']:.1f}", Text(event["text"], style=style, overflow="ellipsis", no_wrap=True))
         if not self.state.recent:
             table.add_row("", Text("no mission events yet", style="grey50"))

@@ -53,7 +53,7 @@ import numpy as np
 from mcap.writer import Writer as McapWriter
 
 from vinum_bt.errors import RecordError, VinumError
-from vinum_bt.events import Event, MissionEvent, TickEvent, TreeEvent, jsonable
+from vinum_bt.events import Arrived, Event, GoalSent, MissionEvent, TickEvent, TreeEvent, jsonable
 from vinum_bt.robot.interface import Robot
 from vinum_bt.robot.ros2 import mapping as m
 from vinum_bt.robot.ros2.config import Ros2Config
@@ -246,10 +246,10 @@ class TrialTopics:
     def _on_mission(self, event: MissionEvent) -> None:
         t = event.t
         self._write("events", m.string_msg(self.make, event.to_dict()), t)
-        if event.name == "goal_sent" and (goal := _pose(event.data.get("goal"))) is not None:
+        if isinstance(event, GoalSent) and (goal := _pose(event.goal)) is not None:
             self._goals.append(goal)
             self._markers("goals", m.pose_markers(self.make, self._goals, self.map_frame, t, "goals"), t)
-        elif event.name == "arrived" and (pose := _pose(event.data.get("pose"))) is not None:
+        elif isinstance(event, Arrived) and (pose := _pose(event.pose)) is not None:
             self._achieved.append(pose)
             self._markers("achieved", m.pose_markers(self.make, self._achieved, self.map_frame, t, "achieved"), t)
 

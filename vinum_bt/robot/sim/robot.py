@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from vinum_bt.events import EventSource
+from vinum_bt.events import EventSource, Reached
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
 from vinum_bt.robot.profile import RobotProfile
@@ -177,9 +177,8 @@ class SimRobot(ClosesOnExit):
         events.subscribe(self._on_event)
 
     def _on_event(self, event: Any) -> None:
-        if getattr(event, "kind", "") == "mission" and event.name == "reached":
-            data = event.data
-            request = PruneRequest(int(data["vine_id"]), float(data["x"]), float(data["y"]))
+        if isinstance(event, Reached):
+            request = PruneRequest(int(event.vine_id), float(event.x), float(event.y))
             self.scoring.arrive(self.clock.now(), request, self.base.true, self.base.believed)
 
     def score(self) -> ScoreReport:
