@@ -89,6 +89,8 @@ def test_an_event_name_from_another_version_is_kept_as_read_and_a_wrong_field_is
     assert old.to_dict() == {"kind": "mission", "t": 1.0, "name": "vine_failed", "source": "Prune", "data": {"vine_id": 4}}
     with pytest.raises(ValueError, match="'arrived' has no field 'colour'"):
         event_from_dict({"kind": "mission", "t": 1.0, "name": "arrived", "data": {"vine_id": 1, "colour": "red"}})
+    with pytest.raises(ValueError, match="'arrived' field 'goal' is not a pose"):
+        event_from_dict({"kind": "mission", "t": 1.0, "name": "arrived", "data": {"vine_id": 1, "goal": {"a": 1}}})
     with pytest.raises(ValueError, match="'pruned'.*vine_id"):
         event_from_dict({"kind": "mission", "t": 1.0, "name": "pruned", "data": {}})
 

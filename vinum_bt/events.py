@@ -205,6 +205,8 @@ class MissionEvent:
                 continue  # a required one is reported by the constructor
             value = data[key]
             if isinstance(value, dict) and "Pose2D" in str(hints.get(f.name)):
+                if not {"x", "y"} <= set(value) <= {"x", "y", "yaw"}:
+                    raise ValueError(f"mission event {cls.name!r} field {key!r} is not a pose {{x, y, yaw}}")
                 value = Pose2D(**value)
             values[f.name] = value
         try:
