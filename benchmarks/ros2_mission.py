@@ -31,6 +31,7 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from vinum_bt.events import Fault as FaultEvent  # noqa: E402
 from vinum_bt.runner.context import MissionContext  # noqa: E402
 from vinum_bt.runner.loop import Runner  # noqa: E402
 from vinum_bt.tree import build_tree, load_tree  # noqa: E402
@@ -55,12 +56,10 @@ class FrameTap:
         return getattr(self._robot, name)
 
 
-def _mission(robot: Any, tree: str, attach: bool) -> tuple[Any, float, list[str]]:
-    context = MissionContext(robot=robot)
+def _mission(robot: Any, tree: str) -> tuple[Any, float, list[str]]:
+    context = MissionContext(robot=robot)  # attaches the adapter (sim: scoring; ROS 2: operator, tree status)
     faults: list[str] = []
-    context.events.subscribe(lambda e: faults.append(str(e.data.get("reason"))) if getattr(e, "name", "") == "fault" else None)
-    if attach:
-        robot.attach(context.operator, context.events)
+    context.events.subscribe(lambda e: faults.append(e.reason) if isinstance(e, FaultEvent) else None)
     root = build_tree(load_tree(tree), context)
     start = time.perf_counter()
     result = Runner(root, context, rate_hz=10.0, max_time=1800.0).run()
@@ -73,7 +72,7 @@ def in_process(args: argparse.Namespace) -> dict[str, Any]:
     robot = make_sim_robot(args.scenario, args.profile, seed=args.seed)
     try:
         tap = FrameTap(robot)
-        result, wall, faults = _mission(tap, args.tree, attach=False)
+        result, wall, faults = _mission(tap, args.tree)
         score = robot.score().to_dict()
     finally:
         robot.close()
@@ -95,7 +94,7 @@ def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
         robot = make_ros2_robot(args.profile)
         try:
             tap = FrameTap(robot)
-            result, wall, faults = _mission(tap, args.tree, attach=True)
+            result, wall, faults = _mission(tap, args.tree)
             received, dropped = robot.frames_received, robot.dropped_frames
         finally:
             robot.close()

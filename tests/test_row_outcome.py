@@ -26,7 +26,6 @@ pytestmark = pytest.mark.slow  # whole missions
 def _mission(scenario, params: dict | None = None, ledger: RowLedger | None = None, tree: str = "vineyard_row"):
     robot = make_sim_robot(scenario, "hyqreal", seed=0)
     context = MissionContext(robot=robot)
-    robot.attach(context.operator, context.events)
     if ledger is not None:
         context.services["ledger"] = ledger
         context.events.subscribe(ledger)

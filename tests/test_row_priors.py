@@ -30,7 +30,6 @@ STAKES = {"rows": {"vines": 5}, "clutter": {"at": [[-0.8, -0.5], [0.3, -0.5], [1
 def _mission(scenario, params: dict | None = None):
     robot = make_sim_robot(scenario, "hyqreal", seed=0)
     context = MissionContext(robot=robot)
-    robot.attach(context.operator, context.events)
     root = build_tree(load_tree("vineyard_row", params=params or {}), context)
     result = Runner(root, context, rate_hz=10.0, max_time=400.0).run()
     robot.close()
@@ -90,7 +89,6 @@ def test_the_approach_heading_comes_from_the_row_around_the_vine_not_two_jittere
     row = write_variant(tmp_path / "jitter.yaml", "default_row", {"rows": {"vines": 6, "jitter": 0.06}})
     robot = make_sim_robot(row, "hyqreal", seed=1)
     context = MissionContext(robot=robot)
-    robot.attach(context.operator, context.events)
     result = Runner(build_tree(load_tree("vineyard_row", params={"tangent_window": 1.7}), context), context, rate_hz=10.0, max_time=400.0).run()
     score = robot.score()
     robot.close()

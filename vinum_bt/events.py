@@ -579,6 +579,8 @@ def event_from_dict(obj: dict[str, Any]) -> Event:
 
 
 class EventSource(Protocol):
-    """What an adapter may do with the run's event stream (:class:`vinum_bt.runner.events.EventStream`): listen."""
+    """What an adapter may do with the run's event stream (:class:`vinum_bt.runner.events.EventStream`): listen, and report."""
 
     def subscribe(self, subscriber: Callable[[Event], None], *, record: bool = False) -> Callable[[], None]: ...
+
+    def publish(self, event: Event) -> None: ...

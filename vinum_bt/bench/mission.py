@@ -60,7 +60,6 @@ def simulate_mission(
     robot = make_sim_robot(scenario, profile, seed=seed)
     try:
         context = MissionContext(robot=robot)
-        robot.attach(context.operator, context.events)  # arrivals scored when a vine is reached
         residuals: list[float] = []
         missing: list[int] = []
 

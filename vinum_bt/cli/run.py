@@ -48,7 +48,6 @@ from typing import Any
 
 from vinum_bt.cli.argtypes import MAX_RATE_HZ, SEED, positive, speed
 from vinum_bt.errors import RECORD_EXIT_CODE, RecordError, VinumError
-from vinum_bt.events import Scored
 
 __all__ = ["register", "parse_host_port"]
 
@@ -209,7 +208,6 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
     header = {"tree": spec.name, "source": spec.source, "version": __version__, "robot": args.robot, "profile": robot.profile.name, "params": spec.params, "speed": pace}
     if args.robot == "sim":
         header.update(scenario=args.scenario, seed=args.seed)
-        robot.on_arrival(lambda arrival: context.emit(Scored.from_data(0.0, "sim", arrival.to_dict())))
     try:
         if args.record_raw and not args.record:
             raise VinumError("--record-raw needs --record FILE.mcap", hint="vinum run --record trial.mcap --record-raw")
@@ -222,8 +220,6 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
             row_ledger = RowLedger(ledger)
             context.services["ledger"] = row_ledger
             context.events.subscribe(row_ledger, record=True)
-        if hasattr(robot, "attach"):  # ROS 2: operator services/topics, tree status; sim: scores each vine reached
-            robot.attach(operator, context.events)
         root = build_tree(spec, context)
         from vinum_bt.runner.log import JsonlRecorder
 

@@ -62,6 +62,9 @@ class MissionContext:
         else:
             self.adapter = self.robot
             self.robot = HoldGate(self.robot, self.operator)
+        attach = getattr(self.adapter, "attach", None)
+        if attach is not None:  # the adapter's own part in the run (ROS 2: operator topics, tree status; sim: scoring)
+            attach(self.operator, self.events)
 
     def now(self) -> float:
         """The mission clock: the robot's (simulated or ROS time) with held time left out."""

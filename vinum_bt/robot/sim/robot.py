@@ -11,7 +11,7 @@ that the runner advances between ticks, as fast as the CPU allows.
 * ``navigate(goal)`` pre-empts the previous goal (its task ends CANCELLED with
   ``"preempted"``); the task SUCCEEDS when the follower stops at the goal by its own
   estimate, or FAILS when it has not after a generous deadline.
-* ``attach(operator, events)`` (called by ``vinum run`` and the benchmarks, as for the
+* ``attach(operator, events)`` (called by every ``MissionContext``, as for the
   ROS 2 adapter) listens to the run's events: when the mission reports a vine
   ``reached`` the arrival is scored against the ground truth at that instant
   (:mod:`vinum_bt.robot.sim.scoring`), whether the tree then prunes, dwells or inspects.
@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from vinum_bt.events import EventSource, Reached
+from vinum_bt.events import EventSource, Reached, Scored
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
 from vinum_bt.robot.profile import RobotProfile
@@ -173,8 +173,13 @@ class SimRobot(ClosesOnExit):
         return self.scoring.on_arrival(callback)
 
     def attach(self, operator: Any, events: EventSource) -> None:
-        """Score each vine the mission reports reached (its ``reached`` event) at the true pose of that moment."""
+        """Score each vine the mission reports reached (its ``reached`` event) at the true pose of that moment.
+
+        Every scored arrival goes back into the run's events as a ``scored`` event (the
+        ledger keeps its error, the report and viewers show it).
+        """
         events.subscribe(self._on_event)
+        self.scoring.on_arrival(lambda arrival: events.publish(Scored.from_data(self.clock.now(), "sim", arrival.to_dict())))
 
     def _on_event(self, event: Any) -> None:
         if isinstance(event, Reached):
