@@ -95,5 +95,5 @@ def test_bad_interface_file_names_every_problem_with_its_position():
     text = str(err.value)
     assert "bad_interface.yaml:5:7" in text and "camera.colour_topc" in text and "camera.colour_topic" in text
     assert "bad_interface.yaml:6:23" in text and "16UC2" in text
-    assert "'camera.sync_slop' must be a float" in text
+    assert "bad_interface.yaml:7:18" in text and "'camera.sync_slop' must be a number, got 'fast'" in text
     assert "missing parameter 'frames.map'" in text

@@ -124,7 +124,7 @@ def test_yaml_to_btcpp_xml_to_yaml_is_the_same_tree(path: Path, tmp_path: Path) 
     from_xml = load_tree(tmp_path / "t.xml")
     (tmp_path / "t.yaml").write_text(to_yaml(from_xml))
     back = load_tree(tmp_path / "t.yaml")
-    assert to_yaml(back) == to_yaml(dataclasses.replace(spec, description=""))  # BT.CPP XML has no description
+    assert to_yaml(back) == to_yaml(dataclasses.replace(spec, description="", defaults={}))  # BT.CPP XML has no place for a description or the default world
     if all(p.spec.name for p in spec.plan.walk()):  # unnamed nodes get fresh uuid names on every load
         assert _signature(back) == _signature(spec) == _signature(from_xml)
 
