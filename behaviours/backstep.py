@@ -65,6 +65,6 @@ class BackStepGoal(MissionLeaf):
         goal = back_step_pose(self.get_input("row"), self.context.robot.base_pose(), distance)
         self._set_output("goal", goal)
         self.context.show("goal", goal)
-        self.emit(Backstep(vine_id=vine.id, distance=distance, goal=[goal.x, goal.y]))
+        self.emit(Backstep(vine_id=vine.id, distance=distance, goal=(goal.x, goal.y)))
         self.feedback_message = f"vine {vine.id}: stepping back {distance:.2f} m to look again"
         return Status.SUCCESS

@@ -50,6 +50,7 @@ from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
 
 __all__ = ["FrameBatch", "SightVine", "CorrectArrival"]
 
+
 class FrameBatch:
     """Detections of a few new frames from one standpoint, merged per object (non-blocking).
 
@@ -84,7 +85,9 @@ _COMMON_PORTS = {
     "enabled": PortInformation(bool, description="false: succeed at once and change nothing (the paper's open loop)", default_value=True),
     "frames": PortInformation(int, description="new frames looked at per measurement", default_value=2),
     "max_range": PortInformation(float, description="objects farther than this from the base (metres) are not used: far depth is noisy", default_value=3.0),
-    "stop_band": PortInformation(float, description="the locomotion controller's stopping band (metres) that goals are aimed through; < 0 uses the robot profile's goal_tolerance", default_value=-1.0),
+    "stop_band": PortInformation(
+        float, description="the locomotion controller's stopping band (metres) that goals are aimed through; < 0 uses the robot profile's goal_tolerance", default_value=-1.0
+    ),
     "timeout": PortInformation(float, description="mission seconds for one measurement or one corrective step", default_value=15.0),
 }
 
@@ -104,11 +107,21 @@ class SightVine(MissionLeaf):
         "approach": PortInformation(Approach, description="the approach computed from the vine's track (ComputeApproachPose)"),
         "associate_radius": PortInformation(float, description="the target is the object seen nearest the track within this (metres): drift tolerance", default_value=0.35),
         "band": PortInformation(float, description="objects within this distance (metres) of the row line refine the local row direction", default_value=0.3),
-        "filter": PortInformation(ClusterFilter, required=False, description="the row's clustering filter: its confirmed vines give the row direction at the target (tangent_window)"),
-        "tangent_window": PortInformation(float, description="the row direction at the target is fitted through the confirmed vines this far (metres) either side of it (1.7 against jitter); 0: through the objects in view only", default_value=0.0),
-        "stage": PortInformation(bool, description="with no landmark beyond the target, walk first to a staging pose that still sees it and sight it again there", default_value=True),
+        "filter": PortInformation(
+            ClusterFilter, required=False, description="the row's clustering filter: its confirmed vines give the row direction at the target (tangent_window)"
+        ),
+        "tangent_window": PortInformation(
+            float,
+            description="the row direction at the target is fitted through the confirmed vines this far (metres) either side of it (1.7 against jitter); 0: through the objects in view only",
+            default_value=0.0,
+        ),
+        "stage": PortInformation(
+            bool, description="with no landmark beyond the target, walk first to a staging pose that still sees it and sight it again there", default_value=True
+        ),
         "view_margin": PortInformation(float, description="the staging pose keeps the target this far (radians) inside the camera's horizontal field of view", default_value=0.2),
-        "stage_range": PortInformation(float, description="the staging pose keeps the target at least this far (metres) from the camera: its foot in view, its depth good", default_value=0.8),
+        "stage_range": PortInformation(
+            float, description="the staging pose keeps the target at least this far (metres) from the camera: its foot in view, its depth good", default_value=0.8
+        ),
         "stage_timeout": PortInformation(float, description="mission seconds for the walk to the staging pose", default_value=60.0),
         "stage_slack": PortInformation(float, description="stage only when the walk is longer than the staging standoff by this much (metres)", default_value=0.3),
     }
@@ -211,7 +224,9 @@ class CorrectArrival(MissionLeaf):
         "tolerance": PortInformation(float, description="residual (metres) below which the arrival is accepted", default_value=0.03),
         "max_tries": PortInformation(int, description="corrective steps at most", default_value=3),
         "match_radius": PortInformation(float, description="a landmark seen now pairs with its sighting within this distance (metres)", default_value=0.3),
-        "filter": PortInformation(ClusterFilter, required=False, description="the row's clustering filter: moved by the measured drift so its tracks stay where the trunks are seen (optional)"),
+        "filter": PortInformation(
+            ClusterFilter, required=False, description="the row's clustering filter: moved by the measured drift so its tracks stay where the trunks are seen (optional)"
+        ),
     }
     OUTPUT_PORTS = {
         "residual": PortInformation(float, description="the final arm-base residual (metres; NaN when it could not be measured)"),

@@ -65,7 +65,9 @@ class TrunkSensing:
                 self.detector.wait(SIM_PACE_S)
             result = self.detector.poll()
             if result is not None:
-                self.context.show("detector", {"segmenter": self.detector.detector.source, "results": self.detector.results, "trunks": len(result), "latency_s": self.detector.latency})
+                self.context.show(
+                    "detector", {"segmenter": self.detector.detector.source, "results": self.detector.results, "trunks": len(result), "latency_s": self.detector.latency}
+                )
                 return result
             if frame is not None and frame.stamp > self._last_stamp and self.detector.submit(frame):
                 self._last_stamp = frame.stamp

@@ -55,7 +55,9 @@ class FitRow(MissionLeaf):
     INPUT_PORTS = {
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines"),
         "previous": PortInformation(RowLine, required=False, description="the row fitted so far (wire to the same key as row); absent on the first fit"),
-        "method": PortInformation(RowMethod, description="initial fit: determinant (the paper's eq. 2 + A/B/C rule) or ransac (robust, both sides)", default_value=RowMethod.determinant),
+        "method": PortInformation(
+            RowMethod, description="initial fit: determinant (the paper's eq. 2 + A/B/C rule) or ransac (robust, both sides)", default_value=RowMethod.determinant
+        ),
         "epsilon": PortInformation(float, description="determinant test: |det| <= epsilon (m^2) counts a trunk as collinear", default_value=0.1),
         "min_points": PortInformation(int, description="vines a line must hold to count as a row", default_value=3),
         "ransac_threshold": PortInformation(float, description="RANSAC: inlier distance from the line (metres)", default_value=0.15),
@@ -63,9 +65,15 @@ class FitRow(MissionLeaf):
         "band": PortInformation(float, description="update: vines within this distance (metres) of the previous line refine it", default_value=0.4),
         "seed": PortInformation(int, description="RANSAC random seed (fits are deterministic for a seed)", default_value=0),
         "row_heading": PortInformation(float, description="the row's heading (rad) relative to the robot's at the first fit (0: facing down the row)", default_value=0.0),
-        "heading_tolerance": PortInformation(float, description="fits further than this (rad) off the row heading, or later off the direction of travel, are rejected; pi/2 accepts any", default_value=0.6),
+        "heading_tolerance": PortInformation(
+            float, description="fits further than this (rad) off the row heading, or later off the direction of travel, are rejected; pi/2 accepts any", default_value=0.6
+        ),
         "spacing": PortInformation(float, description="the row's vine spacing (m) when known: a line whose trunks do not keep it is not the row; 0 unknown", default_value=0.0),
-        "side": PortInformation(RowSideChoice, description="initial fit: the nearest line, or the nearest on the robot's left / right; arm: on the robot profile's arm side", default_value=RowSideChoice.nearest),
+        "side": PortInformation(
+            RowSideChoice,
+            description="initial fit: the nearest line, or the nearest on the robot's left / right; arm: on the robot profile's arm side",
+            default_value=RowSideChoice.nearest,
+        ),
     }
     OUTPUT_PORTS = {
         "row": PortInformation(RowLine, description="the working row line: first trunk, direction of travel, side, inlier ids"),
@@ -83,6 +91,7 @@ class FitRow(MissionLeaf):
         heading = pose.yaw + (0.0 if previous is not None else float(self.get_input("row_heading")))
         tolerance = float(self.get_input("heading_tolerance"))
         prior = RowPrior(heading, max_angle=tolerance, spacing=float(self.get_input("spacing"))) if tolerance < math.pi / 2 else None
+
         def fit(with_prior: RowPrior | None) -> RowFit | None:
             return fit_row(
                 tracks,
@@ -104,8 +113,10 @@ class FitRow(MissionLeaf):
             self.feedback_message = f"no row line through {len(tracks)} vine(s)" + ("" if side == "nearest" else f" on the {side}")
             rejected = fit(None) if prior is not None else None
             if prior is not None and rejected is not None:
-                self.feedback_message = (f"row line at heading {rejected.heading:.2f} rad through {len(rejected.working.inlier_ids)} vine(s) rejected: "
-                                         f"the row runs within {tolerance:.2f} rad of {heading:.2f} rad" + (f" with vines {prior.spacing:g} m apart" if prior.spacing > 0 else ""))
+                self.feedback_message = (
+                    f"row line at heading {rejected.heading:.2f} rad through {len(rejected.working.inlier_ids)} vine(s) rejected: "
+                    f"the row runs within {tolerance:.2f} rad of {heading:.2f} rad" + (f" with vines {prior.spacing:g} m apart" if prior.spacing > 0 else "")
+                )
                 self.emit(RowRejected(heading=rejected.heading, expected=heading, tolerance=tolerance, spacing=prior.spacing, inliers=list(rejected.working.inlier_ids)))
             return Status.FAILURE
         row = found.working

@@ -55,7 +55,9 @@ class RowComplete(MissionLeaf):
         "spacing": PortInformation(float, description="the row's vine spacing (m) when known; 0 estimates it from the vines handled", default_value=0.0),
         "gap_factor": PortInformation(float, description="a gap longer than this many spacings between handled vines holds a suspected-missing vine", default_value=1.5),
         "expected_vines": PortInformation(int, description="vines the row holds when known (0: unknown); fewer found counts as missing", default_value=0),
-        "beside": PortInformation(float, description="a line of unvisited confirmed trunks parallel to the row within this distance (m) makes the row suspect; 0 never", default_value=1.0),
+        "beside": PortInformation(
+            float, description="a line of unvisited confirmed trunks parallel to the row within this distance (m) makes the row suspect; 0 never", default_value=1.0
+        ),
         "min_line": PortInformation(int, description="unvisited trunks such a line must hold", default_value=3),
         "max_skipped": PortInformation(int, description="skipped vines a complete row may have", default_value=0),
         "max_failed": PortInformation(int, description="vines whose pruning failed that a complete row may have", default_value=0),
@@ -100,7 +102,19 @@ class RowComplete(MissionLeaf):
         if not complete:
             headline = "ROW INCOMPLETE: " + "; ".join(problems)
             self.context.incomplete(headline)
-        self.emit(RowCompleted(counts=counts, vines=len(book), unvisited=unvisited, unvisited_on_row=on_row, unvisited_beside=beside, missing=[list(p) for p in missing], complete=complete, headline=headline, records=book.records()))
+        self.emit(
+            RowCompleted(
+                counts=counts,
+                vines=len(book),
+                unvisited=unvisited,
+                unvisited_on_row=on_row,
+                unvisited_beside=beside,
+                missing=[list(p) for p in missing],
+                complete=complete,
+                headline=headline,
+                records=book.records(),
+            )
+        )
         self.feedback_message = headline
         return Status.SUCCESS
 

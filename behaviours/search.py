@@ -45,7 +45,9 @@ class InitialSearch(MissionLeaf):
         "filter": PortInformation(ClusterFilter, description="the row's clustering filter (from StartRow)"),
         "min_vines": PortInformation(int, description="confirmed vines needed before the row can be fitted", default_value=3),
         "timeout": PortInformation(float, description="mission seconds to search before FAILURE", default_value=30.0),
-        "step": PortInformation(float, description="metres walked along the heading while searching (a second viewpoint for min_views 2); negative walks back, 0 stands still", default_value=0.0),
+        "step": PortInformation(
+            float, description="metres walked along the heading while searching (a second viewpoint for min_views 2); negative walks back, 0 stands still", default_value=0.0
+        ),
     }
     OUTPUT_PORTS = {
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines found so far"),
@@ -74,7 +76,7 @@ class InitialSearch(MissionLeaf):
             move = (step * math.cos(pose.yaw), step * math.sin(pose.yaw))
             goal = step_goal(pose, move, robot.profile.motion.goal_tolerance)
             self._walk = robot.navigate(goal)
-            self.emit(SearchStep(distance=step, goal=[goal.x, goal.y]))
+            self.emit(SearchStep(distance=step, goal=(goal.x, goal.y)))
         elif self._walk is not None and self._walk.status().done:
             self._walked = True
 

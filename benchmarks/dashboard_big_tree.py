@@ -32,8 +32,7 @@ def trial(groups: int, leaves: int, frames: int) -> list:
         kids = tuple(f"g{g}l{k}" for k in range(leaves))
         nodes.append(NodeInfo(f"g{g}", "root", f"Mission.Vine{g}", f"Mission/Vine{g}", "Sequence", children=kids))
         for k, kid in enumerate(kids):
-            nodes.append(NodeInfo(kid, f"g{g}", f"Mission.Vine{g}.Step{k}ApproachAndPrune", f"Mission/Vine{g}/Step{k}", "NavigateTo",
-                                  ports={"goal": f"/Mission/goal{g}"}))
+            nodes.append(NodeInfo(kid, f"g{g}", f"Mission.Vine{g}.Step{k}ApproachAndPrune", f"Mission/Vine{g}/Step{k}", "NavigateTo", ports={"goal": f"/Mission/goal{g}"}))
             order.append((g, kid))
     events = [TreeEvent("big_tree", "benchmark", tuple(nodes))]
     for seq in range(1, frames + 1):

@@ -57,8 +57,7 @@ def main() -> int:
             wall = time.perf_counter() - start
             score = robot.score().to_dict()
         print(
-            f"{seed:3d} {result.reason:>8s} {score['visited']:>3d}/{score['total_vines']:<2d} {result.duration:7.1f} {wall:7.1f}"
-            f" {result.duration / wall:8.1f} {in_sim / wall:6.0%}"
+            f"{seed:3d} {result.reason:>8s} {score['visited']:>3d}/{score['total_vines']:<2d} {result.duration:7.1f} {wall:7.1f} {result.duration / wall:8.1f} {in_sim / wall:6.0%}"
         )
     return 0
 

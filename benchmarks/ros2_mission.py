@@ -85,9 +85,27 @@ def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
 
     from vinum_bt.robot.ros2.adapter import make_ros2_robot
 
-    server = subprocess.Popen([sys.executable, "-m", "vinum_bt", "sim", "serve", "--ros2", "--scenario", args.scenario, "--profile", args.profile,
-                               "--seed", str(args.seed), "--out", str(folder / "serve")], stdout=open(folder / "serve.log", "w"),
-                              stderr=subprocess.STDOUT, start_new_session=True)
+    server = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "vinum_bt",
+            "sim",
+            "serve",
+            "--ros2",
+            "--scenario",
+            args.scenario,
+            "--profile",
+            args.profile,
+            "--seed",
+            str(args.seed),
+            "--out",
+            str(folder / "serve"),
+        ],
+        stdout=open(folder / "serve.log", "w"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     try:
         overrides = ["-p", "use_sim_time:=true"] + (["-p", f"camera.qos:={args.camera_qos}"] if args.camera_qos else [])
         rclpy.init(args=["ros2_mission", "--ros-args", *overrides], signal_handler_options=SignalHandlerOptions.NO)
@@ -106,16 +124,26 @@ def over_ros2(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
             server.wait(timeout=30)
     score = json.loads((folder / "serve" / "score.json").read_text())
     served = json.loads((folder / "serve" / "served.json").read_text())
-    return {"result": result.reason, "score": score, "wall": wall, "ages": tap.ages, "published": served["frames_published"],
-            "received": received, "dropped": dropped, "faults": faults}
+    return {
+        "result": result.reason,
+        "score": score,
+        "wall": wall,
+        "ages": tap.ages,
+        "published": served["frames_published"],
+        "received": received,
+        "dropped": dropped,
+        "faults": faults,
+    }
 
 
 def _row(name: str, r: dict[str, Any]) -> str:
     s, ages = r["score"], r["ages"]
     latency = f"{1000 * statistics.mean(ages):6.0f} / {1000 * max(ages):5.0f}" if ages else "     -"
     published, received = ("-" if r[k] is None else str(r[k]) for k in ("published", "received"))
-    return (f"{name:<11s} {r['result']:>8s} {s['visited']:>3d}/{s['total_vines']:<2d} {100 * s['mean_m']:6.2f} {100 * s['std_m']:6.2f}"
-            f" {r['wall']:7.1f} {published:>6s} {received:>6s} {r['dropped']:>5d} {len(ages):>5d}   {latency}")
+    return (
+        f"{name:<11s} {r['result']:>8s} {s['visited']:>3d}/{s['total_vines']:<2d} {100 * s['mean_m']:6.2f} {100 * s['std_m']:6.2f}"
+        f" {r['wall']:7.1f} {published:>6s} {received:>6s} {r['dropped']:>5d} {len(ages):>5d}   {latency}"
+    )
 
 
 def main() -> int:

@@ -36,9 +36,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from vinum_bt.bench.accuracy import DEFAULT_CASES, PAPER_REPORTED, Case, RunScore, run_mission  # noqa: E402
 
 CASES: dict[str, Case] = {
-    "hyqreal": DEFAULT_CASES[0],          # vineyard_row / default_row / hyqreal
-    "aliengo_lab": DEFAULT_CASES[-1],     # lab_red_balls / lab_red_balls / aliengo, red-ball segmenter
-    "aliengo_row": DEFAULT_CASES[3],      # vineyard_row / default_row / aliengo
+    "hyqreal": DEFAULT_CASES[0],  # vineyard_row / default_row / hyqreal
+    "aliengo_lab": DEFAULT_CASES[-1],  # lab_red_balls / lab_red_balls / aliengo, red-ball segmenter
+    "aliengo_row": DEFAULT_CASES[3],  # vineyard_row / default_row / aliengo
 }
 """The calibration cases by name, taken from the accuracy benchmark's own cases."""
 

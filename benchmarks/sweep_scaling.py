@@ -65,8 +65,10 @@ def main() -> int:
         assert not run.failed, [r.error for r in run.failed]
         results[name] = run
         mean_run = sum(r.wall_s for r in run.rows) / len(run.rows)
-        print(f"{name:>13}: {run.wall_s:6.1f} s for {run.ran} runs (a run: {mean_run:.2f} s mean wall time;"
-              f" outside runs: {_outside(run, 1 if name == 'sequential' else 2):.2f} s per run)")
+        print(
+            f"{name:>13}: {run.wall_s:6.1f} s for {run.ran} runs (a run: {mean_run:.2f} s mean wall time;"
+            f" outside runs: {_outside(run, 1 if name == 'sequential' else 2):.2f} s per run)"
+        )
     ray.shutdown()
 
     seq, two, on_ray = results["sequential"], results["2 workers"], results["ray (2 CPUs)"]
@@ -76,8 +78,10 @@ def main() -> int:
     mean_run = sum(r.wall_s for r in two.rows) / len(two.rows)
     per_run = (on_ray.wall_s - two.wall_s) / (len(combinations) / 2)
     print(f"2 workers vs sequential: {speedup:.2f}x faster (target >= 1.7x)")
-    print(f"Ray overhead per run: {per_run:+.2f} s = {100 * per_run / mean_run:+.1f}% of a run's {mean_run:.2f} s (target <= 5%);"
-          f" starting the local Ray instance: {ray_start:.1f} s once")
+    print(
+        f"Ray overhead per run: {per_run:+.2f} s = {100 * per_run / mean_run:+.1f}% of a run's {mean_run:.2f} s (target <= 5%);"
+        f" starting the local Ray instance: {ray_start:.1f} s once"
+    )
     inside = (_outside(on_ray, 2) - _outside(two, 2)) / mean_run
     print(f"Ray overhead per run from the time outside runs: {100 * inside:+.1f}% of a run's {mean_run:.2f} s (target <= 5%)")
     print(f"identical rows on all three: yes; load after: {_load()}")

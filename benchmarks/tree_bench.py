@@ -58,8 +58,8 @@ def tree_yaml(groups: int) -> str:
             f"          name: G{i}",
             "          memory: false",
             "          children:",
-            f"            - SetValue: {{name: Set, ports: {{value: {i}, output: \"{{k{i}}}\"}}}}",
-            f"            - CheckValue: {{name: Check, ports: {{value: \"{{k{i}}}\", expected: {i}}}}}",
+            f'            - SetValue: {{name: Set, ports: {{value: {i}, output: "{{k{i}}}"}}}}',
+            f'            - CheckValue: {{name: Check, ports: {{value: "{{k{i}}}", expected: {i}}}}}',
         ]
     return "\n".join(lines) + "\n"
 
@@ -111,8 +111,7 @@ def main() -> None:
     by_hand = hand_built(33, context)
     nodes = sum(1 for _ in from_yaml.iterate())
     t_yaml, t_hand = tick_times([from_yaml, by_hand])
-    print(f"tick, {nodes}-node tree: YAML-built {1e6 * t_yaml:.1f} us, hand-built {1e6 * t_hand:.1f} us, "
-          f"ratio {t_yaml / t_hand:.3f} (target <= 1.05)")
+    print(f"tick, {nodes}-node tree: YAML-built {1e6 * t_yaml:.1f} us, hand-built {1e6 * t_hand:.1f} us, ratio {t_yaml / t_hand:.3f} (target <= 1.05)")
 
     big = folder / "t1000.yaml"
     big.write_text(tree_yaml(333))
@@ -128,9 +127,11 @@ def main() -> None:
     registry = node_factories(spec.catalogue, context)
     t_xml = best_of(lambda: parse_behaviour_tree_xml(str(xml), node_registry=registry), repeats=3)
     t_ours_xml = best_of(lambda: build_tree(load_tree(xml), context))
-    print(f"py_trees' XML parser on the same tree: {1e3 * t_xml:.1f} ms; "
-          f"vinum load+validate+build of that XML: {1e3 * t_ours_xml:.1f} ms; "
-          f"ratio vinum YAML / py_trees XML {t_total / t_xml:.2f}")
+    print(
+        f"py_trees' XML parser on the same tree: {1e3 * t_xml:.1f} ms; "
+        f"vinum load+validate+build of that XML: {1e3 * t_ours_xml:.1f} ms; "
+        f"ratio vinum YAML / py_trees XML {t_total / t_xml:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -5,10 +5,11 @@ profile), ``tree`` (a tree name or file), ``namespace`` (one executive per robot
 ``params_file`` (another interface file), ``use_sim_time``.
 """
 
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 
 def _executive(context, *args, **kwargs):
@@ -24,19 +25,20 @@ def _executive(context, *args, **kwargs):
             name="vinum",
             namespace=LaunchConfiguration("namespace"),
             output="screen",
-            arguments=["run", LaunchConfiguration("tree").perform(context), "--robot", "ros2", "--profile", robot,
-                       "--ros-params", params_path],
+            arguments=["run", LaunchConfiguration("tree").perform(context), "--robot", "ros2", "--profile", robot, "--ros-params", params_path],
             parameters=[params_path, {"use_sim_time": LaunchConfiguration("use_sim_time")}],
         )
     ]
 
 
 def generate_launch_description() -> LaunchDescription:
-    return LaunchDescription([
-        DeclareLaunchArgument("robot", default_value="hyqreal", description="hyqreal or aliengo"),
-        DeclareLaunchArgument("tree", default_value="vineyard_row", description="mission tree name or file"),
-        DeclareLaunchArgument("namespace", default_value="", description="robot namespace"),
-        DeclareLaunchArgument("params_file", default_value="", description="ROS 2 interface file (default: config/ros2/<robot>.yaml)"),
-        DeclareLaunchArgument("use_sim_time", default_value="false"),
-        OpaqueFunction(function=_executive),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument("robot", default_value="hyqreal", description="hyqreal or aliengo"),
+            DeclareLaunchArgument("tree", default_value="vineyard_row", description="mission tree name or file"),
+            DeclareLaunchArgument("namespace", default_value="", description="robot namespace"),
+            DeclareLaunchArgument("params_file", default_value="", description="ROS 2 interface file (default: config/ros2/<robot>.yaml)"),
+            DeclareLaunchArgument("use_sim_time", default_value="false"),
+            OpaqueFunction(function=_executive),
+        ]
+    )

@@ -259,8 +259,7 @@ def vinum_trace(spec: TreeSpec, schedule: Schedule, max_ticks: int = 2000) -> li
                 return fixed
             return Status.SUCCESS if run.next_outcome(paths[self.name]) else Status.FAILURE
 
-        return type(f"{cls.__name__}Stub", (BehaviourWithPorts,), {
-            "INPUT_PORTS": cls.INPUT_PORTS, "OUTPUT_PORTS": cls.OUTPUT_PORTS, "update": update})
+        return type(f"{cls.__name__}Stub", (BehaviourWithPorts,), {"INPUT_PORTS": cls.INPUT_PORTS, "OUTPUT_PORTS": cls.OUTPUT_PORTS, "update": update})
 
     py_trees.blackboard.Blackboard.clear()
     stubs = {name: stub_class(cls) for name, cls in spec.catalogue.items()}
@@ -270,4 +269,3 @@ def vinum_trace(spec: TreeSpec, schedule: Schedule, max_ticks: int = 2000) -> li
         if root.status != Status.RUNNING:
             break
     return run.trace
-

@@ -15,8 +15,7 @@ FIELD = Path(__file__).parent / "fixtures" / "field"
 SHORT_ROW = FIELD / "short_row.yaml"
 
 
-def run_mission(robot: Any, ledger_path: Path, *, params: dict | None = None, resume: bool = False, on_event=None, max_time: float = 400.0,
-                speed: float | None = None):
+def run_mission(robot: Any, ledger_path: Path, *, params: dict | None = None, resume: bool = False, on_event=None, max_time: float = 400.0, speed: float | None = None):
     """Run vineyard_row on ``robot`` with a ledger (paced at ``speed`` x real time); returns (result, mission events, records, ledger history)."""
     context = MissionContext(robot=robot, speed=speed)
     operator = context.operator

@@ -56,8 +56,7 @@ class Processes:
 
     def start(self, name: str, *argv: str) -> subprocess.Popen:
         log = open(self.folder / f"{name}.log", "w")
-        proc = subprocess.Popen([sys.executable, "-m", "vinum_bt", *argv], stdout=log, stderr=subprocess.STDOUT,
-                                cwd=self.folder, start_new_session=True)
+        proc = subprocess.Popen([sys.executable, "-m", "vinum_bt", *argv], stdout=log, stderr=subprocess.STDOUT, cwd=self.folder, start_new_session=True)
         log.close()
         proc.log_path = self.folder / f"{name}.log"  # type: ignore[attr-defined]
         self.started.append(proc)

@@ -40,8 +40,10 @@ CORPUS: list[tuple[list[str], list[str]]] = [
     (["run", "--profile", f"{FIELD}/laughs.yaml"], [f"{FIELD}/laughs.yaml:7:4:", "aliases expand to more than"]),
     (["run", "--config", f"{FIELD}/laughs.yaml"], [f"{FIELD}/laughs.yaml:7:4:", "aliases expand to more than"]),
     (["sweep", f"{FIELD}/laughs.yaml"], [f"{FIELD}/laughs.yaml:7:4:", "aliases expand to more than"]),
-    (["detector", "predict", f"{FIELD}/tiny.png", "--segmenter", "red_balls", "--perception-config", f"{FIELD}/laughs.yaml", "-o", "unused.png"],
-     [f"{FIELD}/laughs.yaml:7:4:", "aliases expand to more than"]),
+    (
+        ["detector", "predict", f"{FIELD}/tiny.png", "--segmenter", "red_balls", "--perception-config", f"{FIELD}/laughs.yaml", "-o", "unused.png"],
+        [f"{FIELD}/laughs.yaml:7:4:", "aliases expand to more than"],
+    ),
     (["run", f"{TREE_BAD}/unwritten_key.yaml"], [f"{TREE_BAD}/unwritten_key.yaml:6:47:", "no node writes it"]),
     (["run", "--profile", "tests/fixtures/sim/bad_profile.yaml"], ["bad_profile.yaml:6:", "bad_profile.yaml:7:", "bad_profile.yaml:8:", "bad_profile.yaml:10:"]),
     (["run", "--resume", f"{FIELD}/no_such_ledger.sqlite"], ["no ledger to resume"]),
@@ -56,7 +58,10 @@ CORPUS: list[tuple[list[str], list[str]]] = [
     (["run", "--robot", "moon"], ["--robot", "invalid choice"]),
     (["run", "--dashboard", "127.0.0.1:99999"], ["out of range"]),
     (["run", "--dashboard", "0.0.0.0:8765"], ["without a token"]),
-    (["detector", "predict", f"{FIELD}/tiny.png", "--checkpoint", f"{FIELD}/bad_checkpoint.pt", "-o", "unused.png"], ["bad_checkpoint.pt: error: cannot read checkpoint"] if HAS_TORCH else ["torch is not installed", "vinum_bt[detector]"]),
+    (
+        ["detector", "predict", f"{FIELD}/tiny.png", "--checkpoint", f"{FIELD}/bad_checkpoint.pt", "-o", "unused.png"],
+        ["bad_checkpoint.pt: error: cannot read checkpoint"] if HAS_TORCH else ["torch is not installed", "vinum_bt[detector]"],
+    ),
 ]
 
 
@@ -66,7 +71,14 @@ def outputs(tmp_path_factory):
     out = tmp_path_factory.mktemp("bad")
     env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONWARNINGS": "ignore"}
     procs = [
-        subprocess.Popen([sys.executable, "-m", "vinum_bt", *argv] + (["--view", "none", "--out", str(out)] if argv[0] == "run" else []), cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        subprocess.Popen(
+            [sys.executable, "-m", "vinum_bt", *argv] + (["--view", "none", "--out", str(out)] if argv[0] == "run" else []),
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         for argv, _ in CORPUS
     ]
     return [(p.wait(timeout=120), *p.communicate()) for p in procs]

@@ -28,9 +28,25 @@ def test_every_variant_is_a_valid_scenario_with_what_it_claims(tmp_path):
 
 def _row(variant: str, scenario: str, seed: int, exit_code: int, visited: int, errors: list[float], missing: int = 0) -> RunRow:
     outcome = {0: "success", 4: "incomplete"}.get(exit_code, "failure")
-    return RunRow(f"{variant}-{scenario}-{seed}", variant, "vineyard_row", {}, {}, f"/x/{scenario}.yaml", "hyqreal", seed, outcome,
-                  exit_code=exit_code, total=6, visited=visited, skipped=6 - visited, false_vines=0, suspected_missing=missing,
-                  errors_m=errors, mission_time_s=60.0)
+    return RunRow(
+        f"{variant}-{scenario}-{seed}",
+        variant,
+        "vineyard_row",
+        {},
+        {},
+        f"/x/{scenario}.yaml",
+        "hyqreal",
+        seed,
+        outcome,
+        exit_code=exit_code,
+        total=6,
+        visited=visited,
+        skipped=6 - visited,
+        false_vines=0,
+        suspected_missing=missing,
+        errors_m=errors,
+        mission_time_s=60.0,
+    )
 
 
 def test_a_run_that_missed_a_vine_and_exited_0_is_a_silent_miss(tmp_path):

@@ -50,8 +50,7 @@ def test_report_and_replay_each_have_their_own_description() -> None:
 @pytest.mark.slow
 def test_sim_help_keeps_its_examples_on_their_own_lines() -> None:
     text = _vinum("sim", "--help").stdout
-    for example in ("vinum sim export-dataset --scenario default_row --images 200 out/dataset/",
-                    "vinum sim show --scenario curved_row -o top.png [--frame frame.png]"):
+    for example in ("vinum sim export-dataset --scenario default_row --images 200 out/dataset/", "vinum sim show --scenario curved_row -o top.png [--frame frame.png]"):
         assert any(line.strip() == example for line in text.splitlines()), text
 
 

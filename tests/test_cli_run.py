@@ -149,7 +149,11 @@ def test_a_required_input_nobody_writes_is_refused_before_the_run(tmp_path, caps
 
 def test_a_leaf_that_raises_when_built_is_one_positioned_line_before_the_robot_moves(tmp_path, capsys) -> None:
     (tmp_path / "mine").mkdir()
-    (tmp_path / "mine" / "buggy.py").write_text(BUGGY_LEAF.replace("    def initialise(self):", "    def __init__(self, name, context, **kwargs):\n        raise RuntimeError('no such device')\n\n    def initialise(self):"))
+    (tmp_path / "mine" / "buggy.py").write_text(
+        BUGGY_LEAF.replace(
+            "    def initialise(self):", "    def __init__(self, name, context, **kwargs):\n        raise RuntimeError('no such device')\n\n    def initialise(self):"
+        )
+    )
     tree = tmp_path / "t.yaml"
     tree.write_text("tree:\n  sequence:\n    name: Root\n    children:\n      - Buggy: {name: Oops}\n")
     assert main(["run", str(tree), "--behaviours", str(tmp_path / "mine"), "--view", "none", "--out", str(tmp_path / "out")]) == 2

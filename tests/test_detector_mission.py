@@ -63,7 +63,11 @@ def test_the_mission_runs_the_cached_model_found_by_name(tmp_path, checkpoint) -
     # a perception file that lowers the score threshold (an untrained model is unsure) and sets the threads
     config = tmp_path / "perception.yaml"
     text = (REPO / "config" / "perception.yaml").read_text()
-    config.write_text(text.replace("    score_threshold: 0.5\n    mask_threshold: 0.5\n    detections_per_img: 20", "    score_threshold: 0.0\n    mask_threshold: 0.5\n    detections_per_img: 20").replace("    threads: 0 ", "    threads: 1 "))
+    config.write_text(
+        text.replace(
+            "    score_threshold: 0.5\n    mask_threshold: 0.5\n    detections_per_img: 20", "    score_threshold: 0.0\n    mask_threshold: 0.5\n    detections_per_img: 20"
+        ).replace("    threads: 0 ", "    threads: 1 ")
+    )
     assert config.read_text() != text
     run = _run(tmp_path, cache, "--perception-config", str(config))
     assert run.returncode in (0, 1), run.stderr  # the mission may not finish the row: plumbing only
@@ -76,7 +80,11 @@ def test_the_mission_runs_the_cached_model_found_by_name(tmp_path, checkpoint) -
 def test_a_checkpoint_given_in_the_perception_file_is_used(tmp_path, checkpoint) -> None:
     config = tmp_path / "perception.yaml"
     text = (REPO / "config" / "perception.yaml").read_text()
-    config.write_text(text.replace('    checkpoint: ""', f'    checkpoint: "{checkpoint}"').replace("    score_threshold: 0.5\n    mask_threshold", "    score_threshold: 0.0\n    mask_threshold"))
+    config.write_text(
+        text.replace('    checkpoint: ""', f'    checkpoint: "{checkpoint}"').replace(
+            "    score_threshold: 0.5\n    mask_threshold", "    score_threshold: 0.0\n    mask_threshold"
+        )
+    )
     run = _run(tmp_path, tmp_path / "empty_cache", "--perception-config", str(config))
     assert run.returncode in (0, 1), run.stderr
     assert _detector_results(tmp_path / "trial.jsonl")

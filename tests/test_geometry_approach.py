@@ -86,11 +86,7 @@ def test_the_next_vine_is_never_behind_and_never_handled(vines, reference, handl
     assume(all(abs(abs(y) - 0.6) > 1e-6 and abs(x - reference[0] + 0.25) > 1e-6 and abs(near_done(x, y) - 0.3) > 1e-6 for x, y, _ in vines))
     tracks = [VineTrack(i + 1, *rot(x, y), 3, 0.0, confirmed) for i, (x, y, confirmed) in enumerate(vines)]
     choice = select_next_vine(tracks, _line(theta), rot(*reference), handled, 0.6, 0.25, same_vine_radius=0.3)
-    eligible = [
-        x
-        for i, (x, y, ok) in enumerate(vines)
-        if ok and (i + 1) not in handled and abs(y) <= 0.6 and x >= reference[0] - 0.25 and near_done(x, y) > 0.3
-    ]
+    eligible = [x for i, (x, y, ok) in enumerate(vines) if ok and (i + 1) not in handled and abs(y) <= 0.6 and x >= reference[0] - 0.25 and near_done(x, y) > 0.3]
     if choice is None:
         assert not eligible
         return

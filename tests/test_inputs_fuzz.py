@@ -207,7 +207,10 @@ def test_command_line_numbers(flag: str, value: str) -> None:
 
 
 @FUZZ
-@given(column=st.sampled_from(["status", "x", "y"]), value=st.one_of(st.text(max_size=20), st.binary(max_size=8), st.floats(allow_nan=False), st.integers(min_value=10**8, max_value=2**63 - 1)))
+@given(
+    column=st.sampled_from(["status", "x", "y"]),
+    value=st.one_of(st.text(max_size=20), st.binary(max_size=8), st.floats(allow_nan=False), st.integers(min_value=10**8, max_value=2**63 - 1)),
+)
 def test_a_damaged_ledger_is_refused_unchanged(column: str, value: object) -> None:
     path = _DIR / "row.sqlite"
     path.unlink(missing_ok=True)
@@ -236,7 +239,10 @@ def test_trial_log_bytes(data: bytes) -> None:
 
 
 @FUZZ
-@given(field=st.sampled_from(["bbox", "category_id", "image_id", "segmentation"]), value=WRONG_TYPES | st.sampled_from([[0, 0, -1, 5], [math.nan, 0, 1, 1], 99, {"size": [1, 1], "counts": "zz"}]))
+@given(
+    field=st.sampled_from(["bbox", "category_id", "image_id", "segmentation"]),
+    value=WRONG_TYPES | st.sampled_from([[0, 0, -1, 5], [math.nan, 0, 1, 1], 99, {"size": [1, 1], "counts": "zz"}]),
+)
 def test_coco_annotation_fields(field: str, value: object) -> None:
     import cv2
     import numpy as np

@@ -16,12 +16,21 @@ REPO = Path(__file__).resolve().parent.parent
 
 # (who, may not import, why) -- module names as regular expressions
 RULES = [
-    (r"vinum_bt\.(geometry|perception)\b", r"(py_trees|rclpy|pybullet|behaviours|vinum_bt\.(robot|runner|mission|viz|tree|cli|bench|sweep))\b",
-     "geometry and perception are pure: numpy, OpenCV, torch only"),
-    (r"behaviours\b", r"vinum_bt\.(robot\.(sim|ros2|replay)|mission|viz|cli|sweep|bench|tree)\b",
-     "leaves reach the robot through context.robot and services through context.services"),
-    (r"vinum_bt\.robot\b", r"(py_trees|behaviours|vinum_bt\.(runner|mission|viz|tree|cli|geometry|perception|bench|sweep))\b",
-     "the robot port and its adapters sit below the runner and the pure layers"),
+    (
+        r"vinum_bt\.(geometry|perception)\b",
+        r"(py_trees|rclpy|pybullet|behaviours|vinum_bt\.(robot|runner|mission|viz|tree|cli|bench|sweep))\b",
+        "geometry and perception are pure: numpy, OpenCV, torch only",
+    ),
+    (
+        r"behaviours\b",
+        r"vinum_bt\.(robot\.(sim|ros2|replay)|mission|viz|cli|sweep|bench|tree)\b",
+        "leaves reach the robot through context.robot and services through context.services",
+    ),
+    (
+        r"vinum_bt\.robot\b",
+        r"(py_trees|behaviours|vinum_bt\.(runner|mission|viz|tree|cli|geometry|perception|bench|sweep))\b",
+        "the robot port and its adapters sit below the runner and the pure layers",
+    ),
     (r"vinum_bt\.mission\b", r"(behaviours|vinum_bt\.(viz|cli|tree))\b", "mission services sit below the viewers"),
     (r"vinum_bt\.viz\b", r"(py_trees|behaviours|vinum_bt\.(tree|robot\.(sim|ros2|replay)))\b", "viewers read the event stream only"),
     (r"(?!vinum_bt\.robot\.ros2\.(adapter|simserver)$).*", r"rclpy\b", "only the ROS 2 adapter and the simulator's ROS 2 server import rclpy"),

@@ -162,13 +162,14 @@ def test_geojson_is_wgs84_when_the_vineyard_is_georeferenced(tmp_path, capsys) -
     assert geo["vinum_frame"].startswith("WGS84") and captured.err == ""
     (lon0, lat0), (lon1, lat1), (lon2, lat2) = (f["geometry"]["coordinates"] for f in geo["features"])
     assert (lon0, lat0) == (8.0, 44.7)
+
     # 100 m on the ground, measured back with the haversine formula on the mean Earth radius
     def metres(a, b):
         (la1, lo1), (la2, lo2) = (map(math.radians, p) for p in (a, b))
         h = math.sin((la2 - la1) / 2) ** 2 + math.cos(la1) * math.cos(la2) * math.sin((lo2 - lo1) / 2) ** 2
         return 2 * 6371008.8 * math.asin(math.sqrt(h))
+
     assert lat1 == pytest.approx(44.7, abs=1e-7) and lon1 > 8.0
     assert lon2 == pytest.approx(8.0, abs=1e-7) and lat2 > 44.7
     assert metres((lat0, lon0), (lat1, lon1)) == pytest.approx(100.0, abs=0.5)
     assert metres((lat0, lon0), (lat2, lon2)) == pytest.approx(100.0, abs=0.5)
-

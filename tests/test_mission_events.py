@@ -13,7 +13,7 @@ from typing import Any, get_type_hints
 import pytest
 
 from vinum_bt.events import Arrived, MissionEvent, UnknownEvent, event_from_dict, mission_events
-from vinum_bt.types import Pose2D, VineRecord, VineStatus
+from vinum_bt.types import Pose2D, RowSide, VineRecord, VineStatus
 
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = [p for d in ("vinum_bt", "behaviours", "benchmarks") for p in (ROOT / d).rglob("*.py")]
@@ -36,7 +36,7 @@ def _example(hint: Any) -> Any:
         return {"pruned": 2}
     if hint is VineRecord:
         return VineRecord(3, 1.0, 2.0, VineStatus.PRUNED)
-    return {bool: True, int: 3, float: 1.25, str: "why", Pose2D: Pose2D(1.0, -2.0, 0.5)}[hint]
+    return {bool: True, int: 3, float: 1.25, str: "why", Pose2D: Pose2D(1.0, -2.0, 0.5), RowSide: RowSide.RIGHT}[hint]
 
 
 def _full(cls: type[MissionEvent]) -> MissionEvent:
@@ -138,4 +138,3 @@ def test_no_module_matches_a_mission_event_by_its_name_string() -> None:
 def test_the_name_scan_finds_a_string_comparison() -> None:
     code = 'if event.name == "arrived": pass\nif e["name"] in ("fault", "x"): pass\nmatch event.name:\n    case "pruned": pass\n'
     assert [v for _, v in _names_compared(ast.parse(code))] == ["arrived", "fault", "pruned"]
-

@@ -13,7 +13,6 @@ from vinum_bt.tree import build_tree, load_tree
 pytestmark = pytest.mark.slow  # whole missions
 
 
-
 def _run(params: dict):
     robot = make_sim_robot("default_row", "hyqreal", seed=0)
     context = MissionContext(robot=robot)

@@ -211,4 +211,3 @@ def test_a_failing_record_is_reported_at_once_and_dropped() -> None:
     assert calls == ["goal_sent"]
     assert [str(f) for f in failures] == ["cannot write the trial log /x/trial.jsonl: No space left on device (ENOSPC)"]
     assert stream.failure is failures[0]
-

@@ -39,7 +39,17 @@ def _write(folder: Path, truth=GROUND_TRUTH) -> Path:
             rle = mask_utils.encode(np.asfortranarray(_box_mask(*box).astype(np.uint8)))
             rle["counts"] = rle["counts"].decode("ascii")
             x0, y0, x1, y1 = box
-            annotations.append({"id": len(annotations) + 1, "image_id": image_id, "category_id": 1, "segmentation": rle, "bbox": [x0, y0, x1 - x0, y1 - y0], "area": (x1 - x0) * (y1 - y0), "iscrowd": 0})
+            annotations.append(
+                {
+                    "id": len(annotations) + 1,
+                    "image_id": image_id,
+                    "category_id": 1,
+                    "segmentation": rle,
+                    "bbox": [x0, y0, x1 - x0, y1 - y0],
+                    "area": (x1 - x0) * (y1 - y0),
+                    "iscrowd": 0,
+                }
+            )
     (folder / "annotations.json").write_text(json.dumps({"images": images, "annotations": annotations, "categories": [{"id": 1, "name": "trunk"}]}))
     return folder
 
@@ -113,7 +123,28 @@ def test_cli_eval_prints_only_its_table(tmp_path):
     save_checkpoint(tmp_path / "m.pt", model, "mobilenet_v3_lite", ["trunk"])
     del torch
     run = subprocess.run(
-        [sys.executable, "-m", "vinum_bt", "detector", "eval", "--coco", str(tmp_path / "data"), "--checkpoint", str(tmp_path / "m.pt"), "--device", "cpu", "--threads", "1", "--quiet", "--compare", "bark", "--plot", str(tmp_path / "ap.png"), "--json", str(tmp_path / "ap.json")],
+        [
+            sys.executable,
+            "-m",
+            "vinum_bt",
+            "detector",
+            "eval",
+            "--coco",
+            str(tmp_path / "data"),
+            "--checkpoint",
+            str(tmp_path / "m.pt"),
+            "--device",
+            "cpu",
+            "--threads",
+            "1",
+            "--quiet",
+            "--compare",
+            "bark",
+            "--plot",
+            str(tmp_path / "ap.png"),
+            "--json",
+            str(tmp_path / "ap.json"),
+        ],
         capture_output=True,
         text=True,
         timeout=300,

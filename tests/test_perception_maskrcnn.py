@@ -23,7 +23,9 @@ from vinum_bt.perception.train import TrainSettings, train  # noqa: E402
 
 pytestmark = pytest.mark.slow  # Mask R-CNN training (a module-scoped tiny training run)
 
-TINY = TrainSettings(variant="mobilenet_v3", epochs=100, batch_size=2, min_size=240, max_size=320, device="cpu", flip=False, checkpoint_every=0, rois_per_image=64, max_iterations=20)
+TINY = TrainSettings(
+    variant="mobilenet_v3", epochs=100, batch_size=2, min_size=240, max_size=320, device="cpu", flip=False, checkpoint_every=0, rois_per_image=64, max_iterations=20
+)
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +106,30 @@ def test_cli_eval_and_predict(trained, tmp_path, capsys):
     image = root / "valid" / "0001.png"
     assert main(["detector", "predict", str(image), "--segmenter", "red_balls", "-o", str(tmp_path / "o.png")]) == 0
     assert "ball" in capsys.readouterr().out and (tmp_path / "o.png").is_file()
-    assert main(["detector", "train", "--coco", str(root), "--out", str(tmp_path / "cli.pt"), "--max-iterations", "1", "--rois-per-image", "32", "--min-size", "240", "--max-size", "320", "--device", "cpu", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "detector",
+                "train",
+                "--coco",
+                str(root),
+                "--out",
+                str(tmp_path / "cli.pt"),
+                "--max-iterations",
+                "1",
+                "--rois-per-image",
+                "32",
+                "--min-size",
+                "240",
+                "--max-size",
+                "320",
+                "--device",
+                "cpu",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert "trained 1 iterations" in capsys.readouterr().out and (tmp_path / "cli.pt").is_file()
     assert main(["detector", "predict", str(image), "--checkpoint", str(tmp_path / "missing.pt")]) == 2
     assert "checkpoint not found" in capsys.readouterr().err
@@ -121,7 +146,11 @@ def _empty_image_dataset(root: Path) -> Path:
 
     root.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(root / "empty.png"), np.full((240, 320, 3), 90, np.uint8))
-    (root / "annotations.json").write_text(json.dumps({"images": [{"id": 1, "file_name": "empty.png", "width": 320, "height": 240}], "annotations": [], "categories": [{"id": 1, "name": "trunk"}, {"id": 2, "name": "ball"}]}))
+    (root / "annotations.json").write_text(
+        json.dumps(
+            {"images": [{"id": 1, "file_name": "empty.png", "width": 320, "height": 240}], "annotations": [], "categories": [{"id": 1, "name": "trunk"}, {"id": 2, "name": "ball"}]}
+        )
+    )
     return root
 
 

@@ -84,15 +84,7 @@ def test_maskrcnn_without_a_checkpoint_or_cached_model_is_a_user_error(tmp_path,
 
 def test_bad_config_file_reports_every_problem_with_positions(tmp_path):
     path = tmp_path / "perception.yaml"
-    path.write_text(
-        "trunk_point: {method: lowerband}\n"
-        "segmenters:\n"
-        "  bark:\n"
-        "    kind: colour\n"
-        "    ranges:\n"
-        "      - {low: [200, 0, 0], high: [20, 255, 255]}\n"
-        "    open_px: three\n"
-    )
+    path.write_text("trunk_point: {method: lowerband}\nsegmenters:\n  bark:\n    kind: colour\n    ranges:\n      - {low: [200, 0, 0], high: [20, 255, 255]}\n    open_px: three\n")
     with pytest.raises(VinumError) as info:
         load_perception_config(path)
     text = str(info.value)

@@ -14,7 +14,6 @@ from vinum_bt.types import VineStatus
 pytestmark = pytest.mark.slow  # whole missions
 
 
-
 def test_a_row_killed_mid_pruning_resumes_without_repeating_a_vine(tmp_path):
     path = tmp_path / "row.sqlite"
     started = []

@@ -9,7 +9,6 @@ from __future__ import annotations
 import time
 
 import pytest
-
 from ros2_helpers import ros_or_skip  # noqa: E402  (first: the private DDS domain)
 
 rclpy = ros_or_skip()
@@ -144,16 +143,22 @@ def test_a_frame_newer_than_tf_waits_for_it():
     from rclpy import qos
 
     tf_pub = node.create_publisher(cls("tf2_msgs/msg/TFMessage"), "tf", qos.QoSProfile(depth=100, reliability=qos.ReliabilityPolicy.RELIABLE))
-    static = node.create_publisher(cls("tf2_msgs/msg/TFMessage"), "tf_static",
-                                   qos.QoSProfile(depth=1, durability=qos.DurabilityPolicy.TRANSIENT_LOCAL, reliability=qos.ReliabilityPolicy.RELIABLE))
-    images = {k: node.create_publisher(cls(t), config[f"camera.{k}_topic"], qos.QoSProfile(depth=5, reliability=qos.ReliabilityPolicy.RELIABLE))
-              for k, t in (("colour", "sensor_msgs/msg/Image"), ("depth", "sensor_msgs/msg/Image"), ("info", "sensor_msgs/msg/CameraInfo"))}
+    static = node.create_publisher(
+        cls("tf2_msgs/msg/TFMessage"), "tf_static", qos.QoSProfile(depth=1, durability=qos.DurabilityPolicy.TRANSIENT_LOCAL, reliability=qos.ReliabilityPolicy.RELIABLE)
+    )
+    images = {
+        k: node.create_publisher(cls(t), config[f"camera.{k}_topic"], qos.QoSProfile(depth=5, reliability=qos.ReliabilityPolicy.RELIABLE))
+        for k, t in (("colour", "sensor_msgs/msg/Image"), ("depth", "sensor_msgs/msg/Image"), ("info", "sensor_msgs/msg/CameraInfo"))
+    }
     robot = make_ros2_robot(RobotProfile("hyqreal", 1.0, (0.0, 0.3)))
     try:
         camera, now = config["frames.camera"], robot.clock.now()
-        static.publish(make("tf2_msgs/msg/TFMessage", transforms=[
-            m.transform_stamped_msg(make, np.eye(4), "map", "odom", now),
-            m.transform_stamped_msg(make, np.eye(4), "base_link", camera, now)]))
+        static.publish(
+            make(
+                "tf2_msgs/msg/TFMessage",
+                transforms=[m.transform_stamped_msg(make, np.eye(4), "map", "odom", now), m.transform_stamped_msg(make, np.eye(4), "base_link", camera, now)],
+            )
+        )
         tf_pub.publish(make("tf2_msgs/msg/TFMessage", transforms=[m.transform_stamped_msg(make, np.eye(4), "odom", "base_link", now - 1.0)]))
         stamp = now  # one second after the newest tf: beyond the lookup tolerance
         rgb, depth = np.zeros((4, 6, 3), np.uint8), np.ones((4, 6), np.float32)
@@ -163,8 +168,7 @@ def test_a_frame_newer_than_tf_waits_for_it():
         images["info"].publish(m.intrinsics_to_camera_info(make, np.eye(3), np.zeros(5), 6, 4, stamp, camera))
         time.sleep(0.2)
         assert robot.frame() is None and robot.dropped_frames == 0  # parked, waiting for tf
-        tf_pub.publish(make("tf2_msgs/msg/TFMessage", transforms=[
-            m.transform_stamped_msg(make, pose_matrix(Pose2D(1.0, 2.0, 0.0)), "odom", "base_link", stamp)]))
+        tf_pub.publish(make("tf2_msgs/msg/TFMessage", transforms=[m.transform_stamped_msg(make, pose_matrix(Pose2D(1.0, 2.0, 0.0)), "odom", "base_link", stamp)]))
         assert _wait(lambda: robot.frame() is not None, 5.0)
         assert robot.frame().T_map_camera[:2, 3] == pytest.approx([1.0, 2.0])
         assert robot.dropped_frames == 0

@@ -13,8 +13,8 @@ import math
 import signal
 
 import pytest
-
 from ros2_helpers import FIXTURES, Listener, Processes, ros_or_skip, wait_for
+
 from vinum_bt.runner.log import read_log
 
 rclpy = ros_or_skip()

@@ -37,8 +37,13 @@ def recording(tmp_path_factory):
         sim.advance(0.1)
         seq += 1
         tracks = [VineTrack(1, 0.0, 0.0, 3 + seq // 10, 0.02, True), VineTrack(2, 1.0, 0.0, 1, 0.0, False)]
-        shown = {"tracks": tracks, "row": RowFit(row, (row,)), "goal": Approach(1, goal, (0.0, 0.0), (0.0, 0.3)),
-                 "detections": [TrunkDetection(sim.clock.now(), 0.01, 0.0, 0.3)], "pose": sim.base_pose()}
+        shown = {
+            "tracks": tracks,
+            "row": RowFit(row, (row,)),
+            "goal": Approach(1, goal, (0.0, 0.0), (0.0, 0.3)),
+            "detections": [TrunkDetection(sim.clock.now(), 0.01, 0.0, 0.3)],
+            "pose": sim.base_pose(),
+        }
         status = (NodeStatus("1", "RUNNING"), NodeStatus("2", "RUNNING", "walking"))
         events.publish(TickEvent(seq, sim.clock.now(), "RUNNING", status, shown))
     events.publish(Arrived(t=sim.clock.now(), vine_id=1, goal=goal, pose=sim.base_pose()))

@@ -32,8 +32,7 @@ def _frames(n: int) -> list[tuple[RGBDFrame, Pose2D]]:
         depth = rng.uniform(0.5, 6.0, (60, 80)).astype(np.float32)
         depth[0, :5] = np.nan
         rgb = rng.integers(0, 256, (60, 80, 3), dtype=np.uint8)
-        frame = RGBDFrame(stamp=100.0 + 0.1 * i, rgb=rgb, depth=depth, K=K, T_map_camera=pose_matrix(base) @ T_base_cam,
-                          distortion=np.array([0.01, 0, 0, 0, 0]), frame_id="cam")
+        frame = RGBDFrame(stamp=100.0 + 0.1 * i, rgb=rgb, depth=depth, K=K, T_map_camera=pose_matrix(base) @ T_base_cam, distortion=np.array([0.01, 0, 0, 0, 0]), frame_id="cam")
         out.append((frame, base))
     return out
 

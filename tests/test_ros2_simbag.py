@@ -22,8 +22,7 @@ def test_replayed_sim_bag_gives_the_live_vine_tracks(tmp_path, robot, storage):
     start = sim.base_pose()
     waypoints = [Pose2D(start.x + 4.0, start.y, start.yaw)]
     live_frames = []
-    bag = write_sim_bag(sim, tmp_path / "run", waypoints, load_ros2_config(robot), storage=storage,
-                        progress=False, on_frame=live_frames.append)
+    bag = write_sim_bag(sim, tmp_path / "run", waypoints, load_ros2_config(robot), storage=storage, progress=False, on_frame=live_frames.append)
     sim.close()
     detector = make_detector("bark")
     live = find_vines(live_frames, detector)

@@ -43,8 +43,7 @@ def test_the_wheels_cmake_files_are_pointed_at_this_interpreter(tmp_path):
     cmake = tmp_path / "share" / "pkg" / "cmake"
     cmake.mkdir(parents=True)
     bad = cmake / "export_pkg__rosidl_generator_pyExport.cmake"
-    bad.write_text('INTERFACE_INCLUDE_DIRECTORIES "/opt/python/cp311-cp311/include/python3.11;'
-                   '/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include"\n')
+    bad.write_text('INTERFACE_INCLUDE_DIRECTORIES "/opt/python/cp311-cp311/include/python3.11;/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include"\n')
     assert workspace.fix_wheel_cmake_files(tmp_path) == 1
     text = bad.read_text()
     assert "/opt/python" not in text and sysconfig.get_paths()["include"] in text

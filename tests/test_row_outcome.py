@@ -22,7 +22,6 @@ from vinum_bt.types import VineStatus
 pytestmark = pytest.mark.slow  # whole missions
 
 
-
 def _mission(scenario, params: dict | None = None, ledger: RowLedger | None = None, tree: str = "vineyard_row"):
     robot = make_sim_robot(scenario, "hyqreal", seed=0)
     context = MissionContext(robot=robot)

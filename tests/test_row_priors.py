@@ -26,7 +26,6 @@ CROSS = {"rows": {"vines": 5}, "clutter": {"at": [[1.6, 0.45], [1.6, 0.9], [1.6,
 STAKES = {"rows": {"vines": 5}, "clutter": {"at": [[-0.8, -0.5], [0.3, -0.5], [1.4, -0.5], [2.5, -0.5], [3.6, -0.5]]}}
 
 
-
 def _mission(scenario, params: dict | None = None):
     robot = make_sim_robot(scenario, "hyqreal", seed=0)
     context = MissionContext(robot=robot)

@@ -128,7 +128,7 @@ def test_stop_request_terminates_the_running_leaf_and_cancels_its_goal() -> None
     robot.on_advance = lambda t: runner.request_stop() if t >= 1.0 else None
     result = runner.run()
     assert result.reason == "interrupted" and result.exit_code == 130
-    (_, task), = robot.tasks
+    ((_, task),) = robot.tasks
     assert task.status() == TaskStatus.CANCELLED
     assert root.status == Status.INVALID
     assert robot.halted == 1

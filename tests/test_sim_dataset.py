@@ -48,7 +48,7 @@ def test_masks_are_the_segmentation_buffer(tmp_path: Path) -> None:
         img = cv2.imread(str(tmp_path / coco.loadImgs(ann["image_id"])[0]["file_name"]))[:, :, ::-1]
         mask = coco.annToMask(ann).astype(bool)
         # inside the mask the image is ball-red, so the mask follows the object
-        r, g, b = (img[mask].astype(float).mean(0))
+        r, g, b = img[mask].astype(float).mean(0)
         assert r > 120 and g < 80 and b < 80
 
 

@@ -26,7 +26,26 @@ pytestmark = pytest.mark.slow  # renders about 60 images
 def export(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("randomised")
     with contextlib.redirect_stderr(io.StringIO()):
-        code = main(["sim", "export-dataset", "--randomise", "--scenario", "default_row", "--scenario", "two_rows", "--images", "24", "--per-world", "2", "--valid", "2", "--held-out", "6", str(out)])
+        code = main(
+            [
+                "sim",
+                "export-dataset",
+                "--randomise",
+                "--scenario",
+                "default_row",
+                "--scenario",
+                "two_rows",
+                "--images",
+                "24",
+                "--per-world",
+                "2",
+                "--valid",
+                "2",
+                "--held-out",
+                "6",
+                str(out),
+            ]
+        )
     assert code == 0
     return out
 
@@ -59,7 +78,15 @@ def _spread(values, interval, share=0.5) -> bool:
 
 def test_every_factor_varies_over_its_training_range(export: Path) -> None:
     infos = _infos(_load(export / "train"))
-    for key, interval in (("light", TRAIN.light), ("diameter", TRAIN.diameter), ("vine_spacing", TRAIN.vine_spacing), ("trunk_height", TRAIN.trunk_height), ("texture", TRAIN.texture), ("camera_dz", TRAIN.camera_dz), ("camera_dpitch", TRAIN.camera_dpitch)):
+    for key, interval in (
+        ("light", TRAIN.light),
+        ("diameter", TRAIN.diameter),
+        ("vine_spacing", TRAIN.vine_spacing),
+        ("trunk_height", TRAIN.trunk_height),
+        ("texture", TRAIN.texture),
+        ("camera_dz", TRAIN.camera_dz),
+        ("camera_dpitch", TRAIN.camera_dpitch),
+    ):
         assert _spread([i[key] for i in infos], interval), key
     assert _spread([float(i["clutter"]) for i in infos], TRAIN.clutter)
     fog = [i["fog_density"] for i in infos]

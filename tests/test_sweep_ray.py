@@ -39,10 +39,31 @@ def cluster():
     env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(16), "RAY_USAGE_STATS_ENABLED": "0"}
     log = open(Path(temp) / "head.log", "w")  # noqa: SIM115 - closed below
     head = subprocess.Popen(
-        [str(Path(sys.executable).parent / "ray"), "start", "--head", "--block", "--node-ip-address", "127.0.0.1", "--port", str(port),
-         "--num-cpus", "2", "--include-dashboard", "false", "--dashboard-port", str(_free_port()),
-         "--dashboard-agent-listen-port", str(_free_port()), "--temp-dir", temp, "--disable-usage-stats"],
-        env=env, stdout=log, stderr=subprocess.STDOUT)
+        [
+            str(Path(sys.executable).parent / "ray"),
+            "start",
+            "--head",
+            "--block",
+            "--node-ip-address",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--num-cpus",
+            "2",
+            "--include-dashboard",
+            "false",
+            "--dashboard-port",
+            str(_free_port()),
+            "--dashboard-agent-listen-port",
+            str(_free_port()),
+            "--temp-dir",
+            temp,
+            "--disable-usage-stats",
+        ],
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     try:
         wait_for(lambda: "Ray runtime started" in (Path(temp) / "head.log").read_text() or head.poll() is not None, 120, "the Ray head")
         assert head.poll() is None, (Path(temp) / "head.log").read_text()

@@ -67,8 +67,7 @@ def test_resume_after_the_driver_is_killed_runs_only_the_missing_combinations(tm
 def test_a_second_sweep_into_the_same_folder_needs_resume(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
-    (out / "results.jsonl").write_text('{"key": "x", "variant": "v", "tree": "t", "params": {}, "varied": {}, "scenario": "s", '
-                                       '"profile": "p", "seed": 0, "outcome": "success"}\n')
+    (out / "results.jsonl").write_text('{"key": "x", "variant": "v", "tree": "t", "params": {}, "varied": {}, "scenario": "s", "profile": "p", "seed": 0, "outcome": "success"}\n')
     assert main(["sweep", str(SHORT), "--out", str(out), "--no-progress"]) == 2
     assert "already holds 1 results (hint: pass --resume" in capsys.readouterr().err
 

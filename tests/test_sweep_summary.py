@@ -11,9 +11,25 @@ from vinum_bt.sweep.summary import HEADER, markdown, summarize, wilson_ci
 
 def _row(variant: str, seed: int, errors_cm: list[float], *, scenario: str = "default_row", outcome: str = "success", **varied) -> RunRow:
     errors = [e / 100 for e in errors_cm]
-    return RunRow(f"{variant}{seed}{scenario}{varied}", variant, "vineyard_row", dict(varied), dict(varied), scenario, "hyqreal", seed, outcome,
-                  exit_code=None if outcome in ("error", "lost") else 0, total=3, visited=len(errors), skipped=3 - len(errors), false_vines=0,
-                  errors_m=errors, mission_time_s=30.0, wall_s=2.0)
+    return RunRow(
+        f"{variant}{seed}{scenario}{varied}",
+        variant,
+        "vineyard_row",
+        dict(varied),
+        dict(varied),
+        scenario,
+        "hyqreal",
+        seed,
+        outcome,
+        exit_code=None if outcome in ("error", "lost") else 0,
+        total=3,
+        visited=len(errors),
+        skipped=3 - len(errors),
+        false_vines=0,
+        errors_m=errors,
+        mission_time_s=30.0,
+        wall_s=2.0,
+    )
 
 
 def test_the_interval_resamples_runs_not_vines():
@@ -27,8 +43,7 @@ def test_the_interval_resamples_runs_not_vines():
 
 
 def test_variants_pool_over_scenarios_and_failed_runs_count_against_success():
-    rows = [_row("paper", 0, [20.0, 22.0]), _row("paper", 0, [30.0], scenario="fog"), _row("ours", 0, [2.0, 3.0]),
-            _row("ours", 0, [], scenario="fog", outcome="lost")]
+    rows = [_row("paper", 0, [20.0, 22.0]), _row("paper", 0, [30.0], scenario="fog"), _row("ours", 0, [2.0, 3.0]), _row("ours", 0, [], scenario="fog", outcome="lost")]
     per_variant = summarize(rows, by_case=False)
     assert [(g.variant, g.scenario, g.runs, g.succeeded, g.failed) for g in per_variant] == [("paper", "all", 2, 2, 0), ("ours", "all", 2, 1, 1)]
     assert per_variant[0].mean_cm == 24.0 and per_variant[0].visited == 3 and per_variant[0].total == 6

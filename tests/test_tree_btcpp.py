@@ -106,15 +106,13 @@ def test_btcpp_parallel_thresholds_map_to_py_trees_policies() -> None:
     spec = load_tree(BTCPP / "parallel.xml")
     policies = {p.name: p.kwargs["policy"] for p in spec.plan.walk() if p.spec.type == "parallel"}
     assert policies == {"Both.All": "success_on_all", "Both.One": "success_on_one"}
-    runs = btcpp_runs((BTCPP / "parallel.xml").read_text(), catalogue_model(spec.catalogue, _leaf_types(spec)),
-                      schedules(sorted(vinum_leaves(spec))))
+    runs = btcpp_runs((BTCPP / "parallel.xml").read_text(), catalogue_model(spec.catalogue, _leaf_types(spec)), schedules(sorted(vinum_leaves(spec))))
     # BT.CPP stops at the first child that meets a threshold, so with instant leaves it never ticks "Idle"
     assert assert_btcpp_wiring_is_vinums(spec, runs, every_port=False) == len(vinum_ports(spec)) - 1
 
 
 def _signature(spec: TreeSpec) -> list[tuple]:
-    return [(p.spec.kind, p.cls.__name__, p.name, sorted(p.kwargs.items(), key=str), sorted(p.remappings.items()))
-            for p in spec.plan.walk()]
+    return [(p.spec.kind, p.cls.__name__, p.name, sorted(p.kwargs.items(), key=str), sorted(p.remappings.items())) for p in spec.plan.walk()]
 
 
 @pytest.mark.parametrize("path", [*TREES, GOOD / "wired.yaml", GOOD / "ticks.yaml"], ids=lambda p: p.stem)
@@ -157,15 +155,18 @@ def test_btcpp_scripts_and_conditions_are_positioned_errors() -> None:
     assert ":7:7: error: <SubTree> attribute _while" in lines[2]
 
 
-@pytest.mark.parametrize(("body", "message"), [
-    ('<Parallel success_count="2"><AlwaysSuccess/><AlwaysSuccess/><AlwaysSuccess/></Parallel>', "success_count=\"2\"> has no py_trees form"),
-    ('<RetryUntilSuccessful num_attempts="-1"><AlwaysSuccess/></RetryUntilSuccessful>', "num_attempts=\"-1\"> has no py_trees form"),
-    ('<RunOnce><AlwaysSuccess/></RunOnce>', "returns SKIPPED"),
-    ('<Timeout msec="{t}"><AlwaysSuccess/></Timeout>', "msec of <Timeout> is wired to {t}"),
-    ('<Sequence memory="true"><ReactiveSequence><AlwaysSuccess/></ReactiveSequence></Sequence>', "mixes the two XML dialects"),
-    ('<Fallback foo="1"><AlwaysSuccess/></Fallback>', "unknown attribute 'foo' of BT.CPP's <Fallback>"),
-    ('<IfThenElse><AlwaysSuccess/><AlwaysSuccess/></IfThenElse>', "no faithful vinum form"),
-])
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ('<Parallel success_count="2"><AlwaysSuccess/><AlwaysSuccess/><AlwaysSuccess/></Parallel>', 'success_count="2"> has no py_trees form'),
+        ('<RetryUntilSuccessful num_attempts="-1"><AlwaysSuccess/></RetryUntilSuccessful>', 'num_attempts="-1"> has no py_trees form'),
+        ("<RunOnce><AlwaysSuccess/></RunOnce>", "returns SKIPPED"),
+        ('<Timeout msec="{t}"><AlwaysSuccess/></Timeout>', "msec of <Timeout> is wired to {t}"),
+        ('<Sequence memory="true"><ReactiveSequence><AlwaysSuccess/></ReactiveSequence></Sequence>', "mixes the two XML dialects"),
+        ('<Fallback foo="1"><AlwaysSuccess/></Fallback>', "unknown attribute 'foo' of BT.CPP's <Fallback>"),
+        ("<IfThenElse><AlwaysSuccess/><AlwaysSuccess/></IfThenElse>", "no faithful vinum form"),
+    ],
+)
 def test_btcpp_nodes_without_a_faithful_mapping_are_refused(body: str, message: str, tmp_path: Path) -> None:
     path = tmp_path / "t.xml"
     path.write_text(f'<root BTCPP_format="4" main_tree_to_execute="T">\n  <BehaviorTree ID="T">\n    {body}\n  </BehaviorTree>\n</root>\n')
@@ -174,12 +175,15 @@ def test_btcpp_nodes_without_a_faithful_mapping_are_refused(body: str, message: 
     assert any(message in line and f"{path}:3:" in line for line in _errors(exc)), _errors(exc)
 
 
-@pytest.mark.parametrize(("node", "message"), [
-    ("eternal_guard: {condition: {key: paused, op: exists}, child: Succeed}", "decorator 'eternal_guard' has no BT.CPP v4 node"),
-    ("running_is_failure: {child: Succeed}", "decorator 'running_is_failure' has no BT.CPP v4 node"),
-    ("parallel: {policy: success_on_all, synchronise: false, children: [Succeed]}", "synchronise: false"),
-    ("timeout: {duration: 0.0005, child: Succeed}", "not a whole number of milliseconds"),
-])
+@pytest.mark.parametrize(
+    ("node", "message"),
+    [
+        ("eternal_guard: {condition: {key: paused, op: exists}, child: Succeed}", "decorator 'eternal_guard' has no BT.CPP v4 node"),
+        ("running_is_failure: {child: Succeed}", "decorator 'running_is_failure' has no BT.CPP v4 node"),
+        ("parallel: {policy: success_on_all, synchronise: false, children: [Succeed]}", "synchronise: false"),
+        ("timeout: {duration: 0.0005, child: Succeed}", "not a whole number of milliseconds"),
+    ],
+)
 def test_vinum_nodes_without_a_btcpp_node_are_export_errors(node: str, message: str, tmp_path: Path) -> None:
     path = tmp_path / "t.yaml"
     path.write_text(f"tree:\n  sequence:\n    children:\n      - {node}\n")

@@ -49,12 +49,11 @@ def parse_btlog(data: bytes) -> tuple[bytes, ET.Element, int, list[tuple[int, in
     """FileLogger2's layout: magic + protocol, int32 XML size, XML, int64 start, 9-byte transitions."""
     magic, data = data[:19], data[19:]
     (size,) = struct.unpack("<i", data[:4])
-    xml, data = ET.fromstring(data[4:4 + size]), data[4 + size:]
+    xml, data = ET.fromstring(data[4 : 4 + size]), data[4 + size :]
     (start,) = struct.unpack("<q", data[:8])
     data = data[8:]
     assert len(data) % 9 == 0
-    records = [(int.from_bytes(data[i:i + 6], "little"), int.from_bytes(data[i + 6:i + 8], "little"), data[i + 8])
-               for i in range(0, len(data), 9)]
+    records = [(int.from_bytes(data[i : i + 6], "little"), int.from_bytes(data[i + 6 : i + 8], "little"), data[i + 8]) for i in range(0, len(data), 9)]
     return magic, xml, start, records
 
 
@@ -97,7 +96,7 @@ def test_btlog_of_a_vinum_trial_has_btcpps_own_format_and_content(tmp_path: Path
     assert abs(ours[2] - reference[2]) < 3_600_000_000  # both start at the trial's wall-clock time (usec)
     assert _final(ours[3]) == _final(reference[3])  # every node ends as it does in BT.CPP
     assert len(_final(ours[3])) == len(_nodes(ours[1]))
-    assert dt.datetime.fromtimestamp(ours[2] / 1e6, dt.timezone.utc).year >= 2024
+    assert dt.datetime.fromtimestamp(ours[2] / 1e6, dt.UTC).year >= 2024
 
 
 def test_btlog_needs_the_btlog_suffix(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -43,22 +43,42 @@ def _hand_built(context) -> py_trees.behaviour.Behaviour:
         return node
 
     seq = py_trees.composites.Sequence
-    return seq("Root", memory=True, children=[
-        leaf(SetValue, "Root.Prepare", {"value": f"/{CONST_PREFIX}2", "output": "/count"}),
-        py_trees.composites.Selector("Root.Choose", memory=True, children=[
-            leaf(CheckValue, "Root.Choose.IsThree", {"value": "/count", "expected": f"/{CONST_PREFIX}3"}),
-            leaf(Wait, "Root.Choose.Pause", {"duration": f"/{CONST_PREFIX}0__DOT__3"}),
-        ]),
-        py_trees.composites.Parallel("Root.Both", policy=ParallelPolicy.SuccessOnOne(), children=[
-            leaf(Running, "Root.Both.Forever", {}),
-            leaf(Wait, "Root.Both.Short", {"duration": f"/{CONST_PREFIX}0__DOT__2"}),
-        ]),
-        py_trees.decorators.Inverter("Root.Not", child=leaf(Fail, "Root.Not.Nope", {})),
-        py_trees.decorators.Retry("Root.Again", num_failures=2, child=seq("Root.Again.Try", memory=False, children=[
-            leaf(Wait, "Root.Again.Try.Tick", {"duration": f"/{CONST_PREFIX}0__DOT__1"}),
-            leaf(Fail, "Root.Again.Try.Boom", {}),
-        ])),
-    ])
+    return seq(
+        "Root",
+        memory=True,
+        children=[
+            leaf(SetValue, "Root.Prepare", {"value": f"/{CONST_PREFIX}2", "output": "/count"}),
+            py_trees.composites.Selector(
+                "Root.Choose",
+                memory=True,
+                children=[
+                    leaf(CheckValue, "Root.Choose.IsThree", {"value": "/count", "expected": f"/{CONST_PREFIX}3"}),
+                    leaf(Wait, "Root.Choose.Pause", {"duration": f"/{CONST_PREFIX}0__DOT__3"}),
+                ],
+            ),
+            py_trees.composites.Parallel(
+                "Root.Both",
+                policy=ParallelPolicy.SuccessOnOne(),
+                children=[
+                    leaf(Running, "Root.Both.Forever", {}),
+                    leaf(Wait, "Root.Both.Short", {"duration": f"/{CONST_PREFIX}0__DOT__2"}),
+                ],
+            ),
+            py_trees.decorators.Inverter("Root.Not", child=leaf(Fail, "Root.Not.Nope", {})),
+            py_trees.decorators.Retry(
+                "Root.Again",
+                num_failures=2,
+                child=seq(
+                    "Root.Again.Try",
+                    memory=False,
+                    children=[
+                        leaf(Wait, "Root.Again.Try.Tick", {"duration": f"/{CONST_PREFIX}0__DOT__1"}),
+                        leaf(Fail, "Root.Again.Try.Boom", {}),
+                    ],
+                ),
+            ),
+        ],
+    )
 
 
 def test_yaml_tree_ticks_like_the_same_tree_built_by_hand() -> None:
@@ -82,8 +102,7 @@ def describe(root: py_trees.behaviour.Behaviour) -> list[tuple]:
                 else:
                     ports[port] = _UUID.sub("<id>", key)  # unwired ports live under the node's own id
         params = {k: getattr(node, k) for k in ("num_failures", "memory") if hasattr(node, k)}
-        nodes.append((type(node).__name__, strip_trailing_uuid4(node.name), ports, params,
-                      [strip_trailing_uuid4(c.name) for c in node.children]))
+        nodes.append((type(node).__name__, strip_trailing_uuid4(node.name), ports, params, [strip_trailing_uuid4(c.name) for c in node.children]))
     return nodes
 
 

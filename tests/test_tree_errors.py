@@ -31,8 +31,7 @@ CORPUS = [
     ("missing_import.yaml", "missing_import.yaml", "import not found", 2, 5),
     ("import_cycle_a.yaml", "import_cycle_b.yaml", "import cycle: import_cycle_a.yaml -> import_cycle_b.yaml -> import_cycle_a.yaml", 2, 5),
     ("recursive_subtree.yaml", "recursive_subtree.yaml", "recursive subtree 'outer': outer -> inner -> outer", 10, 7),
-    ("unknown_decorator_param.yaml", "unknown_decorator_param.yaml",
-     "unknown parameter 'num_failure' of decorator 'retry' (hint: did you mean 'num_failures'?)", 3, 5),
+    ("unknown_decorator_param.yaml", "unknown_decorator_param.yaml", "unknown parameter 'num_failure' of decorator 'retry' (hint: did you mean 'num_failures'?)", 3, 5),
     ("undefined_param.yaml", "undefined_param.yaml", "undefined param '${wiat}' (hint: did you mean 'wait'?)", 5, 23),
     ("duplicate_names.yaml", "duplicate_names.yaml", "duplicate node name 'Root.Same'", 6, 9),
     ("unwritten_key.yaml", "unwritten_key.yaml", "port 'value' of SetValue reads {never_written} (blackboard key '/never_written') but no node writes it", 6, 47),
@@ -61,9 +60,7 @@ def test_a_check_of_an_unwritten_key_is_only_a_warning(tmp_path: Path) -> None:
 
 
 def test_a_key_written_inside_an_imported_subtree_is_not_unwritten(tmp_path: Path) -> None:
-    (tmp_path / "parts.yaml").write_text(
-        "subtrees:\n  raise:\n    tree: {SetValue: {name: Raise, ports: {value: 1, output: '{shared}'}}}\n"
-    )
+    (tmp_path / "parts.yaml").write_text("subtrees:\n  raise:\n    tree: {SetValue: {name: Raise, ports: {value: 1, output: '{shared}'}}}\n")
     (tmp_path / "main.yaml").write_text(
         "imports: [parts.yaml]\ntree:\n  sequence:\n    name: Root\n    children:\n"
         "      - subtree: {id: raise, name: Up, ports: {shared: '{shared}'}}\n"
@@ -106,8 +103,16 @@ def test_bad_set_item_and_unknown_param_are_user_errors(capsys: pytest.CaptureFi
 
 
 # The schema catches what is local to one node; the rest needs `vinum validate`.
-SCHEMA_DETECTABLE = ["empty.yaml", "root_list.yaml", "unknown_type.yaml", "unknown_port.yaml", "missing_port.yaml",
-                     "wrong_type.yaml", "unknown_decorator_param.yaml", "many_errors.yaml"]
+SCHEMA_DETECTABLE = [
+    "empty.yaml",
+    "root_list.yaml",
+    "unknown_type.yaml",
+    "unknown_port.yaml",
+    "missing_port.yaml",
+    "wrong_type.yaml",
+    "unknown_decorator_param.yaml",
+    "many_errors.yaml",
+]
 
 
 @pytest.fixture(scope="module")

@@ -15,10 +15,53 @@ from vinum_bt.tree import load_tree, to_xml
 FIXTURES = Path(__file__).parent / "fixtures" / "tree"
 SEEDS = [p.read_text() for p in sorted((FIXTURES / "good").glob("*.yaml"))]
 XML_SEED = to_xml(load_tree(FIXTURES / "good" / "wired.yaml"))
-WORDS = ["tree", "subtrees", "imports", "params", "sequence", "selector", "parallel", "retry", "eternal_guard",
-         "oneshot", "subtree", "id", "ports", "children", "child", "name", "memory", "policy", "num_failures",
-         "Wait", "SetValue", "CheckValue", "Succeed", "duration", "value", "output", "{x}", "${p}", "{", "}",
-         "[", "]", ":", "-", "\n", "  ", "null", "true", "1.5", "success_on_all", "condition", "op", "==", "&a", "*a"]
+WORDS = [
+    "tree",
+    "subtrees",
+    "imports",
+    "params",
+    "sequence",
+    "selector",
+    "parallel",
+    "retry",
+    "eternal_guard",
+    "oneshot",
+    "subtree",
+    "id",
+    "ports",
+    "children",
+    "child",
+    "name",
+    "memory",
+    "policy",
+    "num_failures",
+    "Wait",
+    "SetValue",
+    "CheckValue",
+    "Succeed",
+    "duration",
+    "value",
+    "output",
+    "{x}",
+    "${p}",
+    "{",
+    "}",
+    "[",
+    "]",
+    ":",
+    "-",
+    "\n",
+    "  ",
+    "null",
+    "true",
+    "1.5",
+    "success_on_all",
+    "condition",
+    "op",
+    "==",
+    "&a",
+    "*a",
+]
 _DIR = Path(tempfile.mkdtemp(prefix="vinum_fuzz_"))
 
 
@@ -38,7 +81,7 @@ def mutated(draw: st.DrawFn, seeds: list[str]) -> str:
         at = draw(st.integers(0, len(text)))
         cut = draw(st.integers(0, 12))
         insert = draw(st.sampled_from(WORDS) | st.text(max_size=4))
-        text = text[:at] + insert + text[at + cut:]
+        text = text[:at] + insert + text[at + cut :]
     return text
 
 

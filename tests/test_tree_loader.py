@@ -97,21 +97,24 @@ def test_eternal_guard_compares_a_blackboard_value(tmp_path: Path, paused: bool,
 def test_literals_are_checked_against_port_types(tmp_path: Path) -> None:
     ok = _write(tmp_path, "ok.yaml", "tree: {Wait: {ports: {duration: 2}}}\n")  # an int is a fine float
     assert load_tree(ok)
-    for value, words in (("true", "takes float, not 'true'"), ("[1, 2]", "takes float, not '1,2'"),
-                         ("null", "cannot be null")):
+    for value, words in (("true", "takes float, not 'true'"), ("[1, 2]", "takes float, not '1,2'"), ("null", "cannot be null")):
         bad = _write(tmp_path, "bad.yaml", f"tree: {{Wait: {{ports: {{duration: {value}}}}}}}\n")
         with pytest.raises(VinumError, match=words.replace("[", r"\[")):
             load_tree(bad)
 
 
 def test_literal_through_a_subtree_port_is_checked_where_it_is_written(tmp_path: Path) -> None:
-    path = _write(tmp_path, "t.yaml", """\
+    path = _write(
+        tmp_path,
+        "t.yaml",
+        """\
         subtrees:
           pause:
             tree: {Wait: {name: P, ports: {duration: "{seconds}"}}}
         tree:
           subtree: {id: pause, name: S, ports: {seconds: soon}}
-        """)
+        """,
+    )
     with pytest.raises(VinumError) as caught:
         load_tree(path)
     (diagnostic,) = caught.value.diagnostics
@@ -120,7 +123,10 @@ def test_literal_through_a_subtree_port_is_checked_where_it_is_written(tmp_path:
 
 
 def test_xml_tree_loads_with_positions(tmp_path: Path) -> None:
-    path = _write(tmp_path, "t.xml", """\
+    path = _write(
+        tmp_path,
+        "t.xml",
+        """\
         <root BTCPP_format="4" main_tree_to_execute="Main">
           <BehaviorTree ID="Main">
             <Sequence name="Root">
@@ -129,7 +135,8 @@ def test_xml_tree_loads_with_positions(tmp_path: Path) -> None:
             </Sequence>
           </BehaviorTree>
         </root>
-        """)
+        """,
+    )
     with pytest.raises(VinumError) as caught:
         load_tree(path)
     (diagnostic,) = caught.value.diagnostics
@@ -143,7 +150,10 @@ def test_xml_tree_loads_with_positions(tmp_path: Path) -> None:
 
 def test_catalogue_has_shipped_leaves_and_behaviours_dirs(tmp_path: Path) -> None:
     assert {"Succeed", "Fail", "Running", "Wait", "SetValue", "CheckValue"} <= set(catalogue())
-    _write(tmp_path, "mine.py", """\
+    _write(
+        tmp_path,
+        "mine.py",
+        """\
         from py_trees.common import Status
         from py_trees.ports import BehaviourWithPorts, PortInformation
 
@@ -154,7 +164,8 @@ def test_catalogue_has_shipped_leaves_and_behaviours_dirs(tmp_path: Path) -> Non
 
             def update(self):
                 return Status.SUCCESS
-        """)
+        """,
+    )
     assert "Beep" not in catalogue()
     assert "Beep" in catalogue([tmp_path])
     tree = _write(tmp_path, "t.yaml", "tree: {Beep: {ports: {loud: true}}}\n")
@@ -173,8 +184,7 @@ def test_behaviours_command_lists_ports(capsys: pytest.CaptureFixture[str]) -> N
     entries = {e["type"]: e for e in json.loads(capsys.readouterr().out)}
     wait = entries["Wait"]
     assert wait["module"] == "behaviours.common" and wait["summary"].startswith("Stay RUNNING")
-    assert wait["inputs"]["duration"] == {"type": "float", "required": True, "default": None,
-                                          "description": "seconds of mission time to wait"}
+    assert wait["inputs"]["duration"] == {"type": "float", "required": True, "default": None, "description": "seconds of mission time to wait"}
     assert main(["behaviours"]) == 0
     assert "Wait  (behaviours.common)" in capsys.readouterr().out
 
@@ -200,7 +210,10 @@ def test_a_port_with_fixed_choices_refuses_a_typo_when_the_tree_loads() -> None:
     with pytest.raises(VinumError) as caught:
         load_tree("vineyard_row", params={"autonomy": "supervisd", "row_method": "ransack"})
     messages = [d.format() for d in caught.value.diagnostics]
-    assert any("approach_and_prune.yaml:" in m and "port 'autonomy' of AwaitConfirmation takes one of full, supervised, not 'supervisd'" in m and "did you mean 'supervised'" in m for m in messages)
+    assert any(
+        "approach_and_prune.yaml:" in m and "port 'autonomy' of AwaitConfirmation takes one of full, supervised, not 'supervisd'" in m and "did you mean 'supervised'" in m
+        for m in messages
+    )
     assert any("port 'method' of FitRow takes one of determinant, ransac, not 'ransack'" in m for m in messages)
     spec = load_tree("vineyard_row", params={"autonomy": "supervised", "row_method": "determinant"})
     assert spec.params["autonomy"] == "supervised"

@@ -66,7 +66,7 @@ def test_with_a_token_the_page_and_socket_need_it() -> None:
         assert _get(base + "/")[0] == 403
         assert _get(base + "/?token=wrong")[0] == 403
         status, body = _get(base + "/?token=s3cret")
-        assert status == 200 and "<svg id=\"tree\"" in body
+        assert status == 200 and '<svg id="tree"' in body
         assert _get(base + "/dashboard.js")[0] == 200  # code only, no trial data
         assert _get(base + "/secrets")[0] == 404
         with pytest.raises(Exception, match="403"):
@@ -86,8 +86,7 @@ def _stalled_client(port: int) -> socket.socket:
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
     sock.connect(("127.0.0.1", port))
     sock.sendall(
-        b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-        b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n"
+        b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n"
     )
     assert sock.recv(12) == b"HTTP/1.1 101"
     return sock
@@ -209,7 +208,7 @@ def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
         # statuses change as ticks arrive
         for event in trial_events[upto + 1 :]:
             dashboard(event)
-        page.wait_for_selector('#root-status.success')
+        page.wait_for_selector("#root-status.success")
         assert _node(page, "Search").get_attribute("data-status") == "SUCCESS"
         assert _node(page, "Prune", 3).get_attribute("data-status") == "SUCCESS"
         # a click shows the node's details
@@ -220,10 +219,10 @@ def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
         # folding a subtree hides its nodes
         page.locator("#tree-fit").click()  # the whole tree in view
         page.wait_for_timeout(100)
-        page.locator('#tree g.fold').nth(1).click()  # Row's fold button
+        page.locator("#tree g.fold").nth(1).click()  # Row's fold button
         page.wait_for_function("document.querySelectorAll('#tree g.node').length < 16")
         assert "hidden" in page.locator("#tree").inner_html()
-        page.locator('#tree g.fold').nth(1).click()
+        page.locator("#tree g.fold").nth(1).click()
         # the map shows the vines with ids and status
         chips = page.locator("#vine-chips .chip")
         assert chips.count() == 4
@@ -237,7 +236,7 @@ def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
         assert _node(page, "Approach").get_attribute("data-status") == "RUNNING"
         assert page.locator("#c-pruned").inner_text() == "0"
         page.locator("#live").click()
-        page.wait_for_selector('#root-status.success')
+        page.wait_for_selector("#root-status.success")
         ARTIFACTS.mkdir(exist_ok=True)
         page.screenshot(path=str(ARTIFACTS / "dashboard_live.png"))
         assert not errors, errors

@@ -42,8 +42,14 @@ def _free_port() -> int:
 
 def _start(*args: str, tmp_path: Path) -> tuple[subprocess.Popen, list[str]]:
     env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "vinum_bt", "run", "--view", "none", "--out", str(tmp_path / "out"), *args],
-                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vinum_bt", "run", "--view", "none", "--out", str(tmp_path / "out"), *args],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     lines: list[str] = []
     threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, "")), daemon=True).start()
     return proc, lines
@@ -119,6 +125,7 @@ def test_foxglove_beyond_loopback_without_a_token_is_refused(tmp_path: Path) -> 
 
 def test_beyond_loopback_only_a_client_with_the_token_gets_in(tmp_path: Path) -> None:
     from fixtures.viz.trial import WalkingRobot, run_trial
+
     from vinum_bt.viz.foxglove import FoxgloveLive
 
     port = _free_port()

@@ -113,8 +113,11 @@ def test_stage_timing_counts_leaves_only(trial) -> None:
 
 def test_the_run_section_is_a_table_of_rounded_values(trial, tmp_path: Path) -> None:
     _, _, events = trial
-    extra = {"result": {"status": "SUCCESS", "duration_s": 80.10000000000063}, "score": {"mean_m": 0.041666666666, "arrivals": [{"x": 1.0}] * 8},
-             "params": {"cluster_radius": 0.3, "closed_loop": True, "row_side": None}}
+    extra = {
+        "result": {"status": "SUCCESS", "duration_s": 80.10000000000063},
+        "score": {"mean_m": 0.041666666666, "arrivals": [{"x": 1.0}] * 8},
+        "params": {"cluster_radius": 0.3, "closed_loop": True, "row_side": None},
+    }
     write_report(events, tmp_path / "r.html", extra=extra)
     page = (tmp_path / "r.html").read_text()
     run = page.split("<h2>Run</h2>", 1)[1]
@@ -138,4 +141,3 @@ def test_one_colour_per_vine_status_in_the_dashboard_the_report_and_score_png() 
         assert css[part] == VIEW_COLOURS[part]
     scoring = (Path(__file__).resolve().parent.parent / "vinum_bt" / "robot" / "sim" / "scoring.py").read_text()
     assert "tab:" not in scoring.split("def plot", 1)[1].split("class Scoring", 1)[0]  # score.png draws with VIEW_COLOURS only
-

@@ -72,9 +72,20 @@ def test_stage_and_vine_times_add_up_to_the_mission_time() -> None:
 
 def test_missing_or_odd_mission_values_are_tolerated() -> None:
     state = TrialState()
-    state.apply({"kind": "tree", "tree_name": "t", "source": "", "meta": {}, "nodes": [{"id": "a", "parent": None, "name": "A", "path": "A", "type": "X", "ports": {}, "children": []}]})
+    state.apply(
+        {"kind": "tree", "tree_name": "t", "source": "", "meta": {}, "nodes": [{"id": "a", "parent": None, "name": "A", "path": "A", "type": "X", "ports": {}, "children": []}]}
+    )
     state.apply({"kind": "mission", "t": 0.0, "name": "pruned", "data": {"vine": {"id": 7}}})
-    frame = state.apply({"kind": "tick", "seq": 1, "t": 0.0, "status": "RUNNING", "nodes": [["a", "RUNNING", ""]], "mission": {"row": "?", "goal": 3, "vines": {"7": {"id": 7, "x": 1, "y": 2, "status": "pruned"}}}})
+    frame = state.apply(
+        {
+            "kind": "tick",
+            "seq": 1,
+            "t": 0.0,
+            "status": "RUNNING",
+            "nodes": [["a", "RUNNING", ""]],
+            "mission": {"row": "?", "goal": 3, "vines": {"7": {"id": 7, "x": 1, "y": 2, "status": "pruned"}}},
+        }
+    )
     assert frame["vines"] == [{"id": 7, "status": "pruned", "x": 1, "y": 2}]
     assert frame["summary"]["visited"] == 1 and frame["summary"]["row_heading_deg"] is None
     assert frame["summary"]["active"] == ["A"]

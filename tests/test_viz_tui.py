@@ -48,7 +48,7 @@ def test_the_live_view_ends_on_the_final_state() -> None:
     result, _ = run_trial(view)
     view.close()
     text = console.export_text()
-    final = text[text.rindex("test_row"):]
+    final = text[text.rindex("test_row") :]
     assert "✔ SUCCESS" in final and f"tick {result.ticks}" in final
     assert "✘" not in final and "●" not in final
     assert "4 confirmed · 4 visited · 4 total" in final

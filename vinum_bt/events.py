@@ -34,7 +34,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any, ClassVar, Protocol, get_type_hints
 
-from vinum_bt.types import Pose2D, VineRecord
+from vinum_bt.types import Pose2D, RowSide, VineRecord
 
 __all__ = [
     "NodeInfo",
@@ -222,7 +222,7 @@ class UnknownEvent(MissionEvent):
     event_name: str
     fields_: dict[str, Any] = field(default_factory=dict)
 
-    @property  # type: ignore[override]
+    @property
     def name(self) -> str:  # type: ignore[override]
         return self.event_name
 
@@ -258,7 +258,7 @@ class RowFitted(MissionEvent):
     point: Point | None = optional()
     direction: Point | None = optional()
     heading: float
-    side: int | None = optional()
+    side: RowSide | None = optional()
     inliers: list[int] | None = optional()
     residual: float
     sides: int | None = optional()
@@ -418,7 +418,7 @@ class PruneStarted(MissionEvent):
 
     name: ClassVar[str] = "prune_started"
     vine_id: int
-    dwell: bool
+    dwell: float
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -536,7 +536,7 @@ class RunEnded(MissionEvent):
     status: str
     reason: str
     ticks: int
-    terminated: bool
+    terminated: list[str]
     incomplete: list[str]
     error: str | None = optional()
 

@@ -178,9 +178,16 @@ _SENTENCES: dict[type[MissionEvent], Callable[[dict[str, Any]], str]] = {
     Sighted: lambda d: f"Vine {vine_id_of(d)} " + ("in sight again" if d.get("seen") else "not in sight from here"),
     Corrected: lambda d: f"Corrected the approach to vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} off, step {d.get('step', '?')}",
     Residual: lambda d: f"Vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} from the goal after {d.get('tries', 0)} correction(s)",
-    RowFitted: lambda d: ("Row line updated" if d.get("updated") else "Row line fitted") + f" ({d.get('method', '?')}): {len(d.get('inliers') or [])} vines, heading {math.degrees(float(d['heading'])):.1f}°, residual {_cm(d.get('residual'))}",
-    Arrived: lambda d: "Arrived" + (f" at vine {vine_id_of(d)}" if vine_id_of(d) is not None else "") + (f", {_cm(arrival_error_of(d))} off" if arrival_error_of(d) is not None else ""),
-    ConfirmRequested: lambda d: f"Asked the operator to confirm pruning vine {vine_id_of(d)}" + (f" ({float(d['timeout']):g} s, then {d.get('on_timeout', 'skip')})" if _number(d.get("timeout")) else ""),
+    RowFitted: lambda d: (
+        ("Row line updated" if d.get("updated") else "Row line fitted")
+        + f" ({d.get('method', '?')}): {len(d.get('inliers') or [])} vines, heading {math.degrees(float(d['heading'])):.1f}°, residual {_cm(d.get('residual'))}"
+    ),
+    Arrived: lambda d: (
+        "Arrived" + (f" at vine {vine_id_of(d)}" if vine_id_of(d) is not None else "") + (f", {_cm(arrival_error_of(d))} off" if arrival_error_of(d) is not None else "")
+    ),
+    ConfirmRequested: lambda d: (
+        f"Asked the operator to confirm pruning vine {vine_id_of(d)}" + (f" ({float(d['timeout']):g} s, then {d.get('on_timeout', 'skip')})" if _number(d.get("timeout")) else "")
+    ),
     OperatorDecision: lambda d: f"Vine {vine_id_of(d)}: {d.get('decision', '?')} by {d.get('who', 'the operator')}{_why(d)}",
     OperatorCommand: lambda d: f"Operator: {str(d.get('decision', '?')).replace('_', ' ')}",
     PruneStarted: lambda d: f"Pruning vine {vine_id_of(d)}",

@@ -204,14 +204,10 @@ class _Builder:
             try:
                 hash(k)
             except TypeError:
-                raise yaml.constructor.ConstructorError(
-                    "while constructing a mapping", node.start_mark, "found an unhashable key", key_node.start_mark
-                ) from None
+                raise yaml.constructor.ConstructorError("while constructing a mapping", node.start_mark, "found an unhashable key", key_node.start_mark) from None
             if index >= merged:
                 if k in own_keys:
-                    raise yaml.constructor.ConstructorError(
-                        "while constructing a mapping", node.start_mark, f"found duplicate key '{k}'", key_node.start_mark
-                    )
+                    raise yaml.constructor.ConstructorError("while constructing a mapping", node.start_mark, f"found duplicate key '{k}'", key_node.start_mark)
                 own_keys.add(k)
             mapping[k] = self.build(value_node)
             mapping.key_pos[k] = key_node.start_mark

@@ -42,8 +42,7 @@ from vinum_bt.sweep.grid import Combination
 from vinum_bt.sweep.results import RunRow
 from vinum_bt.sweep.summary import HEADER, Group, markdown, summarize
 
-__all__ = ["Case", "RunScore", "BenchResult", "METHODS", "DEFAULT_CASES", "QUICK_CASES", "PAPER_REPORTED", "run_mission",
-           "run_benchmark", "accuracy_combinations"]
+__all__ = ["Case", "RunScore", "BenchResult", "METHODS", "DEFAULT_CASES", "QUICK_CASES", "PAPER_REPORTED", "run_mission", "run_benchmark", "accuracy_combinations"]
 
 METHODS: dict[str, dict[str, Any]] = {
     "paper": {"closed_loop": False, "row_method": "determinant", "trunk_point": "center", "segmenter": "bark"},
@@ -53,6 +52,7 @@ METHODS: dict[str, dict[str, Any]] = {
 
 PAPER_REPORTED = {"hyqreal": (21.5, 17.6, "field, HyQReal"), "aliengo": (3.4, 2.2, "lab, Aliengo")}
 """The paper's reported arrival error, mean and std in cm, per robot."""
+
 
 @dataclass(frozen=True)
 class Case:
@@ -114,20 +114,19 @@ def run_mission(case: Case, method: str, seed: int, *, max_time: float = 900.0) 
     from vinum_bt.bench.mission import simulate_mission
 
     s = simulate_mission(case.tree, case.scenario, case.profile, case.params(method), seed, max_time=max_time)
-    return RunScore(method, case.scenario, case.profile, seed, s.outcome, s.errors_m, s.visited, s.total, s.skipped, s.false_vines,
-                    s.duration_s, s.residuals_m, s.wall_s)
+    return RunScore(method, case.scenario, case.profile, seed, s.outcome, s.errors_m, s.visited, s.total, s.skipped, s.false_vines, s.duration_s, s.residuals_m, s.wall_s)
 
 
-def accuracy_combinations(cases: Sequence[Case] = DEFAULT_CASES, seeds: Sequence[int] = (0, 1, 2),
-                          methods: Sequence[str] = ("paper", "ours"), *, max_time: float = 900.0) -> list[Combination]:
+def accuracy_combinations(
+    cases: Sequence[Case] = DEFAULT_CASES, seeds: Sequence[int] = (0, 1, 2), methods: Sequence[str] = ("paper", "ours"), *, max_time: float = 900.0
+) -> list[Combination]:
     """The benchmark's built-in sweep spec: every case x method x seed, seed by seed; the method is the variant."""
     unknown = [m for m in methods if m not in METHODS]
     if unknown:
         from vinum_bt.errors import VinumError
 
         raise VinumError(f"unknown benchmark method(s): {', '.join(unknown)}", hint=f"use: {', '.join(METHODS)}")
-    return [Combination(method, case.tree, case.params(method), case.scenario, case.profile, seed, max_time)
-            for seed in seeds for case in cases for method in methods]
+    return [Combination(method, case.tree, case.params(method), case.scenario, case.profile, seed, max_time) for seed in seeds for case in cases for method in methods]
 
 
 def _references(groups: Sequence[Group]) -> list[dict[str, str]]:

@@ -77,6 +77,15 @@ def simulate_mission(
         robot.close()
         py_trees.blackboard.Blackboard.clear()
     return MissionScore(
-        result.reason, result.exit_code, list(score.errors_m), score.visited, score.total_vines, len(score.skipped),
-        score.false_vines, score.duration, residuals, time.perf_counter() - started, len(missing),
+        result.reason,
+        result.exit_code,
+        list(score.errors_m),
+        score.visited,
+        score.total_vines,
+        len(score.skipped),
+        score.false_vines,
+        score.duration,
+        residuals,
+        time.perf_counter() - started,
+        len(missing),
     )

@@ -56,7 +56,9 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("bark_dark", {"rows": _ROW, "trunk": {"colour": [72, 50, 32], "colour_jitter": 10}}, {}, "dark bark"),
     Variant("clutter_dense", {"rows": _ROW, "clutter": {"count": 8, "offset": [0.45, 1.2]}}, {}, "8 bark-coloured stakes off the row"),
     Variant("clutter_across", {"rows": _ROW, "clutter": {"at": [[1.6, 0.45], [1.6, 0.9], [1.6, 1.35], [1.6, 1.8], [1.6, -0.45]]}}, {}, "a stake line across the row"),
-    Variant("clutter_beside", {"rows": _ROW, "clutter": {"at": [[-0.8 + 1.1 * k, -0.5] for k in range(6)]}}, {"row_spacing": 0.8}, "a stake line 0.5 m beside the row (spacing known)"),
+    Variant(
+        "clutter_beside", {"rows": _ROW, "clutter": {"at": [[-0.8 + 1.1 * k, -0.5] for k in range(6)]}}, {"row_spacing": 0.8}, "a stake line 0.5 m beside the row (spacing known)"
+    ),
     Variant("jitter_6cm", {"rows": {**_ROW, "jitter": 0.06}}, {}, "6 cm lateral jitter"),
     Variant("fog", {"rows": _ROW, "weather": {"fog": {"density": 0.25, "dropout": 0.8}, "light": 0.8}}, {}, "uniform fog (no patches)"),
     Variant("low_light", {"rows": _ROW, "weather": {"light": 0.45}}, {}, "light at 45%"),
@@ -71,15 +73,39 @@ def write_variants(folder: str | Path, variants: Sequence[Variant] = VARIANTS) -
     return {v.name: write_variant(Path(folder) / f"{v.name}.yaml", "default_row", v.changes) for v in variants}
 
 
-def robustness_combinations(scenarios: dict[str, Path], seeds: Sequence[int], profile: str = "hyqreal", methods: Sequence[str] = ("paper", "ours"),
-                            variants: Sequence[Variant] = VARIANTS, *, max_time: float = 600.0) -> list[Combination]:
+def robustness_combinations(
+    scenarios: dict[str, Path],
+    seeds: Sequence[int],
+    profile: str = "hyqreal",
+    methods: Sequence[str] = ("paper", "ours"),
+    variants: Sequence[Variant] = VARIANTS,
+    *,
+    max_time: float = 600.0,
+) -> list[Combination]:
     """The benchmark's sweep: every variant x method x seed on ``profile``; the method is the sweep variant."""
-    return [Combination(method, "vineyard_row", {**METHODS[method], **v.params}, str(scenarios[v.name]), profile, seed, max_time)
-            for seed in seeds for v in variants for method in methods]
+    return [
+        Combination(method, "vineyard_row", {**METHODS[method], **v.params}, str(scenarios[v.name]), profile, seed, max_time)
+        for seed in seeds
+        for v in variants
+        for method in methods
+    ]
 
 
-COLUMNS = ("variant", "method", "runs", "exit 0/4/other", "visited", "false vines", "suspected missing", "silent misses",
-           "mean (cm)", "95% CI (cm)", "p95 (cm)", "max (cm)", "time (s)")
+COLUMNS = (
+    "variant",
+    "method",
+    "runs",
+    "exit 0/4/other",
+    "visited",
+    "false vines",
+    "suspected missing",
+    "silent misses",
+    "mean (cm)",
+    "95% CI (cm)",
+    "p95 (cm)",
+    "max (cm)",
+    "time (s)",
+)
 
 
 def _cm(value: float) -> str:
@@ -103,26 +129,48 @@ class RobustnessResult:
             errors = [e for r in done for e in r.errors_m]
             low, high = bootstrap_mean_ci([r.errors_m for r in done])
             codes = [r.exit_code for r in done]
-            out.append({
-                "variant": variant, "method": method, "runs": len(rows),
-                "exit_0": codes.count(0), "exit_4": codes.count(4), "exit_other": len(rows) - codes.count(0) - codes.count(4),
-                "visited": sum(r.visited or 0 for r in done), "total": sum(r.total or 0 for r in done),
-                "false_vines": sum(r.false_vines or 0 for r in done), "suspected_missing": sum(r.suspected_missing or 0 for r in done),
-                "silent_misses": sum(1 for r in done if (r.visited or 0) < (r.total or 0) and r.exit_code == 0),
-                "mean_m": float(np.mean(errors)) if errors else math.nan, "ci_low_m": low, "ci_high_m": high,
-                "p95_m": float(np.percentile(errors, 95)) if errors else math.nan, "max_m": float(np.max(errors)) if errors else math.nan,
-                "time_s": float(np.mean([r.mission_time_s for r in done if r.mission_time_s is not None])) if done else math.nan,
-            })
+            out.append(
+                {
+                    "variant": variant,
+                    "method": method,
+                    "runs": len(rows),
+                    "exit_0": codes.count(0),
+                    "exit_4": codes.count(4),
+                    "exit_other": len(rows) - codes.count(0) - codes.count(4),
+                    "visited": sum(r.visited or 0 for r in done),
+                    "total": sum(r.total or 0 for r in done),
+                    "false_vines": sum(r.false_vines or 0 for r in done),
+                    "suspected_missing": sum(r.suspected_missing or 0 for r in done),
+                    "silent_misses": sum(1 for r in done if (r.visited or 0) < (r.total or 0) and r.exit_code == 0),
+                    "mean_m": float(np.mean(errors)) if errors else math.nan,
+                    "ci_low_m": low,
+                    "ci_high_m": high,
+                    "p95_m": float(np.percentile(errors, 95)) if errors else math.nan,
+                    "max_m": float(np.max(errors)) if errors else math.nan,
+                    "time_s": float(np.mean([r.mission_time_s for r in done if r.mission_time_s is not None])) if done else math.nan,
+                }
+            )
         return out
 
     def markdown(self) -> str:
         """The table as Markdown."""
         lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
         for g in self.groups():
-            cells = [g["variant"], g["method"], str(g["runs"]), f"{g['exit_0']}/{g['exit_4']}/{g['exit_other']}",
-                     f"{g['visited']}/{g['total']}", str(g["false_vines"]), str(g["suspected_missing"]), str(g["silent_misses"]),
-                     _cm(g["mean_m"]), f"{_cm(g['ci_low_m'])}-{_cm(g['ci_high_m'])}", _cm(g["p95_m"]), _cm(g["max_m"]),
-                     "-" if math.isnan(g["time_s"]) else f"{g['time_s']:.0f}"]
+            cells = [
+                g["variant"],
+                g["method"],
+                str(g["runs"]),
+                f"{g['exit_0']}/{g['exit_4']}/{g['exit_other']}",
+                f"{g['visited']}/{g['total']}",
+                str(g["false_vines"]),
+                str(g["suspected_missing"]),
+                str(g["silent_misses"]),
+                _cm(g["mean_m"]),
+                f"{_cm(g['ci_low_m'])}-{_cm(g['ci_high_m'])}",
+                _cm(g["p95_m"]),
+                _cm(g["max_m"]),
+                "-" if math.isnan(g["time_s"]) else f"{g['time_s']:.0f}",
+            ]
             lines.append("| " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 
@@ -173,8 +221,17 @@ class RobustnessResult:
         return paths
 
 
-def run_robustness(out_dir: str | Path, seeds: Sequence[int] = (0, 1), *, profile: str = "hyqreal", methods: Sequence[str] = ("paper", "ours"),
-                   variants: Sequence[Variant] = VARIANTS, executor: Executor | None = None, resume: bool = False, progress: bool = True) -> RobustnessResult:
+def run_robustness(
+    out_dir: str | Path,
+    seeds: Sequence[int] = (0, 1),
+    *,
+    profile: str = "hyqreal",
+    methods: Sequence[str] = ("paper", "ours"),
+    variants: Sequence[Variant] = VARIANTS,
+    executor: Executor | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> RobustnessResult:
     """Write the variants under ``out_dir/scenarios``, run every variant x method x seed as a sweep into ``out_dir``, and table it."""
     from vinum_bt.sweep.driver import run_sweep
 

@@ -57,8 +57,14 @@ def accuracy_command(args: argparse.Namespace) -> int:
     """Run the benchmark, print the table, write the files."""
     from vinum_bt.bench.accuracy import DEFAULT_CASES, QUICK_CASES, run_benchmark
 
-    result = run_benchmark(QUICK_CASES if args.quick else DEFAULT_CASES, seeds=range(args.seeds), executor=executor_from_args(args, args.out),
-                           out_dir=args.out, resume=args.resume, progress=args.progress)
+    result = run_benchmark(
+        QUICK_CASES if args.quick else DEFAULT_CASES,
+        seeds=range(args.seeds),
+        executor=executor_from_args(args, args.out),
+        out_dir=args.out,
+        resume=args.resume,
+        progress=args.progress,
+    )
     paths = result.write(args.out)
     print(result.markdown())
     print("wrote " + ", ".join(str(p) for p in paths.values()))
@@ -80,8 +86,9 @@ def robustness_command(args: argparse.Namespace) -> int:
     if unknown:
         raise VinumError(f"--only: unknown variant(s) {', '.join(unknown)}", hint=f"variants: {', '.join(names)}")
     variants = [v for v in VARIANTS if not args.only or v.name in args.only]
-    result = run_robustness(args.out, range(args.seeds), profile=args.profile, variants=variants, executor=executor_from_args(args, args.out),
-                            resume=args.resume, progress=args.progress)
+    result = run_robustness(
+        args.out, range(args.seeds), profile=args.profile, variants=variants, executor=executor_from_args(args, args.out), resume=args.resume, progress=args.progress
+    )
     paths = result.write(args.out)
     print(result.markdown())
     print("wrote " + ", ".join(str(p) for p in paths.values()))

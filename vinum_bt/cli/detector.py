@@ -94,7 +94,9 @@ def _train(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     if result.losses:
-        print(f"trained {len(result.losses)} iterations (total {result.iteration}, epoch {result.epoch}/{settings.epochs}, {result.seconds / 60:.1f} min); loss {result.losses[0]:.3f} -> {result.losses[-1]:.3f}; stopped: {result.stopped}")
+        print(
+            f"trained {len(result.losses)} iterations (total {result.iteration}, epoch {result.epoch}/{settings.epochs}, {result.seconds / 60:.1f} min); loss {result.losses[0]:.3f} -> {result.losses[-1]:.3f}; stopped: {result.stopped}"
+        )
     else:
         print(f"nothing to do: the checkpoint has reached epoch {result.epoch}/{settings.epochs} or its {settings.budget_s / 60:.0f} min budget")
     print(f"checkpoint: {result.checkpoint}\nloss curve: {result.checkpoint}.loss.png")
@@ -196,7 +198,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sub = parser.add_subparsers(dest="detector_command", metavar="SUBCOMMAND", parser_class=type(parser))
 
     train = sub.add_parser("train", help="train a Mask R-CNN on COCO instance data (resumable)")
-    train.add_argument("--preset", choices=("sim",), help="a measured recipe: sim = the randomised simulator data (exported to the cache on first use), mobilenet_v3_lite, a 60 min budget, written to the cache where `segmenter: maskrcnn` finds it")
+    train.add_argument(
+        "--preset",
+        choices=("sim",),
+        help="a measured recipe: sim = the randomised simulator data (exported to the cache on first use), mobilenet_v3_lite, a 60 min budget, written to the cache where `segmenter: maskrcnn` finds it",
+    )
     train.add_argument("--coco", action="append", help="COCO dataset folder (or its annotation file); a train/ split is used when present; repeat to train on several")
     train.add_argument("--out", help="checkpoint to write (default: out/detector/VARIANT.pt, the --resume file, or with --preset the cache's PRESET.train.pt)")
     train.add_argument("--export", help="also write a weights-only copy here at every save (with --preset: the cache's PRESET.pt)")
@@ -207,7 +213,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--budget-min", type=positive(float), default=None, help="total wall-clock minutes of training; saves and stops when spent (preset sim: 60)")
     train.add_argument("--batch-size", type=positive(int), default=None, help="images per step (default 2)")
     train.add_argument("--lr", type=positive(float), default=None, help="AdamW learning rate (default: 3e-4; preset sim: 1e-3)")
-    train.add_argument("--schedule", choices=("constant", "cosine"), default=None, help="learning rate after the warm-up: constant, or cosine over the epochs or the budget (default constant; preset sim: cosine)")
+    train.add_argument(
+        "--schedule",
+        choices=("constant", "cosine"),
+        default=None,
+        help="learning rate after the warm-up: constant, or cosine over the epochs or the budget (default constant; preset sim: cosine)",
+    )
     train.add_argument("--warmup", type=number(int, low=0, high=10**9), default=None, help="iterations of linear learning-rate warm-up (default 0; preset sim: 50)")
     train.add_argument("--checkpoint-every", type=number(int, low=0, high=10**9), default=None, help="also save every N iterations (0: only at epoch ends; default 200)")
     train.add_argument("--rois-per-image", type=positive(int), default=None, help="proposals per image the heads learn from (default 512; preset sim: 64)")
@@ -223,9 +234,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     export.set_defaults(func=_export)
 
     evaluate = sub.add_parser("eval", help="COCO AP and AP50 (mask, box) of a checkpoint and the colour segmenter, per held-out condition")
-    evaluate.add_argument("--coco", required=True, help="COCO dataset folder: an export with valid/ and heldout/NAME/ (one row each), or one dataset (valid/, val/ or test/ split when present)")
+    evaluate.add_argument(
+        "--coco", required=True, help="COCO dataset folder: an export with valid/ and heldout/NAME/ (one row each), or one dataset (valid/, val/ or test/ split when present)"
+    )
     evaluate.add_argument("--checkpoint", default="", help="Mask R-CNN checkpoint (default: the cached model of `vinum detector train --preset sim`)")
-    evaluate.add_argument("--compare", action="append", metavar="SEGMENTER", help="configured segmenter scored on the same images (repeatable; default bark_robust; --compare none for none)")
+    evaluate.add_argument(
+        "--compare", action="append", metavar="SEGMENTER", help="configured segmenter scored on the same images (repeatable; default bark_robust; --compare none for none)"
+    )
     evaluate.add_argument("--json", help="also write the scores to this JSON file")
     evaluate.add_argument("--plot", help="also draw mask AP50 per condition and segmenter to this PNG")
     _add_network_options(evaluate)

@@ -12,11 +12,13 @@ __all__ = ["register"]
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum ledger``."""
     p = subparsers.add_parser(
-        "ledger", help="print or export a per-vine ledger",
+        "ledger",
+        help="print or export a per-vine ledger",
         description="Print the per-vine ledger that `vinum run --ledger FILE` keeps (one row per vine: where it is, "
-                    "its status and why, the arrival error, attempts), or export it: --csv for a spreadsheet, "
-                    "--geojson for a map (longitude/latitude when the vineyard is georeferenced). "
-                    "Example: vinum ledger row3.sqlite --csv > row3.csv")
+        "its status and why, the arrival error, attempts), or export it: --csv for a spreadsheet, "
+        "--geojson for a map (longitude/latitude when the vineyard is georeferenced). "
+        "Example: vinum ledger row3.sqlite --csv > row3.csv",
+    )
     p.add_argument("file", help="ledger file written by `vinum run --ledger`")
     fmt = p.add_mutually_exclusive_group()
     fmt.add_argument("--csv", action="store_true", help="write CSV to stdout")

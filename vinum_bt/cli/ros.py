@@ -15,7 +15,6 @@ import argparse
 from pathlib import Path
 
 from vinum_bt.cli.argtypes import number
-
 from vinum_bt.errors import VinumError
 
 __all__ = ["register", "detect_command"]
@@ -23,8 +22,9 @@ __all__ = ["register", "detect_command"]
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum detect``."""
-    p = subparsers.add_parser("detect", help="find the vines in a recorded rosbag2 (offline perception + filter + row fit)",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser(
+        "detect", help="find the vines in a recorded rosbag2 (offline perception + filter + row fit)", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--bag", type=Path, required=True, help="rosbag2 folder, .mcap or .db3 file")
     p.add_argument("--profile", default="hyqreal", help="robot profile (its config/ros2 file names the topics; default hyqreal)")
     p.add_argument("--ros-params", type=Path, help="another ROS 2 interface file for the topics")
@@ -82,15 +82,19 @@ def detect_command(args: argparse.Namespace) -> int:
     finally:
         robot.close()
     if found.frames == 0:
-        raise VinumError(f"no synced camera frames in {args.bag} (dropped for missing tf: {robot.skipped_frames})",
-                         hint="the bag needs colour, depth and camera_info with matching stamps, and tf to the map frame")
+        raise VinumError(
+            f"no synced camera frames in {args.bag} (dropped for missing tf: {robot.skipped_frames})",
+            hint="the bag needs colour, depth and camera_info with matching stamps, and tf to the map frame",
+        )
     print(f"{found.frames} frames, {len(found.detections)} detections, {len(found.tracks)} tracks, {len(found.confirmed)} vines confirmed")
     for t in found.confirmed:
         print(f"  vine {t.id:3d}  x={t.x:8.3f}  y={t.y:8.3f}  hits={t.hits:3d}  spread={t.spread:.3f} m")
     if found.row is not None:
         row = found.row.working
-        print(f"row ({row.method}): point ({row.point[0]:.3f}, {row.point[1]:.3f}) direction ({row.direction[0]:.3f}, {row.direction[1]:.3f}) "
-              f"side {row.side}, {len(row.inlier_ids)} vines, residual {row.residual:.3f} m")
+        print(
+            f"row ({row.method}): point ({row.point[0]:.3f}, {row.point[1]:.3f}) direction ({row.direction[0]:.3f}, {row.direction[1]:.3f}) "
+            f"side {row.side}, {len(row.inlier_ids)} vines, residual {row.residual:.3f} m"
+        )
     else:
         print("row: not fitted (too few vines in line)")
     if args.output is not None:

@@ -30,8 +30,7 @@ def _build(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum ros2 build-interfaces``."""
-    ros2 = subparsers.add_parser("ros2", help="ROS 2 set-up: build the interface packages", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ros2 = subparsers.add_parser("ros2", help="ROS 2 set-up: build the interface packages", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ros2.add_subparsers(dest="ros2_command", metavar="SUBCOMMAND", parser_class=type(ros2))
     build = sub.add_parser("build-interfaces", help="generate tf2_msgs, nav2_msgs (NavigateToPose) and vinum_interfaces")
     build.add_argument("--prefix", type=Path, help="install prefix (default: inside this environment; $VINUM_ROS2_PREFIX overrides)")

@@ -80,7 +80,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--bag", type=Path, help="rosbag2 to replay (with --robot replay)")
     p.add_argument("--ros-params", type=Path, help="ROS 2 adapter parameters file (with --robot ros2)")
     p.add_argument("--rate", type=positive(float, MAX_RATE_HZ), default=10.0, help="tick rate in Hz (default 10, at most 1000)")
-    p.add_argument("--speed", type=speed, metavar="FACTOR", help="simulator pace, times real time (1: real time; 0: as fast as possible; default: real time with supervised autonomy, --dashboard or --foxglove, else as fast as possible)")
+    p.add_argument(
+        "--speed",
+        type=speed,
+        metavar="FACTOR",
+        help="simulator pace, times real time (1: real time; 0: as fast as possible; default: real time with supervised autonomy, --dashboard or --foxglove, else as fast as possible)",
+    )
     p.add_argument("--max-time", type=positive(float), default=1800.0, help="stop after this many mission seconds (default 1800)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE", help="override a tree param (repeatable)")
     p.add_argument("--config", type=Path, help="YAML file of param overrides")
@@ -88,10 +93,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--view", choices=("auto", "tui", "plain", "none"), default="auto", help="live view (auto: tui on a terminal, plain lines otherwise)")
     p.add_argument("--dashboard", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT", help="serve the live web dashboard (default 127.0.0.1:8765)")
     p.add_argument("--token", help="access token of the dashboard and Foxglove (required to bind beyond loopback)")
-    p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8766", metavar="HOST:PORT", help="stream the trial live to Foxglove (the --record channels; default 127.0.0.1:8766, beyond loopback with --token; needs the foxglove extra)")
+    p.add_argument(
+        "--foxglove",
+        nargs="?",
+        const="127.0.0.1:8766",
+        metavar="HOST:PORT",
+        help="stream the trial live to Foxglove (the --record channels; default 127.0.0.1:8766, beyond loopback with --token; needs the foxglove extra)",
+    )
     p.add_argument("--log", type=Path, help="record the event stream as JSONL (default: events.jsonl in the run folder)")
     p.add_argument("--record", type=Path, help="record the trial as a rosbag2 MCAP")
-    p.add_argument("--record-raw", action="store_true", help="with --record: also every raw camera, depth, camera_info and tf message, so the trial replays (--robot replay, vinum detect --bag)")
+    p.add_argument(
+        "--record-raw",
+        action="store_true",
+        help="with --record: also every raw camera, depth, camera_info and tf message, so the trial replays (--robot replay, vinum detect --bag)",
+    )
     p.add_argument("--ledger", type=Path, help="per-vine ledger (SQLite) to write")
     p.add_argument("--resume", type=Path, help="continue the row recorded in this ledger (of the same tree, profile and row)")
     p.add_argument("--row", help="the vineyard/row id, recorded in a --ledger and checked on --resume (default: the simulated scenario)")
@@ -215,7 +230,15 @@ def _run_with(args: argparse.Namespace, spec: Any, robot: Any, out_dir: Path, ho
             from vinum_bt.mission.ledger import Ledger, RowLedger
 
             georeference = robot.scenario.georeference if args.robot == "sim" else None  # the vineyard config's, for WGS84 exports
-            ledger = Ledger.open(args.resume or args.ledger, tree=spec.name, profile=robot.profile.name, row=_row(args), resume=args.resume is not None, force=args.force_resume, georeference=georeference)
+            ledger = Ledger.open(
+                args.resume or args.ledger,
+                tree=spec.name,
+                profile=robot.profile.name,
+                row=_row(args),
+                resume=args.resume is not None,
+                force=args.force_resume,
+                georeference=georeference,
+            )
             closers.append(ledger.close)
             row_ledger = RowLedger(ledger)
             context.services["ledger"] = row_ledger

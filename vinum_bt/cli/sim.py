@@ -127,8 +127,7 @@ def _serve(args: argparse.Namespace) -> int:
         score = robot.score()
         out_dir.mkdir(parents=True, exist_ok=True)
         score.write(out_dir)
-        served = {"ended": reason, "tree_status": server.tree_status, "sim_time_s": robot.clock.now(),
-                  "frames_published": server.frames_published, "goals": server.goals}
+        served = {"ended": reason, "tree_status": server.tree_status, "sim_time_s": robot.clock.now(), "frames_published": server.frames_published, "goals": server.goals}
         (out_dir / "served.json").write_text(json.dumps(served, indent=1) + "\n")
     finally:
         robot.close()
@@ -147,7 +146,9 @@ def _serve(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum sim export-dataset`` and ``vinum sim show``."""
-    sim = subparsers.add_parser("sim", help="the simulated vineyard: show scenarios, export training data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sim = subparsers.add_parser(
+        "sim", help="the simulated vineyard: show scenarios, export training data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = sim.add_subparsers(dest="sim_command", metavar="SUBCOMMAND", parser_class=type(sim))
     export = sub.add_parser("export-dataset", help="render COCO instance-segmentation data (trunks, balls)")
     _add_world(export, many=True)

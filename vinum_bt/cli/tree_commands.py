@@ -32,11 +32,11 @@ __all__ = ["register", "add_tree_arguments", "load_from_args", "catalogue_entrie
 def add_tree_arguments(parser: argparse.ArgumentParser) -> None:
     """The TREE argument and the options that choose what it loads with."""
     parser.add_argument("tree", metavar="TREE", help="a tree file (.yaml or .xml) or a built-in tree name")
-    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
-                        help="override a tree param (repeatable); the value is read as YAML")
+    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE", help="override a tree param (repeatable); the value is read as YAML")
     parser.add_argument("--config", metavar="FILE", help="a YAML file of param values")
-    parser.add_argument("--behaviours", dest="behaviour_dirs", action="append", default=[], metavar="DIR",
-                        help="also load PortsMixin behaviours from the .py files in DIR (repeatable)")
+    parser.add_argument(
+        "--behaviours", dest="behaviour_dirs", action="append", default=[], metavar="DIR", help="also load PortsMixin behaviours from the .py files in DIR (repeatable)"
+    )
 
 
 def load_from_args(args: argparse.Namespace) -> TreeSpec:
@@ -76,11 +76,9 @@ def _convert(args: argparse.Namespace) -> int:
     out = Path(args.output)
     suffix = out.suffix.lower()
     if suffix not in (".xml", ".yaml", ".yml"):
-        raise VinumError(f"cannot tell the format of {out}", where=Position(str(out)),
-                         hint="name the output .xml (BT.CPP v4, or --dialect py_trees) or .yaml")
+        raise VinumError(f"cannot tell the format of {out}", where=Position(str(out)), hint="name the output .xml (BT.CPP v4, or --dialect py_trees) or .yaml")
     if args.dialect and suffix != ".xml":
-        raise VinumError(f"--dialect is for XML output, not {out.name}", where=Position("--dialect"),
-                         hint="name the output .xml, or drop --dialect")
+        raise VinumError(f"--dialect is for XML output, not {out.name}", where=Position("--dialect"), hint="name the output .xml, or drop --dialect")
     spec = load_from_args(args)
     _print_warnings(spec)
     dialect = args.dialect or "btcpp"
@@ -93,8 +91,7 @@ def _convert(args: argparse.Namespace) -> int:
 
 def _port_entry(info: Any) -> dict[str, Any]:
     default = default_text(info.default_value) if info.has_default else None
-    return {"type": type_name(info.data_type), "required": bool(info.required and not info.has_default),
-            "default": default, "description": info.description}
+    return {"type": type_name(info.data_type), "required": bool(info.required and not info.has_default), "default": default, "description": info.description}
 
 
 def catalogue_entries(behaviour_dirs: list[Path] | tuple[Path, ...] = ()) -> list[dict[str, Any]]:
@@ -141,42 +138,46 @@ def _schema(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add validate, show, convert, behaviours and schema to ``vinum``."""
     validate = subparsers.add_parser(
-        "validate", help="check a tree file; print OK and warnings, or every error",
+        "validate",
+        help="check a tree file; print OK and warnings, or every error",
         description="Load TREE as `vinum run` would (imports, params, --set, --config, every port and type) "
-                    "without running it. Prints OK and any warnings, or every problem as FILE:LINE:COL: error: ... "
-                    "and exits 2. Example: vinum validate trees/my_row.yaml --set autonomy=supervised")
+        "without running it. Prints OK and any warnings, or every problem as FILE:LINE:COL: error: ... "
+        "and exits 2. Example: vinum validate trees/my_row.yaml --set autonomy=supervised",
+    )
     add_tree_arguments(validate)
     validate.set_defaults(func=_validate)
 
     show = subparsers.add_parser(
-        "show", help="print the expanded tree with its ports and blackboard keys",
+        "show",
+        help="print the expanded tree with its ports and blackboard keys",
         description="Print TREE as it will run: subtrees expanded, params substituted, each leaf with its ports "
-                    "and the blackboard key (or literal value) each one reads or writes. --dot FILE also writes "
-                    "it for Graphviz (dot -Tpng FILE -o tree.png). Example: vinum show vineyard_row")
+        "and the blackboard key (or literal value) each one reads or writes. --dot FILE also writes "
+        "it for Graphviz (dot -Tpng FILE -o tree.png). Example: vinum show vineyard_row",
+    )
     add_tree_arguments(show)
     show.add_argument("--dot", metavar="FILE", help="also write the tree as a Graphviz dot file")
     show.set_defaults(func=_show)
 
     convert = subparsers.add_parser(
-        "convert", help="convert a tree between YAML and XML (BT.CPP v4 or py_trees)",
+        "convert",
+        help="convert a tree between YAML and XML (BT.CPP v4 or py_trees)",
         description="Write TREE to OUT in the format OUT's extension names: .yaml (vinum's format) or .xml "
-                    "(BehaviorTree.CPP v4 by default, loadable by BT.CPP 4.x; --dialect py_trees for py_trees' "
-                    "XML parser). The tree is validated first. Example: vinum convert vineyard_row row.xml")
+        "(BehaviorTree.CPP v4 by default, loadable by BT.CPP 4.x; --dialect py_trees for py_trees' "
+        "XML parser). The tree is validated first. Example: vinum convert vineyard_row row.xml",
+    )
     add_tree_arguments(convert)
     convert.add_argument("output", metavar="OUT", help="the file to write: .xml or .yaml")
-    convert.add_argument("--dialect", choices=DIALECTS, default=None,
-                         help="XML dialect: btcpp (BehaviorTree.CPP v4, the default) or py_trees "
-                              "(py_trees.parsers.behaviour_tree_xml)")
+    convert.add_argument(
+        "--dialect", choices=DIALECTS, default=None, help="XML dialect: btcpp (BehaviorTree.CPP v4, the default) or py_trees (py_trees.parsers.behaviour_tree_xml)"
+    )
     convert.set_defaults(func=_convert)
 
     behaviours = subparsers.add_parser("behaviours", help="list the leaf types a tree may use, with their ports")
     behaviours.add_argument("--json", action="store_true", help="print JSON for tools")
-    behaviours.add_argument("--behaviours", dest="behaviour_dirs", action="append", default=[], metavar="DIR",
-                            help="also load behaviours from the .py files in DIR")
+    behaviours.add_argument("--behaviours", dest="behaviour_dirs", action="append", default=[], metavar="DIR", help="also load behaviours from the .py files in DIR")
     behaviours.set_defaults(func=_behaviours)
 
     schema = subparsers.add_parser("schema", help="write the JSON Schema of the tree format (for editors)")
     schema.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of stdout")
-    schema.add_argument("--behaviours", dest="behaviour_dirs", action="append", default=[], metavar="DIR",
-                        help="also include behaviours from the .py files in DIR")
+    schema.add_argument("--behaviours", dest="behaviour_dirs", action="append", default=[], metavar="DIR", help="also include behaviours from the .py files in DIR")
     schema.set_defaults(func=_schema)

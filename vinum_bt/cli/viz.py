@@ -41,8 +41,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--port", type=number(int, low=0, high=65535), default=8765, help="dashboard port (default 8765; 0: any free port)")
     p.add_argument("--token", help="dashboard access token (required beyond loopback)")
     p.add_argument("--speed", type=speed, default=1.0, help="terminal replay speed, times real time (0: at once; default 1)")
-    p.add_argument("--btlog", type=Path, metavar="OUT.btlog",
-                   help="instead of replaying, write the trial as BT.CPP's FileLogger2 .btlog file")
+    p.add_argument("--btlog", type=Path, metavar="OUT.btlog", help="instead of replaying, write the trial as BT.CPP's FileLogger2 .btlog file")
     p.set_defaults(func=replay_command)
 
     r = subparsers.add_parser("report", help="write the HTML (and JSON) report of a trial log", description=REPORT, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -116,9 +116,7 @@ def take_sighting(
     return Sighting(vine_id, (float(pts[k, 0]), float(pts[k, 1])), others, (float(direction[0]), float(direction[1])))
 
 
-def row_tangent(
-    points: Sequence[tuple[float, float]], at: tuple[float, float], row: RowLine, band: float, window: float, min_points: int = 4
-) -> tuple[float, float] | None:
+def row_tangent(points: Sequence[tuple[float, float]], at: tuple[float, float], row: RowLine, band: float, window: float, min_points: int = 4) -> tuple[float, float] | None:
     """The row direction at ``at``: the TLS line through the ``points`` within ``band`` of the
     row line through ``at`` and ``window`` metres either side of it along the row.
 

@@ -250,9 +250,7 @@ class ClusterFilter:
 
     def _view(self, track: _Track) -> VineTrack:
         spread = math.sqrt(max(track.m2, 0.0) / track.hits)
-        return VineTrack(
-            track.id, track.x, track.y, track.hits, spread, self._is_confirmed(track), track.first_seen, track.last_seen
-        )
+        return VineTrack(track.id, track.x, track.y, track.hits, spread, self._is_confirmed(track), track.first_seen, track.last_seen)
 
     def track(self, track_id: int) -> VineTrack:
         """The current state of the track with key ``track_id`` (a :class:`FilterUpdate`'s; KeyError if unknown)."""

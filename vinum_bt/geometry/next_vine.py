@@ -68,11 +68,7 @@ def candidates_ahead(
     keep = [
         k
         for k, t in enumerate(tracks)
-        if t.confirmed
-        and t.id not in handled
-        and gap[k] > same_vine_radius
-        and lateral[k] <= lateral_tolerance
-        and s[k] >= s_ref - behind_tolerance
+        if t.confirmed and t.id not in handled and gap[k] > same_vine_radius and lateral[k] <= lateral_tolerance and s[k] >= s_ref - behind_tolerance
     ]
     keep.sort(key=lambda k: (s[k], math.hypot(pts[k, 0] - reference[0], pts[k, 1] - reference[1]), tracks[k].id))
     return [tracks[k] for k in keep]

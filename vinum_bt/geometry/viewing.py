@@ -38,11 +38,7 @@ class PointMerger:
 
     def points(self, here: Pose2D, max_range: float) -> list[tuple[float, float]]:
         """The merged objects seen in at least half the frames and within ``max_range`` of ``here``."""
-        return [
-            (t.x, t.y)
-            for t in self._filter.tracks()
-            if 2 * t.hits >= self.frames and math.hypot(t.x - here.x, t.y - here.y) <= max_range
-        ]
+        return [(t.x, t.y) for t in self._filter.tracks() if 2 * t.hits >= self.frames and math.hypot(t.x - here.x, t.y - here.y) <= max_range]
 
 
 def half_fov(cx: float, width: float, fx: float, margin: float = 0.0) -> float:

@@ -78,7 +78,11 @@ _COLUMNS = "id, x, y, status, reason, arrival_error_m, heading_error_rad, attemp
 _FORMAT = "vinum-ledger/1"
 _IDENTITY = ("tree", "profile", "row")
 _SQLITE_MAGIC = b"SQLite format 3\x00"
-_TABLES = {"meta": {"key", "value"}, "vines": set(_COLUMNS.replace(" ", "").split(",")) - {"goal_error_m"} | {"tree", "profile"}, "history": {"seq", "wall", "t", "run", "vine_id", "kind", "detail"}}
+_TABLES = {
+    "meta": {"key", "value"},
+    "vines": set(_COLUMNS.replace(" ", "").split(",")) - {"goal_error_m"} | {"tree", "profile"},
+    "history": {"seq", "wall", "t", "run", "vine_id", "kind", "detail"},
+}
 _ADDED = {"goal_error_m": "REAL"}  # vines columns added after format 1: added on open, NULL when read from an older file
 
 
@@ -154,9 +158,7 @@ class Ledger:
         return json.loads(meta["georeference"]) if "georeference" in meta else None
 
     @classmethod
-    def check(
-        cls, path: str | Path, *, tree: str = "", profile: str = "", row: str | None = None, resume: bool = False, force: bool = False
-    ) -> dict[str, Any]:
+    def check(cls, path: str | Path, *, tree: str = "", profile: str = "", row: str | None = None, resume: bool = False, force: bool = False) -> dict[str, Any]:
         """What :meth:`open` checks, without writing anything: raise a VinumError, or
         return the identity fields ``force`` overrides (``{}`` when it is this row's)."""
         p = Path(path)
@@ -220,9 +222,7 @@ class Ledger:
         """The journal (optionally of one vine), oldest first."""
         query = "SELECT seq, wall, t, run, vine_id, kind, detail FROM history"
         rows = self._db.execute(query + (" WHERE vine_id=? ORDER BY seq" if vine_id is not None else " ORDER BY seq"), (() if vine_id is None else (vine_id,))).fetchall()
-        return [
-            {"seq": s, "wall": w, "t": t, "run": r, "vine_id": v, "kind": k, **json.loads(d)} for s, w, t, r, v, k, d in rows
-        ]
+        return [{"seq": s, "wall": w, "t": t, "run": r, "vine_id": v, "kind": k, **json.loads(d)} for s, w, t, r, v, k, d in rows]
 
     # --- writing (each call is one committed transaction) -------------------------
 
@@ -306,6 +306,7 @@ class Ledger:
         times to a tenth of a second; an empty cell is a value not known (the arrival and
         heading errors are the simulator's ground truth, absent on a real robot).
         """
+
         def mm(value: float | None) -> str:
             return "" if value is None else f"{value:.3f}"
 
@@ -314,7 +315,9 @@ class Ledger:
         writer.writerow(["id", "x_m", "y_m", "status", "reason", "arrival_error_m", "heading_error_deg", "goal_error_m", "attempts", "first_seen_s", "updated_s"])
         for r in records:
             heading = "" if r.heading_error_rad is None else f"{math.degrees(r.heading_error_rad):.1f}"
-            writer.writerow([r.id, mm(r.x), mm(r.y), r.status.value, r.reason, mm(r.arrival_error_m), heading, mm(r.goal_error_m), r.attempts, f"{r.first_seen:.1f}", f"{r.updated:.1f}"])
+            writer.writerow(
+                [r.id, mm(r.x), mm(r.y), r.status.value, r.reason, mm(r.arrival_error_m), heading, mm(r.goal_error_m), r.attempts, f"{r.first_seen:.1f}", f"{r.updated:.1f}"]
+            )
         return out.getvalue()
 
     @staticmethod
@@ -329,8 +332,10 @@ class Ledger:
             to_wgs84 = Georeference.from_dict(georeference).to_wgs84
             frame = "WGS84 longitude, latitude (degrees)"
         else:
+
             def to_wgs84(x: float, y: float) -> tuple[float, float]:
                 return (round(x, 3), round(y, 3))
+
             frame = "local map frame, metres (x, y): the vineyard config gives no georeference, so these are not longitude/latitude"
         features = []
         for r in records:
@@ -438,7 +443,11 @@ def _check_ledger(path: Path, *, writable: bool) -> dict[str, str]:
                 raise refuse(f"no vinum format marker (found {meta.get('format')!r})", "a ledger written by an older vinum cannot be resumed: start a new one with --ledger")
             check = [row[0] for row in db.execute("PRAGMA integrity_check")]
             if check != ["ok"]:
-                raise VinumError(f"the ledger {path} fails SQLite's integrity check: {check[0]}", where=where, hint="the file is damaged: restore it from a backup, or start a new one with --ledger")
+                raise VinumError(
+                    f"the ledger {path} fails SQLite's integrity check: {check[0]}",
+                    where=where,
+                    hint="the file is damaged: restore it from a backup, or start a new one with --ledger",
+                )
             statuses = ", ".join(f"'{s.value}'" for s in VineStatus)
             bad = db.execute(
                 f"SELECT id, status, x, y FROM vines WHERE status NOT IN ({statuses}) OR typeof(x) NOT IN ('real', 'integer')"
@@ -456,15 +465,28 @@ def _check_ledger(path: Path, *, writable: bool) -> dict[str, str]:
     if writable:
         for target in (path, path.parent):
             if not os.access(target, os.W_OK):
-                raise VinumError(f"cannot resume {path}: {'the file' if target == path else 'its folder'} is read-only", where=where, hint="make it writable (chmod u+w), or copy the ledger somewhere writable and resume the copy")
+                raise VinumError(
+                    f"cannot resume {path}: {'the file' if target == path else 'its folder'} is read-only",
+                    where=where,
+                    hint="make it writable (chmod u+w), or copy the ledger somewhere writable and resume the copy",
+                )
     return meta
 
 
 def _record(row: tuple) -> VineRecord:
     vid, x, y, status, reason, err, herr, attempts, _open, first, updated, goal = row
     return VineRecord(
-        id=vid, x=x, y=y, status=VineStatus(status), reason=reason, arrival_error_m=err, heading_error_rad=herr, goal_error_m=goal,
-        attempts=attempts, first_seen=first, updated=updated,
+        id=vid,
+        x=x,
+        y=y,
+        status=VineStatus(status),
+        reason=reason,
+        arrival_error_m=err,
+        heading_error_rad=herr,
+        goal_error_m=goal,
+        attempts=attempts,
+        first_seen=first,
+        updated=updated,
     )
 
 

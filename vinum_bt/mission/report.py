@@ -95,8 +95,7 @@ def build_report(events: Iterable[Event], extra: dict[str, Any] | None = None) -
     elapsed = state.summary.get("elapsed_s", 0.0) if state.summary else 0.0
     stage_total = sum(state.stage_time.values())
     stages = [
-        {"stage": name, "seconds": seconds, "share": seconds / stage_total if stage_total else 0.0}
-        for name, seconds in sorted(state.stage_time.items(), key=lambda kv: -kv[1])
+        {"stage": name, "seconds": seconds, "share": seconds / stage_total if stage_total else 0.0} for name, seconds in sorted(state.stage_time.items(), key=lambda kv: -kv[1])
     ]
     tree = state.tree or {}
     report = {
@@ -240,23 +239,29 @@ def render_html(report: dict[str, Any]) -> str:
         ("walked", _num(s["distance_m"], unit=" m")),
     ]
     card_html = "".join(f"<div class='card'><b>{esc(v)}</b><span>{esc(k)}</span></div>" for k, v in cards)
-    vine_rows = "".join(
-        f"<tr><td>#{v['id']}</td><td><span class='st {esc(str(v['status']))}'>{esc(str(v['status']))}</span></td>"
-        f"<td>{esc(str(v['reason'] or ''))}</td><td class='n'>{_num(v['error_m'], 100, 1)}</td>"
-        f"<td class='n'>{_num(v['time_s'])}</td><td class='n'>{_num(v['x'], digits=2)}, {_num(v['y'], digits=2)}</td></tr>"
-        for v in report["vines"]
-    ) or "<tr><td colspan='6' class='muted'>no vines were confirmed</td></tr>"
-    stage_rows = "".join(
-        f"<tr><td>{esc(st['stage'])}</td><td class='n'>{st['seconds']:.1f}</td>"
-        f"<td><div class='bar'><i style='width:{100 * st['share']:.1f}%'></i></div></td><td class='n'>{100 * st['share']:.0f} %</td></tr>"
-        for st in report["stages"]
-    ) or "<tr><td colspan='4' class='muted'>no leaf was ever running</td></tr>"
+    vine_rows = (
+        "".join(
+            f"<tr><td>#{v['id']}</td><td><span class='st {esc(str(v['status']))}'>{esc(str(v['status']))}</span></td>"
+            f"<td>{esc(str(v['reason'] or ''))}</td><td class='n'>{_num(v['error_m'], 100, 1)}</td>"
+            f"<td class='n'>{_num(v['time_s'])}</td><td class='n'>{_num(v['x'], digits=2)}, {_num(v['y'], digits=2)}</td></tr>"
+            for v in report["vines"]
+        )
+        or "<tr><td colspan='6' class='muted'>no vines were confirmed</td></tr>"
+    )
+    stage_rows = (
+        "".join(
+            f"<tr><td>{esc(st['stage'])}</td><td class='n'>{st['seconds']:.1f}</td>"
+            f"<td><div class='bar'><i style='width:{100 * st['share']:.1f}%'></i></div></td><td class='n'>{100 * st['share']:.0f} %</td></tr>"
+            for st in report["stages"]
+        )
+        or "<tr><td colspan='4' class='muted'>no leaf was ever running</td></tr>"
+    )
     fault_html = "".join(f"<li><b>{e['t']:.1f} s</b> {esc(e['text'])}</li>" for e in report["faults"])
     events_html = ", ".join(f"{esc(k)} × {v}" for k, v in sorted(report["event_counts"].items())) or "none"
     extra_html = _run_html(report["extra"]) if report["extra"] else "<p class='muted'>nothing else was recorded</p>"
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><meta name="viewport" content="width=device-width, initial-scale=1">
-<title>vinum report · {esc(report['tree'])}</title>
+<title>vinum report · {esc(report["tree"])}</title>
 <style>
 body {{ font-family: "Segoe UI", "Helvetica Neue", Arial, sans-serif; margin: 0; color: #263238; background: #f5f7f8; }}
 main {{ max-width: 1100px; margin: 0 auto; padding: 24px; }}
@@ -274,15 +279,15 @@ th, td {{ padding: 6px 10px; text-align: left; border-bottom: 1px solid #eceff1;
 th {{ background: #eceff1; font-weight: 600; }} td.n {{ text-align: right; font-variant-numeric: tabular-nums; }}
 table.kv th {{ width: 34%; background: #f5f7f8; font-weight: 500; }} table.kv td {{ word-break: break-word; font-variant-numeric: tabular-nums; }}
 .st {{ padding: 1px 8px; border-radius: 10px; font-size: 12px; font-weight: 600; color: #1b2329; }}
-{''.join(f'.st.{k} {{ background: {c}; }}' for k, c in _STATUS_COLOUR.items())}
+{"".join(f".st.{k} {{ background: {c}; }}" for k, c in _STATUS_COLOUR.items())}
 .bar {{ background: #eceff1; border-radius: 4px; height: 12px; width: 100%; min-width: 120px; }}
 .bar i {{ display: block; height: 100%; background: #7e57c2; border-radius: 4px; }}
 .incomplete {{ background: #fff3e0; color: #bf360c; font-weight: 700; padding: 8px 12px; border-radius: 8px; }}
 .muted {{ color: #90a4ae; }} ul {{ padding-left: 18px; }}
 footer {{ color: #90a4ae; font-size: 12px; margin-top: 30px; }}
 </style></head><body><main>
-<h1>{esc(report['tree'] or 'trial')}<span class="status {esc(status)}">{esc(status)}</span></h1>
-<div class="sub">{esc(report['source'])} · {report['ticks']} ticks · {_num(report['duration_s'])} s mission time</div>
+<h1>{esc(report["tree"] or "trial")}<span class="status {esc(status)}">{esc(status)}</span></h1>
+<div class="sub">{esc(report["source"])} · {report["ticks"]} ticks · {_num(report["duration_s"])} s mission time</div>
 {incomplete_html}<div class="cards">{card_html}</div>
 <h2>Top-down view</h2>
 <img alt="top-down plot of the run" src="data:image/png;base64,{png}">
@@ -295,7 +300,7 @@ footer {{ color: #90a4ae; font-size: 12px; margin-top: 30px; }}
 {f"<h2>Faults</h2><ul>{fault_html}</ul>" if fault_html else ""}
 <h2>Run</h2>
 {extra_html}
-<footer>vinum_bt {esc(report['vinum_bt'])} · built from the run's event stream</footer>
+<footer>vinum_bt {esc(report["vinum_bt"])} · built from the run's event stream</footer>
 </main></body></html>
 """
 

@@ -160,7 +160,9 @@ def _triple(value: Any, where: Position, problems: list[Diagnostic]) -> tuple[in
         h, s, v = value
         if 0 <= h <= 179 and 0 <= s <= 255 and 0 <= v <= 255:
             return (h, s, v)
-    problems.append(Diagnostic(where, f"an HSV bound must be [h, s, v] integers with h in 0-179 and s, v in 0-255, got {value!r}", "OpenCV's HSV scale halves the hue: 30 degrees is 15"))
+    problems.append(
+        Diagnostic(where, f"an HSV bound must be [h, s, v] integers with h in 0-179 and s, v in 0-255, got {value!r}", "OpenCV's HSV scale halves the hue: 30 degrees is 15")
+    )
     return None
 
 
@@ -174,7 +176,9 @@ def _without(entry: PosDict, *keys: str) -> PosDict:
 def _colour(name: str, entry: PosDict, problems: list[Diagnostic]) -> ColourConfig | None:
     ranges_value = entry.get("ranges")
     if not isinstance(ranges_value, PosList) or not ranges_value:
-        problems.append(Diagnostic(entry.key_pos_of("ranges") if "ranges" in entry else entry.pos, f"colour segmenter '{name}' needs 'ranges': a list of {{low: [h, s, v], high: [h, s, v]}}"))
+        problems.append(
+            Diagnostic(entry.key_pos_of("ranges") if "ranges" in entry else entry.pos, f"colour segmenter '{name}' needs 'ranges': a list of {{low: [h, s, v], high: [h, s, v]}}")
+        )
         return None
     ranges = []
     for index, item in enumerate(ranges_value):

@@ -53,7 +53,9 @@ def read_rgb(path: str | Path) -> np.ndarray:
         raise VinumError(f"cannot read image {p}: {exc.strerror or exc}", where=where) from None
     size = header_size(head)
     if size is not None and (max(size) > MAX_IMAGE_SIDE or min(size) < 1):
-        raise VinumError(f"image {p} claims {size[0]} x {size[1]} pixels; at most {MAX_IMAGE_SIDE} a side", where=where, hint="a camera image is far smaller: the file is damaged or not a photo")
+        raise VinumError(
+            f"image {p} claims {size[0]} x {size[1]} pixels; at most {MAX_IMAGE_SIDE} a side", where=where, hint="a camera image is far smaller: the file is damaged or not a photo"
+        )
     try:
         bgr = cv2.imread(str(p), cv2.IMREAD_COLOR)
     except cv2.error as exc:

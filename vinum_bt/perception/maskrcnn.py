@@ -46,7 +46,18 @@ from vinum_bt.errors import Position, VinumError
 from vinum_bt.perception.config import VARIANTS, MaskRCNNConfig
 from vinum_bt.perception.segmenter import Instance
 
-__all__ = ["CHECKPOINT_FORMAT", "build_model", "resolve_device", "load_checkpoint", "save_checkpoint", "export_weights", "model_from_checkpoint", "cache_dir", "cached_model", "MaskRCNNSegmenter"]
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "build_model",
+    "resolve_device",
+    "load_checkpoint",
+    "save_checkpoint",
+    "export_weights",
+    "model_from_checkpoint",
+    "cache_dir",
+    "cached_model",
+    "MaskRCNNSegmenter",
+]
 
 CHECKPOINT_FORMAT = "vinum_bt.maskrcnn/1"
 _LITE_CHANNELS = 64
@@ -107,7 +118,7 @@ def build_model(variant: str, num_classes: int, min_size: int = 480, max_size: i
         # head, the costliest part of a CPU forward pass, a third of the work.
         return MaskRCNN(backbone, rpn_anchor_generator=anchors, rpn_pre_nms_top_n_test=600, rpn_post_nms_top_n_test=300, **common)
     if variant == "mobilenet_v3_lite":
-        return _lite(num_classes, {k: v for k, v in common.items() if k != 'num_classes'})
+        return _lite(num_classes, {k: v for k, v in common.items() if k != "num_classes"})
     raise VinumError(f"unknown Mask R-CNN variant '{variant}'", hint=f"use one of {', '.join(VARIANTS)}")
 
 
@@ -163,7 +174,11 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     try:
         data = torch.load(p, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises many types for a corrupt or foreign file
-        raise VinumError(f"cannot read checkpoint {p}: {type(exc).__name__}: {(str(exc).strip().splitlines() or [''])[0]}", where=Position(str(p)), hint="pass a file written by `vinum detector train`") from None
+        raise VinumError(
+            f"cannot read checkpoint {p}: {type(exc).__name__}: {(str(exc).strip().splitlines() or [''])[0]}",
+            where=Position(str(p)),
+            hint="pass a file written by `vinum detector train`",
+        ) from None
     if not isinstance(data, dict) or data.get("format") != CHECKPOINT_FORMAT:
         raise VinumError(f"{p} is not a vinum detector checkpoint", where=Position(str(p)), hint="pass a file written by `vinum detector train`")
     return data
@@ -176,7 +191,10 @@ def model_from_checkpoint(data: dict[str, Any], **sizes: Any) -> MaskRCNN:
     try:
         model.load_state_dict(data["model"])
     except RuntimeError as exc:
-        raise VinumError(f"checkpoint weights do not fit a {data['variant']} model: {str(exc).splitlines()[0]}", hint="the checkpoint's variant and classes must match the file it was trained as") from None
+        raise VinumError(
+            f"checkpoint weights do not fit a {data['variant']} model: {str(exc).splitlines()[0]}",
+            hint="the checkpoint's variant and classes must match the file it was trained as",
+        ) from None
     return model
 
 
@@ -194,7 +212,11 @@ class MaskRCNNSegmenter:
         if not config.checkpoint:
             cached = cached_model("sim")
             if not cached.is_file():
-                raise VinumError(f"no trained Mask R-CNN: the cached simulator model {cached} does not exist", where=Position(str(cached)), hint="make it with `vinum detector train --preset sim` (or pass checkpoint=PATH)")
+                raise VinumError(
+                    f"no trained Mask R-CNN: the cached simulator model {cached} does not exist",
+                    where=Position(str(cached)),
+                    hint="make it with `vinum detector train --preset sim` (or pass checkpoint=PATH)",
+                )
             config = replace(config, checkpoint=str(cached))
         if config.threads:
             torch.set_num_threads(config.threads)
@@ -231,7 +253,12 @@ class MaskRCNNSegmenter:
         scores = out["scores"].cpu().numpy()
         labels = out["labels"].cpu().numpy()
         return [
-            Instance(mask=masks[i], box=(float(boxes[i][0]), float(boxes[i][1]), float(boxes[i][2]), float(boxes[i][3])), score=float(scores[i]), label=self.categories[int(labels[i]) - 1])
+            Instance(
+                mask=masks[i],
+                box=(float(boxes[i][0]), float(boxes[i][1]), float(boxes[i][2]), float(boxes[i][3])),
+                score=float(scores[i]),
+                label=self.categories[int(labels[i]) - 1],
+            )
             for i in range(len(scores))
             if masks[i].any()
         ]

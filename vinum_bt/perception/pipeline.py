@@ -72,11 +72,7 @@ class TrunkDetector:
         """
         width = frame.shape[1]
         margin = self.trunk_point.edge_margin_px
-        instances = [
-            i
-            for i in instances
-            if (not self.labels or i.label in self.labels) and i.box[0] >= margin and i.box[2] <= width - margin
-        ]
+        instances = [i for i in instances if (not self.labels or i.label in self.labels) and i.box[0] >= margin and i.box[2] <= width - margin]
         if not instances:
             return []
         reliable = ReliableDepth(frame.depth)

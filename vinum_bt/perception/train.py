@@ -63,7 +63,19 @@ class TrainSettings:
 
 PRESETS: dict[str, TrainSettings] = {
     # chosen by measured AP per CPU-minute on the randomised simulator data (docs/perception.md)
-    "sim": TrainSettings(variant="mobilenet_v3_lite", epochs=1000, batch_size=2, lr=1e-3, min_size=320, max_size=640, rois_per_image=64, checkpoint_every=100, schedule="cosine", warmup=50, budget_s=3600.0),
+    "sim": TrainSettings(
+        variant="mobilenet_v3_lite",
+        epochs=1000,
+        batch_size=2,
+        lr=1e-3,
+        min_size=320,
+        max_size=640,
+        rois_per_image=64,
+        checkpoint_every=100,
+        schedule="cosine",
+        warmup=50,
+        budget_s=3600.0,
+    ),
 }
 
 
@@ -91,7 +103,9 @@ class _Datasets:
         first = self.parts[0]
         for part in self.parts[1:]:
             if part.categories != first.categories:
-                raise VinumError(f"{part.annotation_file} has classes {part.categories}, {first.annotation_file} has {first.categories}", hint="train on datasets with the same categories")
+                raise VinumError(
+                    f"{part.annotation_file} has classes {part.categories}, {first.annotation_file} has {first.categories}", hint="train on datasets with the same categories"
+                )
         self.categories = first.categories
         self.annotation_file = first.annotation_file
         self._index = [(k, i) for k, part in enumerate(self.parts) for i in range(len(part))]
@@ -188,7 +202,10 @@ def train(
         if "optimizer" not in state:
             raise VinumError(f"{resume} is a weights-only export and cannot be resumed", hint="resume from the full checkpoint `vinum detector train` wrote (--out)")
         if state["categories"] != dataset.categories:
-            raise VinumError(f"checkpoint {resume} was trained on classes {state['categories']}, this dataset has {dataset.categories}", hint="resume on the dataset the checkpoint was trained on")
+            raise VinumError(
+                f"checkpoint {resume} was trained on classes {state['categories']}, this dataset has {dataset.categories}",
+                hint="resume on the dataset the checkpoint was trained on",
+            )
         model = model_from_checkpoint(state)
         variant = state["variant"]
         epoch, iteration, history = int(state.get("epoch", 0)), int(state.get("iteration", 0)), list(state.get("history", []))
@@ -207,7 +224,9 @@ def train(
 
     def save() -> None:
         seconds = time.monotonic() - began
-        save_checkpoint(out, model, variant, dataset.categories, optimizer=optimiser.state_dict(), epoch=epoch, iteration=iteration, history=history, seed=settings.seed, seconds=seconds)
+        save_checkpoint(
+            out, model, variant, dataset.categories, optimizer=optimiser.state_dict(), epoch=epoch, iteration=iteration, history=history, seed=settings.seed, seconds=seconds
+        )
         if export is not None:
             export_weights(out, export)
         _write_history(out, history)

@@ -84,20 +84,28 @@ class ReplayRobot(ClosesOnExit):
             raise VinumError(f"cannot read bag {self.bag}: {exc}", where=Position(str(self.bag)), hint="is it a rosbag2 (MCAP or sqlite3)?") from None
         topics = sorted(self._reader.topics)
         self._kinds: dict[str, str] = {}
-        for kind, param in (("colour", "camera.colour_topic"), ("depth", "camera.depth_topic"), ("info", "camera.info_topic"),
-                            ("tf", "tf_topic"), ("tf_static", "tf_static_topic"), ("odom", "odom_topic")):
+        for kind, param in (
+            ("colour", "camera.colour_topic"),
+            ("depth", "camera.depth_topic"),
+            ("info", "camera.info_topic"),
+            ("tf", "tf_topic"),
+            ("tf_static", "tf_static_topic"),
+            ("odom", "odom_topic"),
+        ):
             found = find_topic(topics, config.topic(param))
             if found is not None:
                 self._kinds[found] = kind
             elif kind in ("colour", "depth", "info"):
                 raise VinumError(
                     f"bag {self.bag} has no {kind} topic '{config.topic(param)}' (topics: {', '.join(topics) or 'none'})",
-                    where=Position(config.source), hint=f"set {param} in the robot's ROS 2 interface file, or pick another --profile",
+                    where=Position(config.source),
+                    hint=f"set {param} in the robot's ROS 2 interface file, or pick another --profile",
                 )
         if not {"tf", "odom"} & set(self._kinds.values()):
             raise VinumError(
                 f"bag {self.bag} has neither tf '{config.topic('tf_topic')}' nor odometry '{config.topic('odom_topic')}': no base pose",
-                where=Position(config.source), hint="record tf (and tf_static) or odometry with the camera",
+                where=Position(config.source),
+                hint="record tf (and tf_static) or odometry with the camera",
             )
         self._connections = [c for c in self._reader.connections if c.topic in self._kinds]
         self._messages = self._reader.messages(connections=self._connections)

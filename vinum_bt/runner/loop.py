@@ -185,11 +185,7 @@ class Runner:
         runs (usually leaves; a decorator such as ``repeat`` between two iterations),
         and the error of a node that raised while terminating ("" when none did).
         """
-        running = [
-            node_path(n)
-            for n in self._nodes
-            if n.status == Status.RUNNING and not any(c.status == Status.RUNNING for c in n.children)
-        ]
+        running = [node_path(n) for n in self._nodes if n.status == Status.RUNNING and not any(c.status == Status.RUNNING for c in n.children)]
         error = ""
         try:
             if self.root.status == Status.RUNNING:
@@ -236,9 +232,7 @@ class Runner:
                 if status == Status.FAILURE:
                     reason = "failure"
                     break
-                if (max_ticks is not None and self.ticks >= max_ticks) or (
-                    self.max_time is not None and self.context.now() - start >= self.max_time
-                ):
+                if (max_ticks is not None and self.ticks >= max_ticks) or (self.max_time is not None and self.context.now() - start >= self.max_time):
                     reason = "timeout"
                     break
                 if stepper is not None:
@@ -262,6 +256,6 @@ class Runner:
             reason = "record_failed"
         undone = tuple(self.context.shortfalls)
         result = RunResult(final, self.ticks, self.context.now() - start, reason, events.failure, fault, undone)
-        failed = {"error": str(events.failure)} if events.failure is not None else {"error": fault} if fault else {}
-        self.context.emit(RunEnded(status=final.name, reason=reason, ticks=self.ticks, terminated=terminated, incomplete=list(undone), **failed), source="runner")
+        error = str(events.failure) if events.failure is not None else fault or None
+        self.context.emit(RunEnded(status=final.name, reason=reason, ticks=self.ticks, terminated=terminated, incomplete=list(undone), error=error), source="runner")
         return result

@@ -29,7 +29,6 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 __all__ = ["Operator", "Decision", "CONTROLS", "DECISIONS"]
 

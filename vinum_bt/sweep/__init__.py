@@ -20,5 +20,4 @@ from vinum_bt.sweep.report import write_report
 from vinum_bt.sweep.results import ResultsFile, RunRow
 from vinum_bt.sweep.spec import SweepSpec, load_spec
 
-__all__ = ["load_spec", "SweepSpec", "expand", "Combination", "run_sweep", "SweepRun", "make_executor", "LocalExecutor", "RayExecutor",
-           "RunRow", "ResultsFile", "write_report"]
+__all__ = ["load_spec", "SweepSpec", "expand", "Combination", "run_sweep", "SweepRun", "make_executor", "LocalExecutor", "RayExecutor", "RunRow", "ResultsFile", "write_report"]

@@ -196,8 +196,9 @@ class RayExecutor:
         try:
             socket.create_connection((host, int(port)), timeout=5).close()
         except OSError as exc:
-            raise VinumError(f"--ray: no Ray cluster answers at {self.address} ({exc})",
-                             hint="start one with `ray start --head --port PORT` and check the address and the firewall") from None
+            raise VinumError(
+                f"--ray: no Ray cluster answers at {self.address} ({exc})", hint="start one with `ray start --head --port PORT` and check the address and the firewall"
+            ) from None
 
     def _init(self, ray: Any) -> bool:
         """Connect (or start a local instance); True when this call started Ray."""
@@ -213,8 +214,9 @@ class RayExecutor:
             ray.init(**options)
         except (ConnectionError, RuntimeError, ValueError) as exc:
             where = self.address or "a new local instance"
-            raise VinumError(f"cannot start Ray on {where}: {exc}",
-                             hint="start a cluster with `ray start --head` and pass its HOST:PORT (or `auto`); set RAY_AUTH_TOKEN to the cluster's token") from None
+            raise VinumError(
+                f"cannot start Ray on {where}: {exc}", hint="start a cluster with `ray start --head` and pass its HOST:PORT (or `auto`); set RAY_AUTH_TOKEN to the cluster's token"
+            ) from None
         return True
 
     def run(self, tasks: Sequence[Task], on_row: OnRow) -> None:

@@ -41,8 +41,15 @@ class Combination:
     @property
     def key(self) -> str:
         """A stable id of the run (hex); equal for equal runs, whatever the order of params."""
-        ident = {"variant": self.variant, "tree": self.tree, "params": self.params, "scenario": self.scenario,
-                 "profile": self.profile, "seed": self.seed, "max_time": self.max_time}
+        ident = {
+            "variant": self.variant,
+            "tree": self.tree,
+            "params": self.params,
+            "scenario": self.scenario,
+            "profile": self.profile,
+            "seed": self.seed,
+            "max_time": self.max_time,
+        }
         return hashlib.sha256(json.dumps(ident, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -64,8 +71,7 @@ def expand(spec: SweepSpec) -> list[Combination]:
     varying = [n for n, values in spec.grid.items() if len(values) > 1] + list(spec.random)
     points = param_points(spec)
     return [
-        Combination(variant.name, variant.tree, {**variant.params, **point}, scenario, profile, seed, spec.max_time,
-                    {n: point[n] for n in varying})
+        Combination(variant.name, variant.tree, {**variant.params, **point}, scenario, profile, seed, spec.max_time, {n: point[n] for n in varying})
         for seed in spec.seeds
         for scenario in spec.scenarios
         for profile in spec.profiles

@@ -28,8 +28,9 @@ def _pyplot():  # noqa: ANN202 - matplotlib's module
     return plt
 
 
-def plot_errors(rows: Sequence[RunRow], path: str | Path, *, references: Mapping[str, float] | None = None,
-                reference_label: str = "reference mean", title: str = "arrival error") -> None:
+def plot_errors(
+    rows: Sequence[RunRow], path: str | Path, *, references: Mapping[str, float] | None = None, reference_label: str = "reference mean", title: str = "arrival error"
+) -> None:
     """Box plots of the arrival errors (cm) per scenario / profile, variants side by side; ``references``: a mean per profile."""
     plt = _pyplot()
     cases = list(dict.fromkeys((Path(r.scenario).stem, Path(r.profile).stem) for r in rows))
@@ -37,8 +38,7 @@ def plot_errors(rows: Sequence[RunRow], path: str | Path, *, references: Mapping
     fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(cases) * max(2, len(labels))), 4.5))
     width = 0.8 / max(1, len(labels))
     for m, label in enumerate(labels):
-        data = [[100 * e for r in rows if (Path(r.scenario).stem, Path(r.profile).stem) == case and r.label == label for e in r.errors_m] or [math.nan]
-                for case in cases]
+        data = [[100 * e for r in rows if (Path(r.scenario).stem, Path(r.profile).stem) == case and r.label == label for e in r.errors_m] or [math.nan] for case in cases]
         positions = [i + (m - (len(labels) - 1) / 2) * width for i in range(len(cases))]
         box = ax.boxplot(data, positions=positions, widths=width * 0.9, patch_artist=True, showfliers=True)
         for patch in box["boxes"]:

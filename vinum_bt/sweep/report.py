@@ -21,8 +21,10 @@ __all__ = ["write_report", "summary_markdown"]
 
 def summary_markdown(rows: Sequence[RunRow], title: str) -> str:
     """Both tables as one Markdown document."""
-    return (f"# {title}\n\n## per variant (all scenarios, profiles and seeds)\n\n{markdown(summarize(rows, by_case=False))}\n"
-            f"## per variant, scenario and profile\n\n{markdown(summarize(rows))}")
+    return (
+        f"# {title}\n\n## per variant (all scenarios, profiles and seeds)\n\n{markdown(summarize(rows, by_case=False))}\n"
+        f"## per variant, scenario and profile\n\n{markdown(summarize(rows))}"
+    )
 
 
 def write_report(rows: Sequence[RunRow], out_dir: str | Path, title: str) -> dict[str, Path]:
@@ -31,11 +33,16 @@ def write_report(rows: Sequence[RunRow], out_dir: str | Path, title: str) -> dic
     out.mkdir(parents=True, exist_ok=True)
     paths = {"markdown": out / "summary.md", "json": out / "summary.json", "errors": out / "errors.png"}
     paths["markdown"].write_text(summary_markdown(rows, title))
-    paths["json"].write_text(json.dumps({
-        "title": title,
-        "per_variant": [g.to_dict() for g in summarize(rows, by_case=False)],
-        "per_case": [g.to_dict() for g in summarize(rows)],
-    }, indent=2))
+    paths["json"].write_text(
+        json.dumps(
+            {
+                "title": title,
+                "per_variant": [g.to_dict() for g in summarize(rows, by_case=False)],
+                "per_case": [g.to_dict() for g in summarize(rows)],
+            },
+            indent=2,
+        )
+    )
     plot_errors(rows, paths["errors"], title=f"{title}: arrival error per variant")
     if plot_effects(rows, out / "effects.png"):
         paths["effects"] = out / "effects.png"

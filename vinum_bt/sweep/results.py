@@ -23,8 +23,30 @@ __all__ = ["RunRow", "ResultsFile", "error_stats", "FAILED_OUTCOMES", "MEASURE_F
 FAILED_OUTCOMES = ("error", "lost")
 """Outcomes of runs that produced no mission result."""
 
-MEASURE_FIELDS = ("key", "variant", "tree", "params", "varied", "scenario", "profile", "seed", "outcome", "exit_code", "total", "visited",
-                  "skipped", "false_vines", "suspected_missing", "errors_m", "residuals_m", "mean_m", "std_m", "p95_m", "max_m", "mission_time_s")
+MEASURE_FIELDS = (
+    "key",
+    "variant",
+    "tree",
+    "params",
+    "varied",
+    "scenario",
+    "profile",
+    "seed",
+    "outcome",
+    "exit_code",
+    "total",
+    "visited",
+    "skipped",
+    "false_vines",
+    "suspected_missing",
+    "errors_m",
+    "residuals_m",
+    "mean_m",
+    "std_m",
+    "p95_m",
+    "max_m",
+    "mission_time_s",
+)
 """The fields a run's result is made of: equal for the same run on any executor (wall time, worker and attempt vary)."""
 
 
@@ -129,8 +151,9 @@ class ResultsFile:
         if path.exists():
             rows = cls._read(path)
             if rows and not resume:
-                raise VinumError(f"{path} already holds {len(rows)} results", where=Position(str(path)),
-                                 hint="pass --resume to run only the missing combinations, or choose another --out")
+                raise VinumError(
+                    f"{path} already holds {len(rows)} results", where=Position(str(path)), hint="pass --resume to run only the missing combinations, or choose another --out"
+                )
         return cls(path, rows)
 
     @staticmethod
@@ -148,8 +171,11 @@ class ResultsFile:
             try:
                 rows.append(RunRow.from_dict(json.loads(line)))
             except (ValueError, TypeError) as exc:
-                raise VinumError(f"line {number} of the results file is not a result row: {exc}", where=Position(str(path), number, 1),
-                                 hint="remove that line (its run will be run again with --resume)") from None
+                raise VinumError(
+                    f"line {number} of the results file is not a result row: {exc}",
+                    where=Position(str(path), number, 1),
+                    hint="remove that line (its run will be run again with --resume)",
+                ) from None
         return rows
 
     def done(self) -> set[str]:
@@ -169,4 +195,3 @@ class ResultsFile:
         if self._file is not None:
             self._file.close()
             self._file = None
-

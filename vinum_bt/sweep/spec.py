@@ -359,7 +359,13 @@ class _Checker:
     def read(self) -> SweepSpec:
         data = load_yaml(self.path)
         if not isinstance(data, PosDict):
-            raise VinumError([Diagnostic(getattr(data, "pos", Position(str(self.path), 1, 1)), "a sweep spec must be a mapping (tree, params, scenarios, profiles, seeds ...)", "see docs/sweeps.md")])
+            raise VinumError(
+                [
+                    Diagnostic(
+                        getattr(data, "pos", Position(str(self.path), 1, 1)), "a sweep spec must be a mapping (tree, params, scenarios, profiles, seeds ...)", "see docs/sweeps.md"
+                    )
+                ]
+            )
         for key in data:
             if key not in TOP_KEYS:
                 self.err(data.key_pos_of(key), f"unknown key '{key}'", closest(str(key), TOP_KEYS) or f"spec keys: {', '.join(TOP_KEYS)}")

@@ -24,8 +24,23 @@ from vinum_bt.sweep.results import RunRow
 
 __all__ = ["Group", "summarize", "markdown", "HEADER", "bootstrap_mean_ci", "wilson_ci"]
 
-HEADER = ("variant", "scenario", "profile", "runs", "success", "mean (cm)", "95% CI (cm)", "std (cm)", "p95 (cm)", "max (cm)",
-          "visited", "skipped", "false vines", "time (s)", "residual (cm)")
+HEADER = (
+    "variant",
+    "scenario",
+    "profile",
+    "runs",
+    "success",
+    "mean (cm)",
+    "95% CI (cm)",
+    "std (cm)",
+    "p95 (cm)",
+    "max (cm)",
+    "visited",
+    "skipped",
+    "false vines",
+    "time (s)",
+    "residual (cm)",
+)
 """The table's columns, in order."""
 
 ALL = "all"
@@ -89,8 +104,23 @@ class Group:
 
         ci = "-" if math.isnan(self.ci_low_cm) else f"{self.ci_low_cm:.1f}-{self.ci_high_cm:.1f}"
         success = f"{self.succeeded}/{self.runs}" + (f" ({self.failed} failed)" if self.failed else "")
-        return [self.variant, self.scenario, self.profile, str(self.runs), success, num(self.mean_cm), ci, num(self.std_cm), num(self.p95_cm),
-                num(self.max_cm), f"{self.visited}/{self.total}", f"{self.skipped}/{self.total}", str(self.false_vines), num(self.time_s), num(self.residual_cm)]
+        return [
+            self.variant,
+            self.scenario,
+            self.profile,
+            str(self.runs),
+            success,
+            num(self.mean_cm),
+            ci,
+            num(self.std_cm),
+            num(self.p95_cm),
+            num(self.max_cm),
+            f"{self.visited}/{self.total}",
+            f"{self.skipped}/{self.total}",
+            str(self.false_vines),
+            num(self.time_s),
+            num(self.residual_cm),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(self).items()}
@@ -109,10 +139,27 @@ def _group(variant: str, scenario: str, profile: str, rows: Sequence[RunRow]) ->
         return float(fn(values)) if values.size else nan
 
     return Group(
-        variant, scenario, profile, len(rows), succeeded, len(rows) - len(ran), s_low, s_high,
-        stat(errors, np.mean), low, high, stat(errors, np.std), stat(errors, lambda e: np.percentile(e, 95)), stat(errors, np.max),
-        sum(r.visited or 0 for r in ran), sum(r.total or 0 for r in ran), sum(r.skipped or 0 for r in ran), sum(r.false_vines or 0 for r in ran),
-        float(np.mean([r.mission_time_s for r in ran])) if ran else nan, stat(residuals, np.mean), float(np.mean([r.wall_s for r in ran])) if ran else nan,
+        variant,
+        scenario,
+        profile,
+        len(rows),
+        succeeded,
+        len(rows) - len(ran),
+        s_low,
+        s_high,
+        stat(errors, np.mean),
+        low,
+        high,
+        stat(errors, np.std),
+        stat(errors, lambda e: np.percentile(e, 95)),
+        stat(errors, np.max),
+        sum(r.visited or 0 for r in ran),
+        sum(r.total or 0 for r in ran),
+        sum(r.skipped or 0 for r in ran),
+        sum(r.false_vines or 0 for r in ran),
+        float(np.mean([r.mission_time_s for r in ran])) if ran else nan,
+        stat(residuals, np.mean),
+        float(np.mean([r.wall_s for r in ran])) if ran else nan,
     )
 
 

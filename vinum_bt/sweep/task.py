@@ -75,7 +75,10 @@ def make_tasks(combinations: Sequence[Combination], base: str | Path = ".") -> l
     tasks = []
     for c in combinations:
         (tree_files, tree), (scenario_files, scenario), (profile_files, profile) = (
-            shipper.ship("tree", c.tree), shipper.ship("scenario", c.scenario), shipper.ship("profile", c.profile))
+            shipper.ship("tree", c.tree),
+            shipper.ship("scenario", c.scenario),
+            shipper.ship("profile", c.profile),
+        )
         tasks.append(Task(c, {**tree_files, **scenario_files, **profile_files}, tree, scenario, profile))
     return tasks
 
@@ -108,16 +111,27 @@ def run_task(task: Task, attempt: int | None = None) -> RunRow:
     started = time.perf_counter()
     try:
         folder = _materialise(task.files) if task.files else Path(".")
-        tree, scenario, profile = (str(folder / f) if f else name for f, name in (
-            (task.tree_file, c.tree), (task.scenario_file, c.scenario), (task.profile_file, c.profile)))
+        tree, scenario, profile = (str(folder / f) if f else name for f, name in ((task.tree_file, c.tree), (task.scenario_file, c.scenario), (task.profile_file, c.profile)))
         score = simulate_mission(tree, scenario, profile, c.params, c.seed, max_time=c.max_time)
     except Exception as exc:  # noqa: BLE001 - a failed run is reported as its row, whatever failed
         message = "; ".join(d.format() for d in getattr(exc, "diagnostics", [])) or f"{type(exc).__name__}: {exc}"
         return _row(c, "error", error=message, wall_s=time.perf_counter() - started, attempts=attempt, worker=worker)
     return _row(
-        c, score.outcome, exit_code=score.exit_code, total=score.total, visited=score.visited, skipped=score.skipped,
-        false_vines=score.false_vines, suspected_missing=score.suspected_missing, errors_m=score.errors_m, residuals_m=score.residuals_m, **error_stats(score.errors_m),
-        mission_time_s=score.duration_s, wall_s=time.perf_counter() - started, attempts=attempt, worker=worker,
+        c,
+        score.outcome,
+        exit_code=score.exit_code,
+        total=score.total,
+        visited=score.visited,
+        skipped=score.skipped,
+        false_vines=score.false_vines,
+        suspected_missing=score.suspected_missing,
+        errors_m=score.errors_m,
+        residuals_m=score.residuals_m,
+        **error_stats(score.errors_m),
+        mission_time_s=score.duration_s,
+        wall_s=time.perf_counter() - started,
+        attempts=attempt,
+        worker=worker,
     )
 
 

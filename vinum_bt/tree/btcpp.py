@@ -150,16 +150,14 @@ class _Writer:
     def composite(self, node: NodeSpec) -> tuple[str, dict[str, str]] | None:
         wired = [p for p, v in node.args.items() if isinstance(v, str) and key_name(v)]
         if wired:
-            self.fail(node, f"{node.type}'s '{wired[0]}' is wired to a subtree port; BT.CPP fixes it in the XML",
-                      "give it a literal")
+            self.fail(node, f"{node.type}'s '{wired[0]}' is wired to a subtree port; BT.CPP fixes it in the XML", "give it a literal")
             return None
         if node.type == "sequence_with_memory":
             return "SequenceWithMemory", {}
         if node.type == "parallel":
             policy, synchronise = node.args.get("policy", "success_on_one"), node.args.get("synchronise", True)
             if policy == "success_on_all" and not synchronise:
-                self.fail(node, "a parallel with `synchronise: false` re-ticks children that already succeeded; "
-                          "BT.CPP's Parallel never does", "drop `synchronise: false`")
+                self.fail(node, "a parallel with `synchronise: false` re-ticks children that already succeeded; BT.CPP's Parallel never does", "drop `synchronise: false`")
                 return None
             return "Parallel", {"success_count": "-1" if policy == "success_on_all" else "1", "failure_count": "1"}
         memory = node.args.get("memory", True)
@@ -171,14 +169,12 @@ class _Writer:
         tags = {vinum: tag for tag, vinum in DECORATOR_TYPES.items()}
         tag = tags.get(node.type)
         if tag is None:
-            hint = ("BT.CPP guards are scripts (_while, _failureIf), which vinum does not write"
-                    if node.type == "eternal_guard" else "")
+            hint = "BT.CPP guards are scripts (_while, _failureIf), which vinum does not write" if node.type == "eternal_guard" else ""
             self.fail(node, f"decorator '{node.type}' has no BT.CPP v4 node with the same meaning", hint)
             return None
         if tag == "RunOnce":
             if node.args.get("policy") is not OneShotPolicy.ON_COMPLETION:
-                self.fail(node, "oneshot with policy on_successful_completion has no BT.CPP v4 node "
-                          "(RunOnce latches failures too)")
+                self.fail(node, "oneshot with policy on_successful_completion has no BT.CPP v4 node (RunOnce latches failures too)")
                 return None
             return tag, {"then_skip": "false"}
         params: dict[str, str] = {}
@@ -186,8 +182,7 @@ class _Writer:
             value = node.args[pname]
             if isinstance(value, str) and key_name(value):
                 if scale != 1:
-                    self.fail(node, f"{node.type}'s '{pname}' (seconds) is wired to {value}; BT.CPP's {tag} takes "
-                              f"{port} in milliseconds, so it must be a literal", _MS_HINT)
+                    self.fail(node, f"{node.type}'s '{pname}' (seconds) is wired to {value}; BT.CPP's {tag} takes {port} in milliseconds, so it must be a literal", _MS_HINT)
                     return None
                 params[port] = value
                 continue
@@ -196,8 +191,7 @@ class _Writer:
                 self.fail(node, f"{node.type}'s {pname}={value} is not a whole number of milliseconds", _MS_HINT)
                 return None
             if scale == 1 and not (value >= 1 or value == -1 and tag == "Repeat"):
-                self.fail(node, f"{node.type} with {pname}={value} does not mean the same in BT.CPP's {tag}",
-                          "BT.CPP counts attempts and cycles from 1 (-1: repeat forever)")
+                self.fail(node, f"{node.type} with {pname}={value} does not mean the same in BT.CPP's {tag}", "BT.CPP counts attempts and cycles from 1 (-1: repeat forever)")
                 return None
             params[port] = str(int(round(scaled)))
         return tag, params

@@ -97,8 +97,7 @@ def _start_usec(header: dict[str, Any]) -> int:
 def write_btlog(header: dict[str, Any], events: Sequence[Event], path: Path) -> int:
     """Write the trial (a read trial log) to ``path`` as FileLogger2; returns the number of transitions."""
     if path.suffix != ".btlog":
-        raise VinumError(f"{path} must end in .btlog (BT.CPP's FileLogger2 insists)", where=Position(str(path)),
-                         hint="e.g. --btlog trial.btlog")
+        raise VinumError(f"{path} must end in .btlog (BT.CPP's FileLogger2 insists)", where=Position(str(path)), hint="e.g. --btlog trial.btlog")
     tree = next((e for e in events if isinstance(e, TreeEvent)), None)
     if tree is None:
         raise VinumError("the trial log has no tree event", hint="record the trial again with `vinum run --log`")

@@ -36,17 +36,14 @@ _OPS: dict[str, Callable[[Any, Any], bool]] = {
 }
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _takes_context(cls: type) -> bool:
     return "context" in inspect.signature(cls).parameters
 
 
 def node_factories(catalogue: Catalogue, context: MissionContext) -> dict[str, Callable[..., Any]]:
     """``{type: class or partial(class, context=...)}``: the node registry py_trees' XML parser takes."""
-    return {
-        name: functools.partial(cls, context=context) if _takes_context(cls) else cls
-        for name, cls in catalogue.items()
-    }
+    return {name: functools.partial(cls, context=context) if _takes_context(cls) else cls for name, cls in catalogue.items()}
 
 
 def blackboard_condition(key: str, op: str, value: Any) -> Callable[[py_trees.blackboard.Client], bool]:
@@ -74,16 +71,14 @@ def _build(plan: NodePlan, factories: dict[str, Callable[..., Any]]) -> py_trees
         except VinumError:
             raise
         except Exception as exc:  # a leaf's bug, before the robot moves: one positioned line, not a traceback
-            raise VinumError(f"cannot build {spec.type} '{plan.name}': {type(exc).__name__}: {exc}", where=spec.pos, hint=f"a bug in the leaf's code, module {plan.cls.__module__}") from None
+            raise VinumError(
+                f"cannot build {spec.type} '{plan.name}': {type(exc).__name__}: {exc}", where=spec.pos, hint=f"a bug in the leaf's code, module {plan.cls.__module__}"
+            ) from None
         return node
     children = [_build(child, factories) for child in plan.children]
     if spec.kind == "composite":
         if spec.type == "parallel":
-            policy = (
-                ParallelPolicy.SuccessOnAll(synchronise=kwargs["synchronise"])
-                if kwargs["policy"] == "success_on_all"
-                else ParallelPolicy.SuccessOnOne()
-            )
+            policy = ParallelPolicy.SuccessOnAll(synchronise=kwargs["synchronise"]) if kwargs["policy"] == "success_on_all" else ParallelPolicy.SuccessOnOne()
             return py_trees.composites.Parallel(name=plan.name, policy=policy, children=children)
         return plan.cls(name=plan.name, children=children, **kwargs)
     if spec.type == "eternal_guard":

@@ -114,11 +114,14 @@ def _check_py_trees(spec: TreeSpec) -> None:
     tops = [spec.root, *(t.root for t in spec.subtrees.values())]
     problems = [
         Diagnostic(n.pos, f"{n.type} is a BT.CPP node py_trees' XML parser does not know", "write `--dialect btcpp`")
-        for top in tops for n in top.walk() if n.type in NOT_IN_PY_TREES_XML
+        for top in tops
+        for n in top.walk()
+        if n.type in NOT_IN_PY_TREES_XML
     ] + [
-        Diagnostic(n.pos, "a subtree with `autoremap` (BT.CPP's _autoremap) has no py_trees XML form",
-                   "write `--dialect btcpp`, or pass its ports explicitly")
-        for top in tops for n in top.walk() if n.kind == "subtree" and n.args.get("autoremap")
+        Diagnostic(n.pos, "a subtree with `autoremap` (BT.CPP's _autoremap) has no py_trees XML form", "write `--dialect btcpp`, or pass its ports explicitly")
+        for top in tops
+        for n in top.walk()
+        if n.kind == "subtree" and n.args.get("autoremap")
     ]
     if problems:
         raise VinumError(problems)

@@ -17,7 +17,6 @@ which is what the XML parser and ``PortsMixin.setup_ports`` do with it later.
 from __future__ import annotations
 
 import enum
-
 import inspect
 import re
 from dataclasses import dataclass
@@ -125,8 +124,7 @@ def _decorator_params(cls: type) -> dict[str, ParamInfo]:
 
 
 DECORATORS: dict[str, DecoratorKind] = {
-    _snake(cls.__name__): DecoratorKind(_snake(cls.__name__), cls, _decorator_params(cls))
-    for cls in sorted(DECORATOR_NODES.values(), key=lambda c: c.__name__)
+    _snake(cls.__name__): DecoratorKind(_snake(cls.__name__), cls, _decorator_params(cls)) for cls in sorted(DECORATOR_NODES.values(), key=lambda c: c.__name__)
 }
 # py_trees' XML dialect: its tags (lower case) -> decorator kinds; the BT.CPP-only ones are added below.
 DECORATORS_BY_TAG: dict[str, DecoratorKind] = {kind.xml_tag.lower(): kind for kind in DECORATORS.values()}

@@ -115,7 +115,7 @@ class _Loader:
                     self.report.error(where, f"no built-in subtree file '{item}'", exc.diagnostics[0].hint)
                     continue
             if target.resolve() in chain:
-                cycle = " -> ".join(p.name for p in (*chain[chain.index(target.resolve()):], target.resolve()))
+                cycle = " -> ".join(p.name for p in (*chain[chain.index(target.resolve()) :], target.resolve()))
                 self.report.error(where, f"import cycle: {cycle}", "remove one of the imports")
                 continue
             if any(target.resolve() == p.resolve() for p, _ in self.docs):
@@ -176,9 +176,7 @@ class _Loader:
         return Template(sid, root, where, holder.ports, holder.port_pos)
 
 
-def _resolve_params(
-    loader: _Loader, main_pos: Position, config: str | Path | None, params: dict | None
-) -> dict[str, Any]:
+def _resolve_params(loader: _Loader, main_pos: Position, config: str | Path | None, params: dict | None) -> dict[str, Any]:
     resolved = dict(loader.defaults)
     for given in (load_config_params(config) if config is not None else None, params):
         if not given:

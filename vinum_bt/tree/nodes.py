@@ -20,12 +20,12 @@ from vinum_bt.tree.kinds import (
     CONDITION_OPS,
     DECORATORS,
     PARALLEL_POLICIES,
+    PARAM_RANGES,
     LiteralError,
     ParamInfo,
-    PARAM_RANGES,
     convert_literal,
-    range_problem,
     literal_text,
+    range_problem,
     type_name,
 )
 from vinum_bt.tree.report import Report
@@ -36,7 +36,7 @@ from vinum_bt.yamlpos import PosDict, PosList, position_of
 __all__ = ["NodeParser", "key_name", "KEY_NAME"]
 
 KEY_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_-]*(/[A-Za-z_][A-Za-z0-9_-]*)*$")
-_REF_HINT = "a blackboard reference is one name in braces, e.g. \"{goal}\" or \"{vine/pose}\""
+_REF_HINT = 'a blackboard reference is one name in braces, e.g. "{goal}" or "{vine/pose}"'
 
 
 def key_name(value: Any) -> str | None:
@@ -152,7 +152,7 @@ class NodeParser:
         self._unknown_fields(value, {"key", "op", "value"}, "an eternal_guard condition")
         key, op = value.get("key"), value.get("op", "==")
         if not isinstance(key, str) or not key:
-            self.report.error(value.pos_of("key"), "the condition needs a blackboard `key:` (a name or \"{key}\")")
+            self.report.error(value.pos_of("key"), 'the condition needs a blackboard `key:` (a name or "{key}")')
             return
         if self.check_ref(key, value.pos_of("key")) and key_name(key) is None:
             return
@@ -177,11 +177,10 @@ class NodeParser:
             if body is None:
                 body = _empty(raw.pos_of(node_type))
         else:
-            got = "an empty mapping" if isinstance(raw, PosDict) and not raw else (
-                f"a mapping with {len(raw)} keys" if isinstance(raw, PosDict) else f"{type(raw).__name__} {raw!r}"
+            got = (
+                "an empty mapping" if isinstance(raw, PosDict) and not raw else (f"a mapping with {len(raw)} keys" if isinstance(raw, PosDict) else f"{type(raw).__name__} {raw!r}")
             )
-            self.report.error(where, f"a node must be a mapping with exactly one key, its type; got {got}",
-                              "write e.g. `- sequence: {children: [...]}`")
+            self.report.error(where, f"a node must be a mapping with exactly one key, its type; got {got}", "write e.g. `- sequence: {children: [...]}`")
             return None
         if not isinstance(node_type, str):
             self.report.error(type_pos, f"a node type must be a name, not {node_type!r}")
@@ -292,8 +291,7 @@ class NodeParser:
                 continue  # malformed: reported
             if not is_ref:
                 if port in outputs:
-                    self.report.error(where, f"output port '{port}' of {node.type} needs a {{key}} to write to, "
-                                      f"not the literal {value!r}", f"e.g. \"{{{port}}}\"")
+                    self.report.error(where, f"output port '{port}' of {node.type} needs a {{key}} to write to, not the literal {value!r}", f'e.g. "{{{port}}}"')
                     continue
                 if not self.check_literal(value, where, f"port '{port}'"):
                     continue

@@ -56,7 +56,9 @@ def parse_set(items: list[str]) -> PosDict:
         shown = "".join(c if c.isprintable() else repr(c)[1:-1] for c in (item if len(item) <= 60 else item[:60] + "..."))
         where = Position(f"--set {shown}")
         if len(text) > MAX_SET_LENGTH:
-            raise VinumError(f"the value of --set {name} is {len(text)} characters long; at most {MAX_SET_LENGTH}", where=Position(f"--set {name}"), hint="pass long values in a --config file")
+            raise VinumError(
+                f"the value of --set {name} is {len(text)} characters long; at most {MAX_SET_LENGTH}", where=Position(f"--set {name}"), hint="pass long values in a --config file"
+            )
         result[name] = yaml_scalar(text, where.path)
         result.key_pos[name] = result.value_pos[name] = where
     return result

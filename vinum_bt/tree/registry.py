@@ -35,13 +35,7 @@ ENTRY_POINT_GROUP = "vinum_bt.behaviours"
 
 
 def _is_leaf_class(obj: object) -> bool:
-    return (
-        inspect.isclass(obj)
-        and issubclass(obj, PortsMixin)
-        and hasattr(obj, "INPUT_PORTS")
-        and hasattr(obj, "OUTPUT_PORTS")
-        and not inspect.isabstract(obj)
-    )
+    return inspect.isclass(obj) and issubclass(obj, PortsMixin) and hasattr(obj, "INPUT_PORTS") and hasattr(obj, "OUTPUT_PORTS") and not inspect.isabstract(obj)
 
 
 def _classes_of(module: ModuleType) -> list[LeafClass]:
@@ -105,9 +99,7 @@ def _load_file(path: Path) -> ModuleType:
         spec.loader.exec_module(module)
     except Exception as exc:
         del sys.modules[name]
-        raise VinumError(
-            f"cannot import behaviours file {path}: {type(exc).__name__}: {exc}", where=Position(str(path))
-        ) from None
+        raise VinumError(f"cannot import behaviours file {path}: {type(exc).__name__}: {exc}", where=Position(str(path))) from None
     return module
 
 

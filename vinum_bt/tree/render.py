@@ -85,8 +85,7 @@ def to_dot(spec: TreeSpec) -> str:
     ids: dict[int, str] = {}
     for plan in spec.plan.walk():
         ident = ids.setdefault(id(plan), f"n{len(ids)}")
-        label = "\\n".join(_dot_text(t) for t in [*_entered(plan), _label(plan), *(
-            port_lines(plan) if plan.spec.kind == "leaf" else [])])
+        label = "\\n".join(_dot_text(t) for t in [*_entered(plan), _label(plan), *(port_lines(plan) if plan.spec.kind == "leaf" else [])])
         shape = "ellipse" if plan.spec.kind == "leaf" else "box"
         lines.append(f'  {ident} [label="{label}", shape={shape}];')
         for child in plan.children:

@@ -75,13 +75,8 @@ def _node_schema(node_type: str, body: dict[str, Any], description: str = "", nu
 
 
 def _leaf_schema(name: str, cls: LeafClass) -> dict:
-    ports = {
-        port: _value_schema(info.data_type, f"{type_name(info.data_type)}: {info.description}".rstrip(": "))
-        for port, info in cls.input_ports().items()
-    }
-    ports.update(
-        {port: {**_DEFERRED, "description": info.description} for port, info in cls.output_ports().items()}
-    )
+    ports = {port: _value_schema(info.data_type, f"{type_name(info.data_type)}: {info.description}".rstrip(": ")) for port, info in cls.input_ports().items()}
+    ports.update({port: {**_DEFERRED, "description": info.description} for port, info in cls.output_ports().items()})
     required = [p for p, info in cls.input_ports().items() if info.required and not info.has_default]
     ports_schema: dict[str, Any] = {"type": "object", "properties": ports, "additionalProperties": False}
     body: dict[str, Any] = {"properties": {"name": {"type": "string"}, "ports": ports_schema}}
@@ -106,17 +101,19 @@ def tree_schema(catalogue: Catalogue) -> dict[str, Any]:
         required = ["child", *[p for p, info in decorator.params.items() if info.required]]
         variants.append(_node_schema(name, {"properties": props, "required": required}, first_doc_line(decorator.cls)))
     subtree_body = {
-        "properties": {"id": {"type": "string"}, "name": {"type": "string"}, "ports": {"type": "object"},
-                       "autoremap": {"type": "boolean"}},
+        "properties": {"id": {"type": "string"}, "name": {"type": "string"}, "ports": {"type": "object"}, "autoremap": {"type": "boolean"}},
         "required": ["id"],
     }
     variants.append(
-        {"anyOf": [_node_schema("subtree", subtree_body), {"type": "object", "properties": {"subtree": {"type": "string"}},
-                                                            "required": ["subtree"], "additionalProperties": False}]}
+        {
+            "anyOf": [
+                _node_schema("subtree", subtree_body),
+                {"type": "object", "properties": {"subtree": {"type": "string"}}, "required": ["subtree"], "additionalProperties": False},
+            ]
+        }
     )
     variants.extend(_leaf_schema(name, cls) for name, cls in sorted(catalogue.items()))
-    bare = [name for name, cls in sorted(catalogue.items())
-            if not any(i.required and not i.has_default for i in cls.input_ports().values())]
+    bare = [name for name, cls in sorted(catalogue.items()) if not any(i.required and not i.has_default for i in cls.input_ports().values())]
     variants.append({"enum": bare, "description": "a leaf without fields"})
     top = {
         "name": {"type": "string"},

@@ -158,8 +158,7 @@ class Expander:
                 if CONST_PREFIX not in resolved:
                     self.report.error(
                         where,
-                        f"parameter '{pname}' of decorator '{node.type}' is wired to {value}, which is not a "
-                        "constant given by a subtree port",
+                        f"parameter '{pname}' of decorator '{node.type}' is wired to {value}, which is not a constant given by a subtree port",
                         "decorator parameters are fixed when the tree is built: give a literal or a subtree port value",
                     )
                     ok = False
@@ -170,8 +169,7 @@ class Expander:
                 if not converted or problem:
                     self.report.error(
                         self.const_origin.get(resolved, where),
-                        f"parameter '{pname}' of decorator '{node.type}' "
-                        + (problem or f"must be {type_name(kind.params[pname].type)}, not {text[:60]!r}"),
+                        f"parameter '{pname}' of decorator '{node.type}' " + (problem or f"must be {type_name(kind.params[pname].type)}, not {text[:60]!r}"),
                     )
                     ok = False
                     continue
@@ -260,13 +258,11 @@ class Expander:
         template = self.templates.get(node.subtree_id)
         if template is None:
             if node.subtree_id and node.subtree_id not in self.broken:
-                hint = closest(node.subtree_id, self.templates) or (
-                    f"subtrees: {', '.join(sorted(self.templates))}" if self.templates else "define it under subtrees:"
-                )
+                hint = closest(node.subtree_id, self.templates) or (f"subtrees: {', '.join(sorted(self.templates))}" if self.templates else "define it under subtrees:")
                 self.report.error(node.pos, f"unknown subtree '{node.subtree_id}'", hint)
             return None
         if template.id in stack:
-            chain = " -> ".join([*stack[stack.index(template.id):], template.id])
+            chain = " -> ".join([*stack[stack.index(template.id) :], template.id])
             self.report.error(node.pos, f"recursive subtree '{template.id}': {chain}", "a subtree cannot contain itself")
             return None
         name = node.name or str(uuid.uuid4())

@@ -119,11 +119,7 @@ def _py_trees_node(element: _Element) -> PosDict:
     elif lowered in DECORATORS_BY_TAG:
         node_type = DECORATORS_BY_TAG[lowered].name
         if lowered == "eternalguard":
-            condition = [
-                (k, yaml_scalar(v, str(element.pos)) if k == "value" else v, element.pos)
-                for k, v, _ in fields
-                if k in ("key", "op", "value")
-            ]
+            condition = [(k, yaml_scalar(v, str(element.pos)) if k == "value" else v, element.pos) for k, v, _ in fields if k in ("key", "op", "value")]
             fields = [f for f in fields if f[0] not in ("key", "op", "value")]
             fields.append(("condition", _mapping(element.pos, condition), element.pos))
         if len(children) == 1:
@@ -149,11 +145,8 @@ def _py_trees_node(element: _Element) -> PosDict:
 
 
 # -- BT.CPP v4 ------------------------------------------------------------------------
-_BTCPP_ONLY_TAGS = (
-    {*CONTROLS, *DECORATOR_TYPES, *BUILTIN_LEAVES, *UNSUPPORTED} - {"Sequence", "Fallback", "Parallel", "Inverter", "Timeout", "Repeat"}
-)
-_BTCPP_ONLY_ATTRS = {"num_cycles", "num_attempts", "msec", "delay_msec", "success_count", "failure_count", "_autoremap",
-                     "then_skip", *SCRIPT_ATTRIBUTES}
+_BTCPP_ONLY_TAGS = {*CONTROLS, *DECORATOR_TYPES, *BUILTIN_LEAVES, *UNSUPPORTED} - {"Sequence", "Fallback", "Parallel", "Inverter", "Timeout", "Repeat"}
+_BTCPP_ONLY_ATTRS = {"num_cycles", "num_attempts", "msec", "delay_msec", "success_count", "failure_count", "_autoremap", "then_skip", *SCRIPT_ATTRIBUTES}
 _PY_TREES_ATTRS = {"memory", "policy", "synchronise", "num_success", "num_failures", "duration"}
 _PY_TREES_TAGS = {tag for tag in DECORATORS_BY_TAG if tag not in ("inverter", "timeout", "repeat")} | {"selector"}
 _GENERIC_TAGS = ("Action", "Condition", "Control", "Decorator")
@@ -175,8 +168,11 @@ class _BtcppReader:
             if key in ("name", "ID"):
                 continue
             if key in SCRIPT_ATTRIBUTES:
-                self.fail(element, f"<{tag}> has the pre/post condition {key}=\"{value}\": BT.CPP scripts have no "
-                          "vinum form (a tree file never holds code)", "express it with nodes, e.g. a CheckValue leaf")
+                self.fail(
+                    element,
+                    f'<{tag}> has the pre/post condition {key}="{value}": BT.CPP scripts have no vinum form (a tree file never holds code)',
+                    "express it with nodes, e.g. a CheckValue leaf",
+                )
             elif key not in allowed:
                 hint = closest(key, allowed) or (f"<{tag}> takes: {', '.join(sorted(allowed))}" if allowed else f"<{tag}> takes no attributes")
                 self.fail(element, f"unknown attribute '{key}' of BT.CPP's <{tag}>", hint)
@@ -234,16 +230,16 @@ class _BtcppReader:
                 return None
             n = len(element.children)
             if failure != 1 and not (n == 1 and failure == -1):
-                self.fail(element, f"<Parallel failure_count=\"{failure}\"> has no py_trees form: py_trees' parallel "
-                          "fails as soon as one child fails", "write failure_count=\"1\"")
+                self.fail(element, f'<Parallel failure_count="{failure}"> has no py_trees form: py_trees\' parallel fails as soon as one child fails', 'write failure_count="1"')
                 return None
             if success in (-1, n):
                 items.append(("policy", "success_on_all", element.pos))
             elif success == 1:
                 items.append(("policy", "success_on_one", element.pos))
             else:
-                self.fail(element, f"<Parallel success_count=\"{success}\"> has no py_trees form: py_trees' parallel "
-                          "succeeds on one child or on all", "write success_count=\"1\" or \"-1\"")
+                self.fail(
+                    element, f'<Parallel success_count="{success}"> has no py_trees form: py_trees\' parallel succeeds on one child or on all', 'write success_count="1" or "-1"'
+                )
                 return None
         else:
             self._attributes(element, tag, set())
@@ -256,8 +252,11 @@ class _BtcppReader:
         items: list[tuple[str, Any, Position]] = []
         if tag == "RunOnce":
             if attrs.get("then_skip", "true").lower() not in ("false", "0"):
-                self.fail(element, "<RunOnce> with then_skip true returns SKIPPED after its first run, a status "
-                          "py_trees does not have", "write then_skip=\"false\" (it then repeats the first result)")
+                self.fail(
+                    element,
+                    "<RunOnce> with then_skip true returns SKIPPED after its first run, a status py_trees does not have",
+                    'write then_skip="false" (it then repeats the first result)',
+                )
                 return None
             items.append(("policy", "on_completion", element.pos))
         for port, (pname, scale) in ports.items():
@@ -267,18 +266,20 @@ class _BtcppReader:
             text = attrs[port]
             if text.startswith("{") or scale == 1:
                 if text.startswith("{") and scale != 1:
-                    self.fail(element, f"{port} of <{tag}> is wired to {text}; vinum needs it as a literal number "
-                              "of milliseconds", "write the number")
+                    self.fail(element, f"{port} of <{tag}> is wired to {text}; vinum needs it as a literal number of milliseconds", "write the number")
                     return None
                 number = self._int(element, tag, port, text) if not text.startswith("{") else text
                 if number is None:
                     return None
                 if tag == "RetryUntilSuccessful" and isinstance(number, int) and number < 1:
-                    self.fail(element, f"<RetryUntilSuccessful num_attempts=\"{number}\"> has no py_trees form "
-                              "(py_trees' retry gives up after a number of attempts)", "write a count of 1 or more")
+                    self.fail(
+                        element,
+                        f'<RetryUntilSuccessful num_attempts="{number}"> has no py_trees form (py_trees\' retry gives up after a number of attempts)',
+                        "write a count of 1 or more",
+                    )
                     return None
                 if tag == "Repeat" and isinstance(number, int) and number < 1 and number != -1:
-                    self.fail(element, f"<Repeat num_cycles=\"{number}\"> has no py_trees form", "write -1 or a count of 1 or more")
+                    self.fail(element, f'<Repeat num_cycles="{number}"> has no py_trees form', "write -1 or a count of 1 or more")
                     return None
                 items.append((pname, number, element.pos))
                 continue
@@ -306,7 +307,7 @@ class _BtcppReader:
                     self.fail(element, f"_autoremap must be true or false, not {value!r}")
             elif key.startswith("_"):
                 why = "a pre/post condition: BT.CPP scripts have no vinum form" if key in SCRIPT_ATTRIBUTES else "not a port"
-                self.fail(element, f"<SubTree> attribute {key}=\"{value}\" is {why}")
+                self.fail(element, f'<SubTree> attribute {key}="{value}" is {why}')
                 return None
             else:
                 ports.append((key, "{" + key + "}" if value == "{=}" else value, element.pos))
@@ -320,8 +321,11 @@ class _BtcppReader:
             return None
         for entry in model.children:
             if entry.tag == "SubTree" and entry.attrib.get("ID") == template_id:
-                ports = [(p.attrib["name"], p.attrib["default"], p.pos) for p in entry.children
-                         if p.tag in ("input_port", "output_port", "inout_port") and "name" in p.attrib and "default" in p.attrib]
+                ports = [
+                    (p.attrib["name"], p.attrib["default"], p.pos)
+                    for p in entry.children
+                    if p.tag in ("input_port", "output_port", "inout_port") and "name" in p.attrib and "default" in p.attrib
+                ]
                 return _mapping(entry.pos, ports) if ports else None
         return None
 
@@ -337,8 +341,7 @@ def _markers(element: _Element) -> tuple[list[tuple[str, Position]], list[tuple[
         if node.tag == "BehaviorTree" and set(node.attrib) - {"ID"}:
             py_trees_marks.append((f"attributes on <BehaviorTree ID='{node.attrib.get('ID', '')}'>", node.pos))
         if node.tag == "TreeNodesModel":
-            btcpp_marks.extend((f"<TreeNodesModel><SubTree ID='{e.attrib.get('ID', '')}'> ports", e.pos)
-                               for e in node.children if e.tag == "SubTree" and e.children)
+            btcpp_marks.extend((f"<TreeNodesModel><SubTree ID='{e.attrib.get('ID', '')}'> ports", e.pos) for e in node.children if e.tag == "SubTree" and e.children)
             continue
         if node.tag.lower() in _PY_TREES_TAGS and not (node.tag in _GENERIC_TAGS and "ID" in node.attrib):
             py_trees_marks.append((f"<{node.tag}>", node.pos))
@@ -355,16 +358,15 @@ def dialect_of(root: _Element) -> str:
     py_trees_marks, btcpp_marks = _markers(root)
     if py_trees_marks and btcpp_marks:
         (what_py, pos_py), (what_bt, pos_bt) = py_trees_marks[0], btcpp_marks[0]
-        raise VinumError([Diagnostic(pos_bt, f"the file mixes the two XML dialects: {what_bt} is BT.CPP's, but "
-                                     f"{what_py} (at {pos_py}) is py_trees'", "write the whole file in one of them")])
+        raise VinumError(
+            [Diagnostic(pos_bt, f"the file mixes the two XML dialects: {what_bt} is BT.CPP's, but {what_py} (at {pos_py}) is py_trees'", "write the whole file in one of them")]
+        )
     return "py_trees" if py_trees_marks else "btcpp"
 
 
 def _tree_root(bt: _Element, reader: _BtcppReader | None) -> PosDict | None:
     if len(bt.children) != 1:
-        raise VinumError(
-            [Diagnostic(bt.pos, f"<BehaviorTree ID='{bt.attrib.get('ID', '')}'> must have exactly one child node")]
-        )
+        raise VinumError([Diagnostic(bt.pos, f"<BehaviorTree ID='{bt.attrib.get('ID', '')}'> must have exactly one child node")])
     return reader.node(bt.children[0]) if reader is not None else _py_trees_node(bt.children[0])
 
 
@@ -379,11 +381,7 @@ def read_xml_tree(text: str, path: str) -> PosDict:
         raise VinumError(problems)
     main_id = root.attrib.get("main_tree_to_execute") or (trees[0].attrib["ID"] if len(trees) == 1 else "")
     items: list[tuple[str, Any, Position]] = [("name", main_id, root.pos)] if main_id else []
-    imports = [
-        e.attrib.get("src") or e.attrib.get("file") or e.attrib.get("path") or ""
-        for e in root.children
-        if e.tag.lower() in ("import", "include")
-    ]
+    imports = [e.attrib.get("src") or e.attrib.get("file") or e.attrib.get("path") or "" for e in root.children if e.tag.lower() in ("import", "include")]
     if imports:
         items.append(("imports", _sequence(root.pos, imports), root.pos))
     reader = _BtcppReader() if dialect_of(root) == "btcpp" else None

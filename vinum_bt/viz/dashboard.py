@@ -418,7 +418,7 @@ class Dashboard:
         try:
             data = json.loads(message)
             if not isinstance(data, dict) or data.get("type") != "operator":
-                return "expected {\"type\": \"operator\", \"what\": ...}"
+                return 'expected {"type": "operator", "what": ...}'
             from vinum_bt.runner.operator import Decision
 
             vine = data.get("vine_id")

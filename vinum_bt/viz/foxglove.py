@@ -29,6 +29,7 @@ from websockets.asyncio.client import connect
 from websockets.asyncio.server import ServerConnection, serve
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
+from websockets.typing import Subprotocol
 
 from vinum_bt.errors import VinumError
 from vinum_bt.robot.interface import Robot
@@ -79,8 +80,15 @@ class _TokenGate:
     async def _main(self) -> None:
         self._loop, self._stop = asyncio.get_running_loop(), asyncio.Event()
         try:
-            server = await serve(self._relay, self.host, self.port, subprotocols=[SUBPROTOCOL], process_request=self._check,  # type: ignore[list-item]
-                                 max_size=None, compression=None)
+            server = await serve(
+                self._relay,
+                self.host,
+                self.port,
+                subprotocols=[Subprotocol(SUBPROTOCOL)],
+                process_request=self._check,
+                max_size=None,
+                compression=None,
+            )
         except OSError as exc:
             self._failure = exc
             self._ready.set()
@@ -94,7 +102,6 @@ class _TokenGate:
         if self._loop is not None and self._stop is not None:
             self._loop.call_soon_threadsafe(self._stop.set)
         self._thread.join(timeout=5.0)
-
 
 
 class FoxgloveLive(TrialTopics):
@@ -127,7 +134,9 @@ class FoxgloveLive(TrialTopics):
                 self._gate = _TokenGate(host, port, str(token), self._server.port)
             except OSError as exc:
                 self._server.stop()
-                raise VinumError(f"cannot serve Foxglove on {host}:{port}: {exc.strerror or exc}", hint="choose another port with --foxglove HOST:PORT, or stop what is using it") from None
+                raise VinumError(
+                    f"cannot serve Foxglove on {host}:{port}: {exc.strerror or exc}", hint="choose another port with --foxglove HOST:PORT, or stop what is using it"
+                ) from None
         for key in TOPICS:  # every channel before any client: the SDK refuses a subscription that races a new channel's advertisement
             self._channel(key)
         self.host = host

@@ -63,6 +63,7 @@ def apply_key(operator: Any, key: str) -> str:
         return str(exc)
     return what
 
+
 # status -> (symbol, style)
 STATUS_STYLE: dict[str, tuple[str, str]] = {
     "RUNNING": ("●", "yellow"),
@@ -212,7 +213,9 @@ class TerminalView:
         if self.operator is not None and isinstance(op, dict) and state.status not in ("SUCCESS", "FAILURE"):
             mode = "E-STOPPED" if op.get("estopped") else "PAUSED" if op.get("paused") else "running"
             ask = f"  prune vine {op['waiting_for']}? y/n" if op.get("waiting_for") is not None else ""
-            title.append(f"   [{mode}{ask}]  keys: p pause r resume e e-stop c clear y confirm n skip  {self._key_note}", style="bold magenta" if mode != "running" or ask else "grey50")
+            title.append(
+                f"   [{mode}{ask}]  keys: p pause r resume e e-stop c clear y confirm n skip  {self._key_note}", style="bold magenta" if mode != "running" or ask else "grey50"
+            )
         side = Table.grid(padding=(0, 0))
         side.add_row(self._mission_table())
         side.add_row(self._progress())

@@ -68,8 +68,20 @@ TF_WAIT = 2.0
 CLOSE_WAIT = 3.0
 """Wall seconds :meth:`Ros2Robot.close` waits for the servers to confirm the cancels."""
 
-_TYPECODES = {"boolean": "B", "octet": "B", "uint8": "B", "int8": "b", "uint16": "H", "int16": "h", "uint32": "I",
-              "int32": "i", "uint64": "Q", "int64": "q", "float": "f", "double": "d"}
+_TYPECODES = {
+    "boolean": "B",
+    "octet": "B",
+    "uint8": "B",
+    "int8": "b",
+    "uint16": "H",
+    "int16": "h",
+    "uint32": "I",
+    "int32": "i",
+    "uint64": "Q",
+    "int64": "q",
+    "float": "f",
+    "double": "d",
+}
 
 
 class RclpyFactory:
@@ -104,7 +116,7 @@ class RclpyFactory:
             if isinstance(value, np.ndarray):
                 kind = types[name]
                 if kind.startswith("sequence<"):
-                    elem = kind[len("sequence<"):].split(",")[0].rstrip(">")
+                    elem = kind[len("sequence<") :].split(",")[0].rstrip(">")
                     fields[name] = array.array(_TYPECODES[elem], value.astype(np.dtype(_TYPECODES[elem])).tobytes())
                 else:
                     fields[name] = value
@@ -125,8 +137,9 @@ def _qos(rclpy_qos: Any, name: str, depth: int) -> Any:
     if name == "sensor_data":
         return rclpy_qos.qos_profile_sensor_data
     durability = rclpy_qos.DurabilityPolicy.TRANSIENT_LOCAL if name == "latched" else rclpy_qos.DurabilityPolicy.VOLATILE
-    return rclpy_qos.QoSProfile(depth=1 if name == "latched" else depth, reliability=rclpy_qos.ReliabilityPolicy.RELIABLE,
-                                durability=durability, history=rclpy_qos.HistoryPolicy.KEEP_LAST)
+    return rclpy_qos.QoSProfile(
+        depth=1 if name == "latched" else depth, reliability=rclpy_qos.ReliabilityPolicy.RELIABLE, durability=durability, history=rclpy_qos.HistoryPolicy.KEEP_LAST
+    )
 
 
 class _ActionTask:
@@ -453,8 +466,7 @@ def make_ros2_robot(profile: RobotProfile | str | Path, params_file: str | Path 
     robot._spin = threading.Thread(target=robot._executor.spin, name="vinum-ros2", daemon=True)
     robot._spin.start()
     if not node.get_parameter("use_sim_time").value and node.count_publishers("/clock"):
-        node.get_logger().warning("something publishes /clock (a simulator?) but use_sim_time is off: frames will look stale; "
-                                  "run with --ros-args -p use_sim_time:=true")
+        node.get_logger().warning("something publishes /clock (a simulator?) but use_sim_time is off: frames will look stale; run with --ros-args -p use_sim_time:=true")
     if node.get_parameter("use_sim_time").value:
         end = time.monotonic() + float(robot.params["navigation.server_timeout"])
         while robot.clock.now() == 0.0 and time.monotonic() < end:

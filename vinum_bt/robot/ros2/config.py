@@ -13,9 +13,9 @@ rather than as a silent, never-arriving subscription.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
-from collections.abc import Collection
 from typing import Any
 
 from vinum_bt.errors import Diagnostic, Position, VinumError, closest

@@ -142,8 +142,7 @@ def _pixels(msg: Any, dtype: np.dtype, channels: int) -> np.ndarray:
     row_bytes = width * channels * dtype.itemsize
     if step < row_bytes or raw.size < step * height:
         raise VinumError(
-            f"{msg.encoding} image of {width}x{height} holds {raw.size} bytes with step {step}; "
-            f"it needs at least {row_bytes} bytes per row",
+            f"{msg.encoding} image of {width}x{height} holds {raw.size} bytes with step {step}; it needs at least {row_bytes} bytes per row",
             hint="the image message is truncated or its step/width fields are wrong",
         )
     rows = raw[: step * height].reshape(height, step)[:, :row_bytes]
@@ -241,9 +240,7 @@ def camera_info_to_intrinsics(msg: Any) -> tuple[np.ndarray, np.ndarray]:
     return K, d
 
 
-def intrinsics_to_camera_info(
-    make: MessageFactory, K: np.ndarray, distortion: np.ndarray, width: int, height: int, t: float, frame_id: str
-) -> Any:
+def intrinsics_to_camera_info(make: MessageFactory, K: np.ndarray, distortion: np.ndarray, width: int, height: int, t: float, frame_id: str) -> Any:
     """A plumb-bob ``sensor_msgs/CameraInfo`` for intrinsics ``K`` (P = [K | 0], R = I)."""
     K = np.asarray(K, dtype=np.float64).reshape(3, 3)
     P = np.zeros((3, 4))
@@ -371,8 +368,14 @@ def navigate_goal(make: MessageFactory, pose: Pose2D, frame_id: str, t: float, b
 
 
 def navigate_feedback_msg(
-    make: MessageFactory, current: Pose2D, frame_id: str, t: float, distance_remaining: float, elapsed: float = 0.0,
-    eta: float = 0.0, recoveries: int = 0,
+    make: MessageFactory,
+    current: Pose2D,
+    frame_id: str,
+    t: float,
+    distance_remaining: float,
+    elapsed: float = 0.0,
+    eta: float = 0.0,
+    recoveries: int = 0,
 ) -> Any:
     """A ``NavigateToPose`` feedback (what Nav2 sends; the sim->bag writer and mock servers use it)."""
     return make(
@@ -404,9 +407,7 @@ def navigate_result_msg(make: MessageFactory, error_code: int = 0, error_msg: st
 def navigate_result(msg: Any, status: int) -> tuple[TaskStatus, dict[str, Any]]:
     """A ``NavigateToPose`` result and its goal status as (TaskStatus, ``{"code", "message"}``)."""
     task = goal_status_to_task(status)
-    message = str(msg.error_msg) or {TaskStatus.SUCCEEDED: "arrived", TaskStatus.CANCELLED: "cancelled"}.get(
-        task, f"navigation ended with goal status {int(status)}"
-    )
+    message = str(msg.error_msg) or {TaskStatus.SUCCEEDED: "arrived", TaskStatus.CANCELLED: "cancelled"}.get(task, f"navigation ended with goal status {int(status)}")
     return task, {"code": int(msg.error_code), "message": message}
 
 
@@ -487,14 +488,31 @@ def track_markers(make: MessageFactory, tracks: Iterable[VineTrack], frame_id: s
         colour = _GREEN if track.confirmed else _GREY
         diameter = max(0.1, 2.0 * float(track.spread))
         markers.append(
-            _marker(make, t, frame_id, "vine_tracks", number, "CYLINDER",
-                    pose=_pose_msg(make, Pose2D(track.x, track.y), 0.5), scale=_vec(make, diameter, diameter, 1.0),
-                    color=_colour(make, colour, 0.8))
+            _marker(
+                make,
+                t,
+                frame_id,
+                "vine_tracks",
+                number,
+                "CYLINDER",
+                pose=_pose_msg(make, Pose2D(track.x, track.y), 0.5),
+                scale=_vec(make, diameter, diameter, 1.0),
+                color=_colour(make, colour, 0.8),
+            )
         )
         markers.append(
-            _marker(make, t, frame_id, "vine_labels", number, "TEXT",
-                    pose=_pose_msg(make, Pose2D(track.x, track.y), 1.2), scale=_vec(make, 0.0, 0.0, 0.2),
-                    color=_colour(make, (1.0, 1.0, 1.0)), text=f"vine {track.id} ({track.hits})" if track.id else f"? ({track.hits})")
+            _marker(
+                make,
+                t,
+                frame_id,
+                "vine_labels",
+                number,
+                "TEXT",
+                pose=_pose_msg(make, Pose2D(track.x, track.y), 1.2),
+                scale=_vec(make, 0.0, 0.0, 0.2),
+                color=_colour(make, (1.0, 1.0, 1.0)),
+                text=f"vine {track.id} ({track.hits})" if track.id else f"? ({track.hits})",
+            )
         )
     return markers
 
@@ -505,20 +523,29 @@ def detection_markers(make: MessageFactory, detections: Iterable[TrunkDetection]
     if not points:
         return []
     return [
-        _marker(make, t, frame_id, "detections", 0, "SPHERE_LIST", pose=_pose_msg(make, Pose2D(0.0, 0.0)),
-                scale=_vec(make, 0.08, 0.08, 0.08), color=_colour(make, _ORANGE), points=points)
+        _marker(
+            make,
+            t,
+            frame_id,
+            "detections",
+            0,
+            "SPHERE_LIST",
+            pose=_pose_msg(make, Pose2D(0.0, 0.0)),
+            scale=_vec(make, 0.08, 0.08, 0.08),
+            color=_colour(make, _ORANGE),
+            points=points,
+        )
     ]
 
 
-def row_markers(
-    make: MessageFactory, row: RowLine, frame_id: str, t: float, half_length: float = 20.0, marker_id: int = 0
-) -> list[Any]:
+def row_markers(make: MessageFactory, row: RowLine, frame_id: str, t: float, half_length: float = 20.0, marker_id: int = 0) -> list[Any]:
     """The fitted row as a blue LINE_STRIP through ``row.point`` along ``row.direction``."""
     (px, py), (dx, dy) = row.point, row.direction
     ends = [_point(make, px - half_length * dx, py - half_length * dy), _point(make, px + half_length * dx, py + half_length * dy)]
     return [
-        _marker(make, t, frame_id, "row", marker_id, "LINE_STRIP", pose=_pose_msg(make, Pose2D(0.0, 0.0)),
-                scale=_vec(make, 0.05, 0.0, 0.0), color=_colour(make, _BLUE), points=ends)
+        _marker(
+            make, t, frame_id, "row", marker_id, "LINE_STRIP", pose=_pose_msg(make, Pose2D(0.0, 0.0)), scale=_vec(make, 0.05, 0.0, 0.0), color=_colour(make, _BLUE), points=ends
+        )
     ]
 
 
@@ -526,9 +553,7 @@ def pose_markers(make: MessageFactory, poses: Sequence[Pose2D], frame_id: str, t
     """Base poses as arrows (``ns`` ``goals``: red, anything else, e.g. ``achieved``: green); id = index."""
     colour = _RED if ns == "goals" else _GREEN
     return [
-        _marker(make, t, frame_id, ns, i, "ARROW", pose=_pose_msg(make, pose, 0.05), scale=_vec(make, 0.5, 0.08, 0.08),
-                color=_colour(make, colour))
-        for i, pose in enumerate(poses)
+        _marker(make, t, frame_id, ns, i, "ARROW", pose=_pose_msg(make, pose, 0.05), scale=_vec(make, 0.5, 0.08, 0.08), color=_colour(make, colour)) for i, pose in enumerate(poses)
     ]
 
 

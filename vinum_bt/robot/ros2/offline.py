@@ -35,8 +35,13 @@ class VinesFound:
 
 
 def find_vines(
-    frames: Iterable[RGBDFrame], detector: object, *, radius: float = 0.3, min_hits: int = 2,
-    row_method: str = "determinant", progress: bool = False,
+    frames: Iterable[RGBDFrame],
+    detector: object,
+    *,
+    radius: float = 0.3,
+    min_hits: int = 2,
+    row_method: str = "determinant",
+    progress: bool = False,
 ) -> VinesFound:
     """Run ``detector`` (anything with ``detect(frame)``) over ``frames``, cluster, fit the row.
 

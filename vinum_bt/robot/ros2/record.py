@@ -122,8 +122,9 @@ class TrialTopics:
     frame raw on the robot's camera topics.
     """
 
-    def __init__(self, robot: Robot, *, frame_period: float = 0.5, map_frame: str = "map",
-                 base_frame: str = "base_link", jpeg_quality: int = 85, raw: Ros2Config | None = None) -> None:
+    def __init__(
+        self, robot: Robot, *, frame_period: float = 0.5, map_frame: str = "map", base_frame: str = "base_link", jpeg_quality: int = 85, raw: Ros2Config | None = None
+    ) -> None:
         self.robot = robot
         self.make = TypestoreFactory()
         self.frame_period = frame_period
@@ -134,11 +135,13 @@ class TrialTopics:
         self.raw = raw
         self._topics = dict(TOPICS)
         if raw is not None:
-            self._topics.update({
-                "raw_colour": (absolute(raw["camera.colour_topic"]), "sensor_msgs/msg/Image"),
-                "raw_depth": (absolute(raw["camera.depth_topic"]), "sensor_msgs/msg/Image"),
-                "raw_info": (absolute(raw["camera.info_topic"]), "sensor_msgs/msg/CameraInfo"),
-            })
+            self._topics.update(
+                {
+                    "raw_colour": (absolute(raw["camera.colour_topic"]), "sensor_msgs/msg/Image"),
+                    "raw_depth": (absolute(raw["camera.depth_topic"]), "sensor_msgs/msg/Image"),
+                    "raw_info": (absolute(raw["camera.info_topic"]), "sensor_msgs/msg/CameraInfo"),
+                }
+            )
         self._last_raw_stamp: float | None = None
         self._sequence = 0
         self._tree: TreeEvent | None = None
@@ -225,8 +228,7 @@ class TrialTopics:
         ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
         if not ok:
             return
-        image = make("sensor_msgs/msg/CompressedImage", header=m.header_msg(make, t, frame.frame_id), format="jpeg",
-                     data=np.frombuffer(jpeg.tobytes(), np.uint8))
+        image = make("sensor_msgs/msg/CompressedImage", header=m.header_msg(make, t, frame.frame_id), format="jpeg", data=np.frombuffer(jpeg.tobytes(), np.uint8))
         self._write("image", image, t)
         height, width = frame.shape
         self._write("info", m.intrinsics_to_camera_info(make, frame.K, frame.distortion, width, height, t, frame.frame_id), t)
@@ -252,7 +254,6 @@ class TrialTopics:
         elif isinstance(event, Arrived) and (pose := _pose(event.pose)) is not None:
             self._achieved.append(pose)
             self._markers("achieved", m.pose_markers(self.make, self._achieved, self.map_frame, t, "achieved"), t)
-
 
 
 class McapRecorder(TrialTopics):

@@ -95,10 +95,14 @@ class RgbdBagWriter:
         camera = c["frames.camera"]
         if not self._static_done:
             T_base_camera = np.linalg.inv(pose_matrix(base)) @ frame.T_map_camera
-            self._tf(c["tf_static_topic"], [
-                m.transform_stamped_msg(make, np.eye(4), c["frames.map"], c["frames.odom"], t),
-                m.transform_stamped_msg(make, T_base_camera, c["frames.base"], camera, t),
-            ], t)
+            self._tf(
+                c["tf_static_topic"],
+                [
+                    m.transform_stamped_msg(make, np.eye(4), c["frames.map"], c["frames.odom"], t),
+                    m.transform_stamped_msg(make, T_base_camera, c["frames.base"], camera, t),
+                ],
+                t,
+            )
             self._static_done = True
         height, width = frame.shape
         self._write(c["camera.colour_topic"], "sensor_msgs/msg/Image", m.rgb_to_image(make, frame.rgb, c["camera.colour_encoding"], t, camera), t)

@@ -67,8 +67,7 @@ _POLL = 0.05  # wall seconds between an action's looks at its task
 class SimServer:
     """The simulator as a ROS 2 node (see the module docstring)."""
 
-    def __init__(self, robot: Any, config: Ros2Config, *, rate_factor: float = 1.0, step: float = 0.05,
-                 progress_radius: float = 0.1, progress_time: float = 10.0) -> None:
+    def __init__(self, robot: Any, config: Ros2Config, *, rate_factor: float = 1.0, step: float = 0.05, progress_radius: float = 0.1, progress_time: float = 10.0) -> None:
         import rclpy
         from rclpy import qos
         from rclpy.action import ActionServer, CancelResponse
@@ -191,10 +190,15 @@ class SimServer:
         camera = c["frames.camera"]
         if not self._static_sent:
             T_base_camera = np.linalg.inv(pose_matrix(self.robot.base_pose())) @ frame.T_map_camera
-            self._pub["tf_static"].publish(make("tf2_msgs/msg/TFMessage", transforms=[
-                m.transform_stamped_msg(make, np.eye(4), c["frames.map"], c["frames.odom"], t),
-                m.transform_stamped_msg(make, T_base_camera, c["frames.base"], camera, t),
-            ]))
+            self._pub["tf_static"].publish(
+                make(
+                    "tf2_msgs/msg/TFMessage",
+                    transforms=[
+                        m.transform_stamped_msg(make, np.eye(4), c["frames.map"], c["frames.odom"], t),
+                        m.transform_stamped_msg(make, T_base_camera, c["frames.base"], camera, t),
+                    ],
+                )
+            )
             self._static_sent = True
         height, width = frame.shape
         self._pub["colour"].publish(m.rgb_to_image(make, frame.rgb, c["camera.colour_encoding"], t, camera))

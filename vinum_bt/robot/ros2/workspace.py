@@ -95,8 +95,7 @@ def _preload(lib_dir: Path) -> None:
                 failed.append(path)
         if len(failed) == len(pending):
             names = ", ".join(p.name for p in failed)
-            raise VinumError(f"cannot load the ROS 2 interface libraries in {lib_dir}: {names}",
-                             hint="rebuild them against this environment: vinum ros2 build-interfaces")
+            raise VinumError(f"cannot load the ROS 2 interface libraries in {lib_dir}: {names}", hint="rebuild them against this environment: vinum ros2 build-interfaces")
         pending = failed
 
 
@@ -133,8 +132,7 @@ def _ros_prefix() -> Path:
     for prefix in [Path(sys.prefix), *_ament_prefixes()]:
         if (prefix / "share" / "rosidl_default_generators" / "package.xml").is_file():
             return prefix
-    raise VinumError("the rosidl interface generators are not installed",
-                     hint='pip install ".[ros]" (or source /opt/ros/jazzy/setup.bash)')
+    raise VinumError("the rosidl interface generators are not installed", hint='pip install ".[ros]" (or source /opt/ros/jazzy/setup.bash)')
 
 
 _WHEEL_BUILD_PYTHON = re.compile(r"/opt/python/cp3\d+-cp3\d+(/include/python3\.\d+|/lib/python3\.\d+/site-packages/numpy/_core/include)")
@@ -170,8 +168,9 @@ def _tool(name: str, *candidates: str) -> str:
         found = shutil.which(candidate)
         if found:
             return found
-    raise VinumError(f"no {name} found (looked for {', '.join(candidates)})",
-                     hint="install it, e.g. apt-get install cmake g++" if name != "cmake" else "install it, e.g. apt-get install cmake")
+    raise VinumError(
+        f"no {name} found (looked for {', '.join(candidates)})", hint="install it, e.g. apt-get install cmake g++" if name != "cmake" else "install it, e.g. apt-get install cmake"
+    )
 
 
 def build_interfaces(prefix: Path | None = None, *, progress: Callable[[str], None] = print, jobs: int = 2) -> Path:
@@ -200,8 +199,18 @@ def build_interfaces(prefix: Path | None = None, *, progress: Callable[[str], No
             progress(f"{name}: building ...")
             build = Path(tmp) / name
             steps = [
-                [cmake, "-S", str(source), "-B", str(build), f"-DCMAKE_INSTALL_PREFIX={prefix}", f"-DPython3_EXECUTABLE={sys.executable}",
-                 "-DBUILD_TESTING=OFF", "-DCMAKE_BUILD_TYPE=Release", f"-DCMAKE_INSTALL_RPATH={prefix / 'lib'};{ros_prefix / 'lib'}"],
+                [
+                    cmake,
+                    "-S",
+                    str(source),
+                    "-B",
+                    str(build),
+                    f"-DCMAKE_INSTALL_PREFIX={prefix}",
+                    f"-DPython3_EXECUTABLE={sys.executable}",
+                    "-DBUILD_TESTING=OFF",
+                    "-DCMAKE_BUILD_TYPE=Release",
+                    f"-DCMAKE_INSTALL_RPATH={prefix / 'lib'};{ros_prefix / 'lib'}",
+                ],
                 [cmake, "--build", str(build), "-j", str(jobs)],
                 [cmake, "--install", str(build)],
             ]

@@ -91,7 +91,16 @@ class CocoWriter:
                 rle["counts"] = rle["counts"].decode("ascii")
                 x, y, bw, bh = (float(v) for v in mask_utils.toBbox(rle))
                 self.coco["annotations"].append(
-                    {"id": len(self.coco["annotations"]) + 1, "image_id": image_id, "category_id": category, "segmentation": rle, "area": area, "bbox": [x, y, bw, bh], "iscrowd": 0, "object_id": int(obj_id)}
+                    {
+                        "id": len(self.coco["annotations"]) + 1,
+                        "image_id": image_id,
+                        "category_id": category,
+                        "segmentation": rle,
+                        "area": area,
+                        "bbox": [x, y, bw, bh],
+                        "iscrowd": 0,
+                        "object_id": int(obj_id),
+                    }
                 )
 
     def write(self) -> Path:

@@ -140,7 +140,9 @@ def make_layout(scenario: Scenario, seed: int = 0) -> Layout:
         side = 1.0 if rng.random() < 0.5 else -1.0
         off = float(rng.uniform(c.offset[0], c.offset[1])) * side
         x, y, h = row_point(scenario, r, s)
-        stakes.append(Placed("stake", len(stakes), x - off * math.sin(h), y + off * math.cos(h), c.diameter / 2, c.height, c.colour, r, -1, (math.cos(h), math.sin(h)), c.height / 2))
+        stakes.append(
+            Placed("stake", len(stakes), x - off * math.sin(h), y + off * math.cos(h), c.diameter / 2, c.height, c.colour, r, -1, (math.cos(h), math.sin(h)), c.height / 2)
+        )
     layout = Layout(tuple(targets), tuple(posts), (), tuple(lines), tuple(missing))
     for x, y in c.at:
         stakes.append(Placed("stake", len(stakes), x, y, c.diameter / 2, c.height, c.colour, -1, -1, layout.nearest_row_tangent(x, y), c.height / 2))

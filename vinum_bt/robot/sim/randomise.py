@@ -126,7 +126,7 @@ class Randomiser:
         height = _uniform(rng, r.trunk_height)
         spacing = _uniform(rng, r.vine_spacing)
         fog = rng.random() < r.fog_probability
-        drawn = {
+        drawn: dict[str, Any] = {
             "vine_spacing": spacing,
             "diameter": _uniform(rng, r.diameter),
             "trunk_height": height,
@@ -137,13 +137,21 @@ class Randomiser:
         vines = int(round(rng.uniform(6.0, 10.0) / spacing)) + 1  # rows 6-10 m long
         rows = dataclasses.replace(base.rows, vines=vines, vine_spacing=spacing, jitter=_uniform(rng, r.jitter), missing=(), missing_probability=0.05)
         trunk = dataclasses.replace(base.trunk, diameter=drawn["diameter"], height=height)
-        posts = PostSpec(every=int(rng.integers(3, 7)), height=float(rng.uniform(1.2, 1.9)), width=float(rng.uniform(0.05, 0.1)), colour=_colour(rng, (95, 95, 95), (175, 175, 170))) if rng.random() < 0.8 else None
-        clutter = ClutterSpec(count=drawn["clutter"], offset=(0.3, 1.3), diameter=float(rng.uniform(0.025, 0.07)), height=float(rng.uniform(0.5, 1.1)), colour=bark_shade(self.greyness(), 1.0))
+        posts = (
+            PostSpec(every=int(rng.integers(3, 7)), height=float(rng.uniform(1.2, 1.9)), width=float(rng.uniform(0.05, 0.1)), colour=_colour(rng, (95, 95, 95), (175, 175, 170)))
+            if rng.random() < 0.8
+            else None
+        )
+        clutter = ClutterSpec(
+            count=drawn["clutter"], offset=(0.3, 1.3), diameter=float(rng.uniform(0.025, 0.07)), height=float(rng.uniform(0.5, 1.1)), colour=bark_shade(self.greyness(), 1.0)
+        )
         fog_spec = FogSpec(density=drawn["fog_density"], colour=_colour(rng, (175, 175, 180), (225, 225, 230)), dropout=float(rng.uniform(0.2, 0.9)))
         ground = _colour(rng, (70, 85, 45), (125, 105, 80))  # grass green to bare soil
         sky = _colour(rng, (140, 180, 225), (215, 215, 220))  # blue to overcast
         wire = dataclasses.replace(base.wire, height=max(0.3, height - 0.08), enabled=rng.random() < 0.85)
-        scenario = dataclasses.replace(base, rows=rows, trunk=trunk, posts=posts, clutter=clutter, fog=fog_spec, light=drawn["light"], ground_colour=ground, sky_colour=sky, wire=wire)
+        scenario = dataclasses.replace(
+            base, rows=rows, trunk=trunk, posts=posts, clutter=clutter, fog=fog_spec, light=drawn["light"], ground_colour=ground, sky_colour=sky, wire=wire
+        )
         return scenario, drawn
 
     def dress(self, robot: Any) -> dict[str, Any]:

@@ -231,8 +231,9 @@ class ScoreReport:
             colours = [VIEW_COLOURS["failed"] if arrival.false_vine else VIEW_COLOURS["pruned"] for arrival in self.arrivals]
             ax.scatter(a[:, 0], a[:, 1], s=70, c=colours, edgecolors="#263238", linewidths=0.8, label="achieved arm base (red: a false vine)", zorder=6)
             for arrival in self.arrivals:  # the mission's vine numbers: the report's and the dashboard's
-                ax.annotate(f"#{arrival.requested_id}  {100 * arrival.error_m:.1f} cm", arrival.arm_base, textcoords="offset points",
-                            xytext=(0, 10), ha="center", fontsize=8, zorder=7)
+                ax.annotate(
+                    f"#{arrival.requested_id}  {100 * arrival.error_m:.1f} cm", arrival.arm_base, textcoords="offset points", xytext=(0, 10), ha="center", fontsize=8, zorder=7
+                )
         s = self.stats()
         title = f"{self.scenario} / {self.profile}: {self.visited}/{self.total_vines} vines"
         if not math.isnan(s["mean_m"]):

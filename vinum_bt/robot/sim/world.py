@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
 from vinum_bt.robot.sim.quiet import c_output_quiet
 
 with c_output_quiet():
@@ -80,7 +81,7 @@ class World:
     def _build(self) -> None:
         sc = self.scenario
         pts = [p for line in self.layout.rows for p in line]
-        cx, cy = (np.mean(pts, axis=0) if pts else (0.0, 0.0))
+        cx, cy = np.mean(pts, axis=0) if pts else (0.0, 0.0)
         ground = self.client.createVisualShape(pybullet.GEOM_BOX, halfExtents=[40, 40, 0.01], rgbaColor=_rgba(sc.ground_colour))
         self.labels[self._body(ground, (float(cx), float(cy), -0.01))] = Label("ground")
         for obj in self.layout.targets:
