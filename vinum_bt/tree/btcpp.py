@@ -197,7 +197,8 @@ class _Writer:
         return tag, params
 
 
-def _port_model(parent: ET.Element, direction: str, ports: dict[str, Any]) -> None:
+def port_model(parent: ET.Element, direction: str, ports: dict[str, Any]) -> None:
+    """Declare ``ports`` under ``parent`` as TreeNodesModel ``input_port``/``output_port`` elements."""
     for port, info in ports.items():
         attrs = {"name": port, "type": type_name(info.data_type)}
         if info.has_default:
@@ -212,8 +213,8 @@ def _nodes_model(spec: TreeSpec, root: ET.Element) -> None:
     for node_type in sorted(leaves):
         cls = spec.catalogue[node_type]
         element = ET.SubElement(model, "Action", {"ID": node_type})
-        _port_model(element, "input", cls.input_ports())
-        _port_model(element, "output", cls.output_ports())
+        port_model(element, "input", cls.input_ports())
+        port_model(element, "output", cls.output_ports())
     for template in spec.subtrees.values():
         if not template.ports:
             continue

@@ -29,15 +29,13 @@ from typing import Any
 import yaml
 
 from vinum_bt.errors import Diagnostic, VinumError
-from vinum_bt.tree.btcpp import to_btcpp_xml
+from vinum_bt.tree.btcpp import port_model, to_btcpp_xml
 from vinum_bt.tree.kinds import (
     COMPOSITES,
     DECORATORS,
     NOT_IN_PY_TREES_XML,
     convert_literal,
-    default_text,
     literal_text,
-    type_name,
 )
 from vinum_bt.tree.nodes import key_name
 from vinum_bt.tree.params import yaml_scalar
@@ -82,14 +80,6 @@ def _xml_node(node: NodeSpec, parent: ET.Element) -> None:
         _xml_node(child, element)
 
 
-def _port_model(parent: ET.Element, direction: str, ports: dict[str, Any]) -> None:
-    for port, info in ports.items():
-        attrs = {"name": port, "type": type_name(info.data_type)}
-        if info.has_default:
-            attrs["default"] = default_text(info.default_value)
-        ET.SubElement(parent, f"{direction}_port", attrs).text = info.description or None
-
-
 def _nodes_model(spec: TreeSpec, root: ET.Element) -> None:
     model = ET.SubElement(root, "TreeNodesModel")
     nodes = [spec.root, *(t.root for t in spec.subtrees.values())]
@@ -98,8 +88,8 @@ def _nodes_model(spec: TreeSpec, root: ET.Element) -> None:
         if kind == "leaf":
             cls = spec.catalogue[node_type]
             element = ET.SubElement(model, "Action", {"ID": node_type})
-            _port_model(element, "input", cls.input_ports())
-            _port_model(element, "output", cls.output_ports())
+            port_model(element, "input", cls.input_ports())
+            port_model(element, "output", cls.output_ports())
         elif kind == "decorator":
             decorator = DECORATORS[node_type]
             element = ET.SubElement(model, "Decorator", {"ID": decorator.xml_tag})
