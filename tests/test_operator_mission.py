@@ -85,7 +85,8 @@ def test_supervised_pruning_waits_for_confirm_or_skip_and_journals_each_answer(t
     decisions = [(h["vine_id"], h["who"], h["decision"]) for h in history if h["kind"] == "operator"]
     assert [d[1:] for d in decisions] == [("test", "confirm"), ("test", "skip"), ("timeout", "skip"), ("test", "confirm")]
     assert [d[0] for d in decisions] == [r.id for r in by_first_seen]
-    assert robot.score().visited == 2  # the arm never went to the skipped vines
+    score = robot.score()
+    assert score.visited == 4 and score.pruned == 2  # every vine reached, the arm never started on the skipped ones
 
 
 @pytest.mark.slow
