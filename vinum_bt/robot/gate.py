@@ -87,13 +87,12 @@ class GatedTask:
         self._gate = gate
         self._send = send
         self._inner: Task | None = None
-        self._ended: TaskStatus | None = None  # ended by the gate itself (pre-empted, cancelled while held)
-        self.sends = 0
+        self._ended: tuple[TaskStatus, str] | None = None  # ended by the gate itself, never sent: (status, why)
 
     def status(self) -> TaskStatus:
         with self._gate._lock:
             if self._ended is not None:
-                return self._ended
+                return self._ended[0]
             if self._inner is None:
                 return TaskStatus.ACTIVE
             return self._inner.status()
@@ -107,7 +106,7 @@ class GatedTask:
     def result(self) -> dict[str, Any]:
         with self._gate._lock:
             if self._ended is not None:
-                return {"code": 0, "message": "pre-empted" if self._ended is TaskStatus.CANCELLED else self._ended.value}
+                return {"code": 0, "message": self._ended[1]}
             return self._inner.result() if self._inner is not None else {}
 
     def cancel(self) -> None:
@@ -115,7 +114,7 @@ class GatedTask:
             if self._ended is not None:
                 return
             if self._inner is None:
-                self._end(TaskStatus.CANCELLED)
+                self._end("cancelled while held, never sent")
             elif not self._inner.status().done:
                 self._inner.cancel()
 
@@ -124,8 +123,8 @@ class GatedTask:
         """True while the leaf still waits on this task (not ended, robot task not done)."""
         return self._ended is None and (self._inner is None or not self._inner.status().done)
 
-    def _end(self, status: TaskStatus) -> None:
-        self._ended = status
+    def _end(self, why: str) -> None:
+        self._ended = (TaskStatus.CANCELLED, why)
         self._gate._forget(self)
 
     def _hold(self) -> None:
@@ -135,7 +134,6 @@ class GatedTask:
 
     def _start(self) -> None:
         self._inner = self._send()
-        self.sends += 1
 
 
 class HoldGate:
@@ -149,7 +147,6 @@ class HoldGate:
         self.clock = MissionClock(robot.clock, self._lock)
         self._tasks: list[GatedTask] = []
         self._held = False
-        self.holds = 0  # how many times the gate has started holding (tests, reports)
         operator.listen(self._on_operator)
         self._sync()
 
@@ -159,11 +156,6 @@ class HoldGate:
         return getattr(self.robot, name)
 
     # --- the port -----------------------------------------------------------------------
-
-    @property
-    def held(self) -> bool:
-        """True while the gate holds the robot."""
-        return self._held
 
     def frame(self) -> RGBDFrame | None:
         with self._lock:
@@ -177,7 +169,7 @@ class HoldGate:
         with self._lock:
             for task in self._tasks:
                 if task.kind == "navigate" and task._inner is None:
-                    task._end(TaskStatus.CANCELLED)  # pre-empted while held: never sent
+                    task._end("pre-empted while held, never sent")
             return self._open("navigate", lambda: self.robot.navigate(goal))
 
     def prune(self, vine: PruneRequest) -> Task:
@@ -229,7 +221,6 @@ class HoldGate:
             holding = self.operator.holding
             if holding and not self._held:
                 self._held = True
-                self.holds += 1
                 self.clock.stop()
                 for task in self._tasks:
                     if task.live:
