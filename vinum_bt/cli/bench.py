@@ -23,7 +23,9 @@ interruption runs only the missing ones (without it, earlier results are replace
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from vinum_bt.cli.argtypes import number
 from vinum_bt.cli.sweep import add_executor_args, executor_from_args
@@ -65,13 +67,7 @@ def accuracy_command(args: argparse.Namespace) -> int:
         resume=args.resume,
         progress=args.progress,
     )
-    paths = result.write(args.out)
-    print(result.markdown())
-    print("wrote " + ", ".join(str(p) for p in paths.values()))
-    failed = [r for r in result.runs if r.failed]
-    for row in failed:
-        print(f"failed: {row.variant} {row.scenario} {row.profile} seed {row.seed}: {row.outcome}: {row.error}")
-    return 1 if failed else 0
+    return _report(result, args.out, lambda row: f"{row.variant} {row.scenario} {row.profile} seed {row.seed}")
 
 
 def robustness_command(args: argparse.Namespace) -> int:
@@ -89,10 +85,15 @@ def robustness_command(args: argparse.Namespace) -> int:
     result = run_robustness(
         args.out, range(args.seeds), profile=args.profile, variants=variants, executor=executor_from_args(args, args.out), resume=args.resume, progress=args.progress
     )
-    paths = result.write(args.out)
+    return _report(result, args.out, lambda row: f"{row.variant} {row.scenario} seed {row.seed}")
+
+
+def _report(result: Any, out: Path, name: Callable[[Any], str]) -> int:
+    """Write a benchmark's files, print its table and every failed run (named by ``name``); 1 if any failed."""
+    paths = result.write(out)
     print(result.markdown())
     print("wrote " + ", ".join(str(p) for p in paths.values()))
     failed = [r for r in result.runs if r.failed]
     for row in failed:
-        print(f"failed: {row.variant} {row.scenario} seed {row.seed}: {row.outcome}: {row.error}")
+        print(f"failed: {name(row)}: {row.outcome}: {row.error}")
     return 1 if failed else 0
