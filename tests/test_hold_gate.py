@@ -20,6 +20,7 @@ import py_trees
 import pytest
 from field_helpers import SHORT_ROW
 
+from vinum_bt.events import TickEvent
 from vinum_bt.robot.gate import HoldGate
 from vinum_bt.robot.interface import PruneRequest
 from vinum_bt.robot.sim import make_sim_robot
@@ -198,3 +199,36 @@ def test_a_goal_sent_while_held_preempts_the_held_one():
     assert first.status() is TaskStatus.CANCELLED and second.status() is TaskStatus.ACTIVE
     operator.resume()
     assert sim.scoring.goals == [(2.0, -1.0, 0.0)]  # only the newest goal went out
+
+
+def test_a_held_flat_out_run_waits_for_the_operator_at_the_tick_rate():
+    """A simulated run flat out, held for 0.6 s of wall time: the runner ticks at its rate meanwhile.
+
+    The mission clock stands still while held, so a loop that went on stepping as fast as
+    it could would tick thousands of times a second and flood every viewer with frames.
+    """
+    import threading
+    import time
+
+    py_trees.blackboard.Blackboard.clear()
+    held_ticks: list[int] = []
+    with make_sim_robot(SHORT_ROW, "hyqreal", seed=0) as sim:
+        context = MissionContext(robot=sim)  # speed None: flat out
+        root = build_tree(load_tree("vineyard_row"), context)
+        runner = Runner(root, context, rate_hz=10.0, max_time=600.0)
+
+        def hold_for_a_while(event: Any) -> None:
+            if not isinstance(event, TickEvent):
+                return
+            if event.seq == 30:
+                context.operator.pause(who="test")
+                threading.Timer(0.6, context.operator.resume, kwargs={"who": "test"}).start()
+            if context.operator.holding:
+                held_ticks.append(event.seq)
+
+        context.events.subscribe(hold_for_a_while)
+        started = time.monotonic()
+        result = runner.run()
+    assert result.reason == "success"
+    assert time.monotonic() - started >= 0.6
+    assert 1 <= len(held_ticks) <= 12  # 0.6 s at 10 Hz (a loaded machine ticks fewer, never more)

@@ -8,7 +8,9 @@
 * paces a simulated robot at ``context.speed`` times real time (``1``: real time, as
   the field; ``None``: as fast as the computer goes): after each step it waits until the
   wall clock has caught up with the simulated time; a simulator slower than asked
-  runs as fast as it can and is not made to catch up later,
+  runs as fast as it can and is not made to catch up later; while the operator holds
+  the robot (pause or e-stop) it ticks at ``rate_hz`` of wall time whatever the
+  speed, since only a person ends a hold and the mission clock stands still meanwhile,
 * publishes a ``tick`` event after every tick, its ``mission`` values with the robot's
   ``pose`` and, under ``blackboard``, the port values that changed in the tick
   (:class:`vinum_bt.runner.blackboard.PortValues`),
@@ -237,7 +239,10 @@ class Runner:
                     break
                 if stepper is not None:
                     stepper.advance(self.period)  # the gate steps the adapter under its lock
-                    if self.context.speed is not None:
+                    if self.context.operator.holding:  # only a person ends a hold: wait for them in real time, not flat out
+                        next_wall = time.monotonic()
+                        self._stop.wait(self.period)
+                    elif self.context.speed is not None:
                         next_wall = max(next_wall + self.period / self.context.speed, time.monotonic() - self.period)
                         self._stop.wait(max(0.0, next_wall - time.monotonic()))
                 else:
