@@ -38,8 +38,6 @@ RULES = [
 ]
 
 KNOWN = {
-    ("vinum_bt.robot.ros2.offline", "vinum_bt.geometry.clustering"),  # offline perception on a bag
-    ("vinum_bt.robot.ros2.offline", "vinum_bt.geometry.rowfit"),
     ("vinum_bt.viz.foxglove", "vinum_bt.robot.ros2.record"),  # the Foxglove view reuses the recorder's topics
 }
 

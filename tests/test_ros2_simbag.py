@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import pytest
 
+from vinum_bt.geometry.offline import find_vines
 from vinum_bt.perception.pipeline import make_detector
 from vinum_bt.robot.replay import make_replay_robot
 from vinum_bt.robot.ros2.config import load_ros2_config
-from vinum_bt.robot.ros2.offline import find_vines
 from vinum_bt.robot.ros2.simbag import write_sim_bag
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.types import Pose2D

@@ -70,15 +70,18 @@ def _plot(found: object, path: Path) -> None:
 
 def detect_command(args: argparse.Namespace) -> int:
     """Run ``vinum detect``; exit 0 when at least one vine was confirmed, 1 otherwise."""
+    from tqdm import tqdm
+
+    from vinum_bt.geometry.offline import find_vines
     from vinum_bt.perception.pipeline import make_detector
     from vinum_bt.robot.replay import make_replay_robot
-    from vinum_bt.robot.ros2.offline import find_vines
 
     if args.radius <= 0 or args.min_hits < 0:
         raise VinumError("--radius must be positive and --min-hits non-negative", hint="e.g. --radius 0.3 --min-hits 2")
     robot = make_replay_robot(args.bag, args.profile, args.ros_params)
     try:
-        found = find_vines(robot.frames(), make_detector(args.segmenter), radius=args.radius, min_hits=args.min_hits, progress=True)
+        frames = tqdm(robot.frames(), desc="frames", unit="frame")
+        found = find_vines(frames, make_detector(args.segmenter), radius=args.radius, min_hits=args.min_hits)
     finally:
         robot.close()
     if found.frames == 0:

@@ -1,25 +1,33 @@
-"""Find the vines in recorded frames offline: perception, the mission's filter, the row fit.
+"""The vines and the row found in recorded frames: the mission's filter and row fit, without a tree.
 
 ``vinum detect --bag`` and the replay tests run the mission's own pieces over a
-sequence of frames, without a tree: every frame goes through a trunk detector
-(:func:`vinum_bt.perception.pipeline.make_detector`), every detection into the
-row's clustering filter (Algorithm 1, :class:`vinum_bt.geometry.clustering.ClusterFilter`),
+sequence of frames (from a bag, or collected live from the simulator): every frame
+goes through a trunk detector (anything with ``detect(frame)``, e.g.
+:func:`vinum_bt.perception.pipeline.make_detector`), every detection into the row's
+clustering filter (Algorithm 1, :class:`vinum_bt.geometry.clustering.ClusterFilter`),
 and the confirmed vines into the row fit (:func:`vinum_bt.geometry.rowfit.fit_row`).
+Pure: the frames and the detector come from the caller (a progress bar too, by
+wrapping ``frames``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-
-from tqdm import tqdm
+from typing import Protocol
 
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.rowfit import RowFit, fit_row
 from vinum_bt.types import Pose2D, TrunkDetection, VineTrack
 
-__all__ = ["VinesFound", "find_vines"]
+__all__ = ["Detector", "VinesFound", "find_vines"]
+
+
+class Detector(Protocol):
+    """What :func:`find_vines` needs of a trunk detector."""
+
+    def detect(self, frame: RGBDFrame) -> list[TrunkDetection]: ...
 
 
 @dataclass
@@ -34,24 +42,16 @@ class VinesFound:
     path: list[Pose2D] = field(default_factory=list)
 
 
-def find_vines(
-    frames: Iterable[RGBDFrame],
-    detector: object,
-    *,
-    radius: float = 0.3,
-    min_hits: int = 2,
-    row_method: str = "determinant",
-    progress: bool = False,
-) -> VinesFound:
-    """Run ``detector`` (anything with ``detect(frame)``) over ``frames``, cluster, fit the row.
+def find_vines(frames: Iterable[RGBDFrame], detector: Detector, *, radius: float = 0.3, min_hits: int = 2, row_method: str = "determinant") -> VinesFound:
+    """Run ``detector`` over ``frames``, cluster the detections, fit the row.
 
     ``path`` holds the camera's ground position per frame (for plots); the row is fitted
     from the last camera position, as the mission fits it from where the robot stands.
     """
     cluster = ClusterFilter(radius, min_hits)
     found = VinesFound()
-    for frame in tqdm(frames, desc="frames", unit="frame", disable=not progress):
-        detections = detector.detect(frame)  # type: ignore[attr-defined]
+    for frame in frames:
+        detections = detector.detect(frame)
         cluster.update_many(detections)
         found.detections.extend(detections)
         found.frames += 1
