@@ -92,6 +92,8 @@ def test_a_bad_value_in_a_file_is_refused_at_its_line(name: str, tmp_path: Path,
         (["--seed", "-1"], "--seed: must be >= 0"),
         (["--max-time", "nan"], "--max-time: must be a finite number"),
         (["--max-time", "inf"], "--max-time: must be a finite number"),
+        (["--speed", "1e308"], "--speed: must be 0 (as fast as possible) or up to 1000"),
+        (["--speed", "nan"], "--speed: must be 0 (as fast as possible) or up to 1000"),
     ],
 )
 def test_command_line_numbers_are_finite_and_in_range(argv: list[str], needle: str, capsys) -> None:

@@ -13,10 +13,13 @@ from collections.abc import Callable
 
 from vinum_bt.validate import MAX_DIGITS, MAX_SECONDS, check_number
 
-__all__ = ["positive", "number", "speed", "MAX_RATE_HZ", "SEED"]
+__all__ = ["positive", "number", "speed", "MAX_RATE_HZ", "MAX_SPEED", "SEED"]
 
 MAX_RATE_HZ = 1000.0
 """The fastest tick rate: a behaviour tree ticked faster than this does nothing more."""
+
+MAX_SPEED = 1000.0
+"""The fastest pace ``--speed`` takes: no simulator here runs near it (0 asks for as fast as it goes)."""
 
 
 def number(kind: type = float, *, low: float | None = None, high: float | None = None, positive: bool = False) -> Callable[[str], float]:
@@ -44,8 +47,8 @@ def speed(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
-    if not value >= 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be 0 (as fast as possible) or more, got {text}")
+    if not 0 <= value <= MAX_SPEED:
+        raise argparse.ArgumentTypeError(f"must be 0 (as fast as possible) or up to {MAX_SPEED:g} times real time, got {text}")
     return value
 
 
