@@ -33,8 +33,12 @@ FILE_CASES = {
     "fault_region": (SCENARIO, "start:", "faults: [{kind: fog, region: [1, 2]}]\nstart:", (22, "faults[0].region must be a list of 4 numbers")),
     "curvature_text": (SCENARIO, "heading: 0.0", "heading: 0.0\n  curvature: 1e6", (13, "write it as 1.0e+6")),
     "resolution": (PROFILE, "resolution: [672, 376]", "resolution: [100000, 376]", (17, "camera.resolution[0] must be <= 4096")),
-    "open_px": (PERCEPTION, "open_px: 3", "open_px: 100000000", (19, "'open_px' must be <= 101")),
-    "sync_slop": (ROS2, "sync_slop: 0.05", "sync_slop: -1", (None, "'camera.sync_slop' must be positive")),
+    "open_px": (PERCEPTION, "open_px: 3", "open_px: 100000000", (19, "segmenters.bark.open_px must be <= 101")),
+    "segmenter_typo": (PERCEPTION, "min_area_px: 150", "min_area: 150", (21, "unknown key 'segmenters.bark.min_area' (hint: did you mean 'min_area_px'?)")),
+    "trunk_point_type": (PERCEPTION, "axis_correction: true", "axis_correction: yes please", (10, "trunk_point.axis_correction must be true or false")),
+    "sync_slop": (ROS2, "sync_slop: 0.05", "sync_slop: -1", (24, "camera.sync_slop must be positive, got -1")),
+    "qos_typo": (ROS2, "odom_qos: reliable", "odom_qos: relaible", (28, "odom_qos must be one of sensor_data, reliable, latched; got 'relaible' (hint: did you mean 'reliable'?)")),
+    "ros2_key_typo": (ROS2, "tree_status_topic:", "tree_status_topik:", (42, "unknown key 'tree_status_topik' (hint: did you mean 'tree_status_topic'?)")),
 }
 KIND_FLAG = {id(SCENARIO): "--scenario", id(PROFILE): "--profile"}
 
@@ -66,15 +70,8 @@ def test_a_bad_value_in_a_file_is_refused_at_its_line(name: str, tmp_path: Path,
     path.write_text(base.replace(old, new, 1))
     if base is PERCEPTION:
         argv = ["detector", "predict", str(ROOT / "tests/fixtures/field/tiny.png"), "--perception-config", str(path), "--segmenter", "bark", "-o", str(tmp_path / "o.png")]
-    elif base is ROS2:  # read by the ROS 2 adapter at start-up (rclpy is not here): the reader itself
-        from vinum_bt.errors import VinumError
-        from vinum_bt.robot.ros2.config import load_ros2_config
-
-        with pytest.raises(VinumError) as info:
-            load_ros2_config(path)
-        (diagnostic,) = info.value.diagnostics
-        assert diagnostic.where.path == str(path) and needle in diagnostic.message
-        return
+    elif base is ROS2:  # the file names the bag's topics, so it is read before the bag is opened
+        argv = ["detect", "--bag", str(tmp_path / "no.mcap"), "--ros-params", str(path)]
     else:
         argv = ["run", KIND_FLAG[id(base)], str(path), "--view", "none", "--out", str(tmp_path / "out")]
     text = _refused_in_one_line(argv, capsys)
@@ -161,3 +158,15 @@ def test_a_missing_urdf_is_reported_at_the_profile_line(tmp_path: Path, capsys) 
     profile.write_text(text.replace("urdf: aliengo/aliengo.urdf", "urdf: aliengo/nope.urdf"))
     line = _refused_in_one_line(["run", "--profile", str(profile), "--view", "none", "--out", str(tmp_path / "out")], capsys)
     assert line.startswith(f"{profile}:11:9: error: body.urdf names 'aliengo/nope.urdf'")
+
+
+def test_every_shipped_perception_and_ros2_file_loads() -> None:
+    from vinum_bt.perception.config import load_perception_config
+    from vinum_bt.robot.ros2.config import SCHEMA, load_ros2_config
+
+    perception = load_perception_config(ROOT / "config" / "perception.yaml")
+    assert {"bark", "bark_robust", "red_balls", "maskrcnn"} <= set(perception.segmenters)
+    ros2 = sorted((ROOT / "config" / "ros2").glob("*.yaml"))
+    assert ros2
+    for path in ros2:
+        assert set(load_ros2_config(path).params) == set(SCHEMA), path

@@ -69,9 +69,9 @@ def test_mask_without_valid_depth_is_dropped():
 def test_unknown_names_are_user_errors_with_hints():
     with pytest.raises(VinumError, match="did you mean 'bark'"):
         make_detector("barc")
-    with pytest.raises(VinumError, match="unknown trunk-point method"):
+    with pytest.raises(VinumError, match="trunk_point.method must be one of center, lower_band"):
         make_detector("bark", "middle")
-    with pytest.raises(VinumError, match="unknown setting 'min_areaa'"):
+    with pytest.raises(VinumError, match="unknown key 'segmenters.bark.min_areaa' .hint: did you mean 'min_area_px'"):
         make_detector("bark", min_areaa=3)
 
 
@@ -88,9 +88,9 @@ def test_bad_config_file_reports_every_problem_with_positions(tmp_path):
     with pytest.raises(VinumError) as info:
         load_perception_config(path)
     text = str(info.value)
-    assert "did you mean 'lower_band'" in text
-    assert f"{path}:6:" in text and "HSV bound" in text
-    assert f"{path}:7:14" in text and "'open_px' must be a whole number" in text
+    assert f"{path}:1:23: error: trunk_point.method must be one of" in text and "did you mean 'lower_band'" in text
+    assert f"{path}:6:16: error: segmenters.bark.ranges[0].low[0] is a hue, must be <= 179, got 200" in text
+    assert f"{path}:7:14: error: segmenters.bark.open_px must be a whole number, got 'three'" in text
 
 
 class _GatedSegmenter:

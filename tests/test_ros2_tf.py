@@ -93,7 +93,8 @@ def test_bad_interface_file_names_every_problem_with_its_position():
     with pytest.raises(VinumError) as err:
         load_ros2_config(FIXTURES / "bad_interface.yaml")
     text = str(err.value)
-    assert "bad_interface.yaml:5:7" in text and "camera.colour_topc" in text and "camera.colour_topic" in text
-    assert "bad_interface.yaml:6:23" in text and "16UC2" in text
-    assert "bad_interface.yaml:7:18" in text and "'camera.sync_slop' must be a number, got 'fast'" in text
-    assert "missing parameter 'frames.map'" in text
+    assert "bad_interface.yaml:5:7: error: unknown key 'camera.colour_topc' (hint: did you mean 'colour_topic'?)" in text
+    assert "missing 'camera.colour_topic'" not in text  # the typo is one problem, not two
+    assert "bad_interface.yaml:6:23: error: camera.depth_encoding must be one of 16UC1, 32FC1; got '16UC2'" in text
+    assert "bad_interface.yaml:7:18: error: camera.sync_slop must be a number, got 'fast'" in text
+    assert "bad_interface.yaml:3:5: error: missing section 'frames'" in text and "frames.map" not in text  # once per section

@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-__all__ = ["Diagnostic", "VinumError", "Position", "RecordError", "RECORD_EXIT_CODE", "closest", "describe_os_error"]
+__all__ = ["Diagnostic", "VinumError", "Position", "RecordError", "RECORD_EXIT_CODE", "closest", "closest_name", "describe_os_error"]
 
 RECORD_EXIT_CODE = 3
 """``vinum run``'s exit code when a must-deliver record failed and the mission was stopped."""
@@ -84,8 +84,8 @@ def describe_os_error(exc: BaseException) -> str:
     return str(exc) or type(exc).__name__
 
 
-def closest(name: str, candidates: Iterable[str]) -> str:
-    """A 'did you mean' hint for ``name`` among ``candidates``, or '' when nothing is close."""
+def closest_name(name: str, candidates: Iterable[str]) -> str:
+    """The one of ``candidates`` that ``name`` is most likely a misspelling of, or ''."""
     import difflib
 
     pool = list(candidates)
@@ -93,4 +93,10 @@ def closest(name: str, candidates: Iterable[str]) -> str:
     if not matches:
         lowered = {c.lower(): c for c in pool}
         matches = [lowered[name.lower()]] if name.lower() in lowered else []
-    return f"did you mean '{matches[0]}'?" if matches else ""
+    return matches[0] if matches else ""
+
+
+def closest(name: str, candidates: Iterable[str]) -> str:
+    """A 'did you mean' hint for ``name`` among ``candidates``, or '' when nothing is close."""
+    match = closest_name(name, candidates)
+    return f"did you mean '{match}'?" if match else ""

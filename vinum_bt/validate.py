@@ -24,11 +24,11 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from vinum_bt.errors import Diagnostic, Position, closest
+from vinum_bt.errors import Diagnostic, Position, closest, closest_name
 from vinum_bt.yamlpos import PosDict, PosList
 
 __all__ = ["Range", "check_number", "number_hint", "short_repr", "SectionReader", "MAX_DIGITS", "MAX_EXTENT", "MAX_SECONDS"]
@@ -146,6 +146,14 @@ class SectionReader:
         self.name = name
         self.problems = problems
         self._used: set[str] = set()
+        self._missing: dict[str, Diagnostic] = {}  # required keys not there: a typo's unknown key replaces its line
+
+    @classmethod
+    def of(cls, values: Mapping[str, Any], name: str, problems: list[Diagnostic], where: Position) -> SectionReader:
+        """A reader over plain values (keyword arguments, command-line options), every one positioned at ``where``."""
+        data = _empty(where)
+        data.update(values)
+        return cls(data, name, problems, where)
 
     def _label(self, key: str) -> str:
         return f"{self.name}.{key}" if self.name else key
@@ -155,7 +163,8 @@ class SectionReader:
         if key in self.data:
             return True, self.data[key]
         if default is _REQUIRED:
-            self.problems.append(Diagnostic(self.data.pos, f"missing '{self._label(key)}'", f"add '{key}:' to this section"))
+            self._missing[key] = Diagnostic(self.data.pos, f"missing '{self._label(key)}'", f"add '{key}:' to this section")
+            self.problems.append(self._missing[key])
         return False, default
 
     def bad(self, key: str, message: str, hint: str = "") -> None:
@@ -252,10 +261,17 @@ class SectionReader:
         return self.data.get(key, default)
 
     def check_unknown(self, extra: Iterable[str] = ()) -> None:
-        """Record every key that no getter asked for (typos) with a 'did you mean'."""
+        """Record every key that no getter asked for (typos) with a 'did you mean'.
+
+        A misspelt required key is one problem, not two: its 'unknown key' line (with the
+        'did you mean') replaces the 'missing' line of the key it was meant to be.
+        """
         known = self._used | set(extra)
         for key in self.data:
             if key not in known:
-                self.problems.append(
-                    Diagnostic(self.data.key_pos_of(key), f"unknown key '{self._label(str(key))}'", closest(str(key), known) or f"known keys: {', '.join(sorted(known))}")
-                )
+                meant = closest_name(str(key), known)
+                if meant in self._missing:
+                    missing = self._missing.pop(meant)
+                    self.problems[:] = [problem for problem in self.problems if problem is not missing]
+                hint = f"did you mean '{meant}'?" if meant else f"known keys: {', '.join(sorted(known))}"
+                self.problems.append(Diagnostic(self.data.key_pos_of(key), f"unknown key '{self._label(str(key))}'", hint))

@@ -1,23 +1,28 @@
 """The perception settings file, ``config/perception.yaml``, read and checked.
 
 It names the segmenters (``bark``, ``red_balls``, ``maskrcnn``, and any a user adds)
-with their parameters, and how the trunk point is taken from a mask. Every problem
-is reported as ``path:line:col`` with a hint, all problems of a file at once.
-:func:`load_perception_config` reads the built-in file or a user's; the pipeline
-then overrides single fields from ``make_detector(**options)`` or the command line.
+with their parameters, and how the trunk point is taken from a mask. The file is read
+with :class:`vinum_bt.validate.SectionReader`, the reader every config file uses:
+each setting is read by the type of its dataclass field, numbers within
+:data:`LIMITS`, unknown keys refused with a 'did you mean', every problem reported as
+``path:line:col`` with a hint, all problems of a file at once.
+:func:`load_perception_config` reads the built-in file or a user's; :func:`override`
+then replaces single fields from ``make_detector(**options)`` or the command line,
+through the same reader.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from vinum_bt.errors import Diagnostic, Position, VinumError, closest
 from vinum_bt.perception.colour import ColourConfig, HsvRange
 from vinum_bt.perception.trunk_point import METHODS
 from vinum_bt.resources import data_dir
-from vinum_bt.validate import Range, check_number, number_hint
+from vinum_bt.validate import Range, SectionReader
 from vinum_bt.yamlpos import PosDict, PosList, load_yaml
 
 __all__ = [
@@ -102,134 +107,132 @@ LIMITS: dict[str, Range] = {
 """The range of every numeric setting (``docs/inputs.md``): kernels and margins a 4096-pixel image can use."""
 
 
-def _convert(value: Any, kind: type, name: str, where: Position, problems: list[Diagnostic]) -> Any:
-    """``value`` as ``kind`` (bool, int, float, str) within its :data:`LIMITS`, or a diagnostic and None."""
-    if kind in (int, float):
-        limit = LIMITS.get(name, Range())
-        problem = check_number(value, low=limit.low, high=limit.high, positive=limit.positive, integer=kind is int)
-        if problem:
-            problems.append(Diagnostic(where, f"'{name}' {problem}", number_hint(value)))
-            return None
-        return kind(value)
-    if not isinstance(value, kind):
-        problems.append(Diagnostic(where, f"'{name}' must be a {kind.__name__}, got {value!r}"[:200]))
-        return None
-    if isinstance(value, str) and len(value) > 4096:
-        problems.append(Diagnostic(where, f"'{name}' is {len(value)} characters long; at most 4096"))
-        return None
-    return value
+KINDS = ("colour", "maskrcnn")
+"""The segmenter kinds a ``segmenters`` entry may name."""
+
+MAX_TEXT = 4096
+"""The longest string setting (a checkpoint path)."""
+
+Settings = TypeVar("Settings", bound=ColourConfig | MaskRCNNConfig | TrunkPointConfig)
 
 
-def override(config: Any, values: dict[str, Any], where: Position, problems: list[Diagnostic]) -> Any:
-    """``config`` (a settings dataclass) with the fields in ``values`` replaced, each type-checked.
+def _read_fields(r: SectionReader, base: Settings) -> Settings:
+    """``base`` with every field ``r``'s mapping holds replaced, each read by the type of its default.
 
-    Values are positioned when they come from a file (a :class:`PosDict`); unknown
-    names get a 'did you mean' hint.
+    Numbers are checked against :data:`LIMITS`; fields that are not plain values
+    (a colour segmenter's ``ranges``) are the caller's to read; keys that name no
+    field are refused with a 'did you mean'.
     """
-    known = {f.name: f for f in fields(config)}
     changes: dict[str, Any] = {}
-    for name, value in values.items():
-        pos = values.pos_of(name) if isinstance(values, PosDict) else where
-        if name not in known:
-            hint = closest(str(name), known) or f"known: {', '.join(known)}"
-            problems.append(Diagnostic(pos, f"unknown setting '{name}' for {type(config).__name__}", hint))
-            continue
-        default = getattr(config, name)
-        converted = _convert(value, type(default), name, pos, problems)
-        if converted is not None:
-            changes[name] = converted
-    result = replace(config, **changes)
-    _check_values(result, where, problems)
+    for f in fields(base):
+        name, default = f.name, getattr(base, f.name)
+        limit = LIMITS.get(name, Range())
+        if isinstance(default, bool):
+            changes[name] = r.boolean(name, default)
+        elif isinstance(default, int):
+            low = 0 if limit.low is None else int(limit.low)
+            changes[name] = r.integer(name, default, low=low, high=None if limit.high is None else int(limit.high))
+        elif isinstance(default, float):
+            changes[name] = r.number(name, default, low=limit.low, high=limit.high, positive=limit.positive)
+        elif isinstance(default, str):
+            changes[name] = r.text(name, default, max_length=MAX_TEXT)
+    result = replace(base, **changes)
+    _check_values(r, result)
+    r.check_unknown()
     return result
 
 
-def _check_values(config: Any, where: Position, problems: list[Diagnostic]) -> None:
-    """The checks across fields and of names (each number's own range is in :data:`LIMITS`)."""
+def _check_values(r: SectionReader, config: Any) -> None:
+    """The checks of names and across fields (each number's own range is in :data:`LIMITS`)."""
     if isinstance(config, MaskRCNNConfig):
         if config.variant and config.variant not in VARIANTS:
-            problems.append(Diagnostic(where, f"unknown Mask R-CNN variant '{config.variant}'", closest(config.variant, VARIANTS) or f"use one of {', '.join(VARIANTS)}"))
-        if config.min_size and (config.min_size < 32 or (config.max_size and config.max_size < config.min_size)):
-            problems.append(Diagnostic(where, "need min_size >= 32 (or 0) and max_size >= min_size (or 0)"))
+            r.bad("variant", f"must be one of {', '.join(VARIANTS)} (or empty: the checkpoint's); got {config.variant!r}", closest(config.variant, VARIANTS))
+        if config.min_size and config.min_size < 32:
+            r.bad("min_size", f"must be 0 (the checkpoint's) or >= 32, got {config.min_size}")
+        if config.min_size and config.max_size and config.max_size < config.min_size:
+            r.bad("max_size", f"must be 0 (the checkpoint's) or >= min_size ({config.min_size}), got {config.max_size}")
     elif isinstance(config, TrunkPointConfig):
         if config.method not in METHODS:
-            problems.append(Diagnostic(where, f"unknown trunk-point method '{config.method}'", closest(config.method, METHODS) or f"use one of {', '.join(METHODS)}"))
+            r.bad("method", f"must be one of {', '.join(METHODS)}; got {config.method!r}", closest(config.method, METHODS))
 
 
-def _triple(value: Any, where: Position, problems: list[Diagnostic]) -> tuple[int, int, int] | None:
-    if isinstance(value, list) and len(value) == 3 and all(isinstance(v, int) and not isinstance(v, bool) for v in value):
-        h, s, v = value
-        if 0 <= h <= 179 and 0 <= s <= 255 and 0 <= v <= 255:
-            return (h, s, v)
-    problems.append(
-        Diagnostic(where, f"an HSV bound must be [h, s, v] integers with h in 0-179 and s, v in 0-255, got {value!r}", "OpenCV's HSV scale halves the hue: 30 degrees is 15")
-    )
-    return None
+def override(config: Settings, values: Mapping[str, Any], where: Position, problems: list[Diagnostic], name: str = "") -> Settings:
+    """``config`` (a settings dataclass) with the fields in ``values`` replaced, read as a file's section is.
+
+    ``values`` are keyword arguments or command-line options, every one positioned at
+    ``where``; ``name`` is the section they stand for in messages (``segmenters.bark``).
+    """
+    return _read_fields(SectionReader.of(values, name, problems, where), config)
 
 
-def _without(entry: PosDict, *keys: str) -> PosDict:
-    """A copy of ``entry`` without ``keys``, keeping the positions."""
-    rest = PosDict({k: v for k, v in entry.items() if k not in keys})
-    rest.pos, rest.key_pos, rest.value_pos = entry.pos, entry.key_pos, entry.value_pos
-    return rest
+_HSV_HINT = "[h, s, v] integers on OpenCV's scale: h 0-179 (it halves the hue: 30 degrees is 15), s and v 0-255"
 
 
-def _colour(name: str, entry: PosDict, problems: list[Diagnostic]) -> ColourConfig | None:
-    ranges_value = entry.get("ranges")
-    if not isinstance(ranges_value, PosList) or not ranges_value:
-        problems.append(
-            Diagnostic(entry.key_pos_of("ranges") if "ranges" in entry else entry.pos, f"colour segmenter '{name}' needs 'ranges': a list of {{low: [h, s, v], high: [h, s, v]}}")
-        )
+def _hsv(r: SectionReader, key: str) -> tuple[int, int, int] | None:
+    """The HSV bound under ``key``, or None after recording what is wrong with it."""
+    if not r.has(key):
+        r.vector(key, 3)  # says it is missing
         return None
+    before = len(r.problems)
+    h, s, v = (int(x) for x in r.vector(key, 3, low=0, high=255, integer=True))
+    if len(r.problems) > before:
+        r.problems[before:] = [replace(problem, hint=_HSV_HINT) for problem in r.problems[before:]]
+        return None
+    if h > 179:
+        value = r.data[key]
+        r.problems.append(Diagnostic(value.pos_of(0) if isinstance(value, PosList) else r.data.pos_of(key), f"{r.name}.{key}[0] is a hue, must be <= 179, got {h}", _HSV_HINT))
+        return None
+    return (h, s, v)
+
+
+def _ranges(r: SectionReader) -> tuple[HsvRange, ...]:
+    """A colour segmenter's ``ranges``: a non-empty list of ``{low: [h, s, v], high: [h, s, v]}``."""
+    items = r.raw("ranges")
+    if not isinstance(items, PosList) or not items:
+        where = r.data.pos_of("ranges") if r.has("ranges") else r.data.pos
+        r.problems.append(Diagnostic(where, f"{r.name}.ranges must be a non-empty list of {{low: [h, s, v], high: [h, s, v]}}, got {items!r}"[:200], "see config/perception.yaml"))
+        return ()
     ranges = []
-    for index, item in enumerate(ranges_value):
-        pos = ranges_value.pos_of(index)
-        if not (isinstance(item, PosDict) and set(item) == {"low", "high"}):
-            problems.append(Diagnostic(pos, f"each range must be {{low: [h, s, v], high: [h, s, v]}}, got {item!r}"))
-            continue
-        low, high = _triple(item["low"], item.pos_of("low"), problems), _triple(item["high"], item.pos_of("high"), problems)
+    for index, item in enumerate(items):
+        bound = SectionReader(item, f"{r.name}.ranges[{index}]", r.problems, items.pos_of(index))
+        low, high = _hsv(bound, "low"), _hsv(bound, "high")
+        bound.check_unknown()
         if low and high:
             ranges.append(HsvRange(low, high))
-    label = entry.get("label", name)
-    base = ColourConfig(label=str(label), ranges=tuple(ranges))
-    return override(base, _without(entry, "kind", "ranges", "label"), entry.pos, problems)
+    return tuple(ranges)
+
+
+def _segmenter(r: SectionReader, name: str) -> ColourConfig | MaskRCNNConfig | None:
+    before = len(r.problems)
+    kind = r.choice("kind", KINDS)
+    if len(r.problems) > before:
+        return None
+    if kind == "colour":
+        ranges = _ranges(r)
+        return _read_fields(r, ColourConfig(label=name, ranges=ranges))
+    if kind == "maskrcnn":
+        return _read_fields(r, MaskRCNNConfig())
+    return None
 
 
 def load_perception_config(path: str | Path | None = None) -> PerceptionConfig:
     """Read and validate a perception settings file (default: the built-in one)."""
     path = Path(path) if path is not None else default_config_path()
     data = load_yaml(path)
-    where = Position(str(path))
     if not isinstance(data, PosDict):
-        raise VinumError(f"{path}: a perception config must be a mapping", where=where, hint="see config/perception.yaml")
+        raise VinumError(f"{path}: a perception config must be a mapping", where=Position(str(path)), hint="see config/perception.yaml")
     problems: list[Diagnostic] = []
-    for key in data:
-        if key not in ("trunk_point", "segmenters"):
-            problems.append(Diagnostic(data.key_pos_of(key), f"unknown section '{key}'", closest(str(key), ("trunk_point", "segmenters")) or "sections: trunk_point, segmenters"))
-    trunk = data.get("trunk_point", PosDict())
-    trunk_config = TrunkPointConfig()
-    if isinstance(trunk, PosDict):
-        trunk_config = override(trunk_config, trunk, getattr(trunk, "pos", where), problems)
-    else:
-        problems.append(Diagnostic(data.pos_of("trunk_point"), "'trunk_point' must be a mapping"))
+    top = SectionReader(data, "", problems, data.pos)
+    trunk_point = _read_fields(top.section("trunk_point"), TrunkPointConfig())
+    section = top.section("segmenters", required=True)
     segmenters: dict[str, ColourConfig | MaskRCNNConfig] = {}
-    section = data.get("segmenters")
-    if not isinstance(section, PosDict):
-        problems.append(Diagnostic(data.pos_of("segmenters") if section is not None else where, "'segmenters' must be a mapping of name -> settings"))
-        section = PosDict()
-    for name, entry in section.items():
-        if not isinstance(entry, PosDict):
-            problems.append(Diagnostic(section.pos_of(name), f"segmenter '{name}' must be a mapping"))
-            continue
-        kind = entry.get("kind")
-        if kind == "colour":
-            made = _colour(str(name), entry, problems)
-        elif kind == "maskrcnn":
-            made = override(MaskRCNNConfig(), _without(entry, "kind"), entry.pos, problems)
-        else:
-            problems.append(Diagnostic(entry.pos_of("kind"), f"segmenter '{name}' has kind {kind!r}", "use kind: colour or kind: maskrcnn"))
-            continue
+    for name in list(section.data):
+        before = len(problems)
+        entry = section.section(name)
+        made = _segmenter(entry, str(name)) if len(problems) == before else None  # not a mapping: said once
         if made is not None:
             segmenters[str(name)] = made
+    top.check_unknown()
     if problems:
         raise VinumError(problems)
-    return PerceptionConfig(trunk_point=trunk_config, segmenters=segmenters, source=str(path))
+    return PerceptionConfig(trunk_point=trunk_point, segmenters=segmenters, source=str(path))

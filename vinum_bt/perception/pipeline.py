@@ -176,7 +176,7 @@ def make_segmenter(name: str, config: PerceptionConfig | None = None, **options:
         raise VinumError(f"unknown segmenter '{name}'", where=Position(config.source), hint=hint)
     settings = config.segmenters[name]
     problems: list[Diagnostic] = []
-    settings = override(settings, {k: str(v) if isinstance(v, Path) else v for k, v in options.items()}, Position(config.source), problems)
+    settings = override(settings, {k: str(v) if isinstance(v, Path) else v for k, v in options.items()}, Position(config.source), problems, f"segmenters.{name}")
     if problems:
         raise VinumError(problems)
     if isinstance(settings, ColourConfig):
@@ -201,7 +201,7 @@ def make_detector(segmenter: str, trunk_point: str | None = None, *, config: Per
     point = config.trunk_point
     if trunk_point:  # None or "" (a port cannot hold None): the config's method
         problems: list[Diagnostic] = []
-        point = override(point, {"method": trunk_point}, Position(config.source), problems)
+        point = override(point, {"method": trunk_point}, Position(config.source), problems, "trunk_point")
         if problems:
             raise VinumError(problems)
     seg = make_segmenter(segmenter, config, **options)

@@ -6,9 +6,11 @@ executive three ways: loaded here for bag replay and the sim->bag writer, passed
 to the node with ``--ros-args --params-file``, and overridden per value with
 ``-p camera.colour_topic:=...``. Nested keys become dotted parameter names.
 
-:func:`load_ros2_config` checks every key against :data:`SCHEMA` (name and type) and
-reports mistakes as ``path:line:col``, so a typo in a topic key fails at start-up
-rather than as a silent, never-arriving subscription.
+:func:`load_ros2_config` reads the parameters with :class:`vinum_bt.validate.SectionReader`,
+the reader every config file uses: every key of :data:`SCHEMA` by its type, numbers
+within :data:`LIMITS`, names from :data:`CHOICES`, unknown keys refused with a 'did you
+mean', every mistake reported as ``path:line:col``, so a typo in a topic key fails at
+start-up rather than as a silent, never-arriving subscription.
 """
 
 from __future__ import annotations
@@ -18,13 +20,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vinum_bt.errors import Diagnostic, Position, VinumError, closest
+from vinum_bt.errors import Diagnostic, Position, VinumError
 from vinum_bt.resources import config_path
 from vinum_bt.robot.ros2.mapping import COLOUR_ENCODINGS, DEPTH_ENCODINGS
-from vinum_bt.validate import Range, number_hint
+from vinum_bt.validate import Range, SectionReader
 from vinum_bt.yamlpos import PosDict, load_yaml
 
-__all__ = ["SCHEMA", "QOS_PROFILES", "Ros2Config", "load_ros2_config"]
+__all__ = ["SCHEMA", "QOS_PROFILES", "CHOICES", "Ros2Config", "load_ros2_config"]
 
 SCHEMA: dict[str, type] = {
     "robot": str,
@@ -71,6 +73,17 @@ LIMITS: dict[str, Range] = {
 QOS_PROFILES = ("sensor_data", "reliable", "latched")
 """QoS names a ``*qos`` parameter may take: best-effort/volatile, reliable/volatile, reliable/transient-local."""
 
+CHOICES: dict[str, Collection[str]] = {
+    "camera.colour_encoding": COLOUR_ENCODINGS,
+    "camera.depth_encoding": DEPTH_ENCODINGS,
+    "camera.qos": QOS_PROFILES,
+    "odom_qos": QOS_PROFILES,
+}
+"""The string parameters that name one of a few values."""
+
+MAX_TEXT = 1000
+"""The longest string parameter (a topic or frame name)."""
+
 
 @dataclass(frozen=True)
 class Ros2Config:
@@ -88,15 +101,16 @@ class Ros2Config:
         return str(self.params[name])
 
 
-def _flatten(data: PosDict, prefix: str, out: dict[str, Any], where: dict[str, Position], keys: dict[str, Position]) -> None:
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, PosDict):
-            _flatten(value, f"{name}.", out, where, keys)
-        else:
-            out[name] = value
-            where[name] = data.pos_of(key)
-            keys[name] = data.key_pos_of(key)
+def _read(r: SectionReader, key: str, name: str) -> Any:
+    """The parameter ``name`` (``key`` in ``r``'s section), read by its :data:`SCHEMA` type."""
+    kind, limit = SCHEMA[name], LIMITS.get(name, Range())
+    if name in CHOICES:
+        return r.choice(key, CHOICES[name])
+    if kind is int:
+        return r.integer(key, low=0 if limit.low is None else int(limit.low), high=None if limit.high is None else int(limit.high))
+    if kind is float:
+        return r.number(key, low=limit.low, high=limit.high, positive=limit.positive)
+    return r.text(key, max_length=MAX_TEXT)
 
 
 def load_ros2_config(name_or_path: str | Path) -> Ros2Config:
@@ -110,38 +124,26 @@ def load_ros2_config(name_or_path: str | Path) -> Ros2Config:
     section = data[node_key]
     if not isinstance(section, PosDict) or not isinstance(section.get("ros__parameters"), PosDict):
         raise VinumError("missing 'ros__parameters' mapping", where=data.pos_of(node_key), hint=hint)
+    problems: list[Diagnostic] = []
+    readers = {"": SectionReader(section["ros__parameters"], "", problems, section.pos_of("ros__parameters"))}
     params: dict[str, Any] = {}
     where: dict[str, Position] = {}
-    keys: dict[str, Position] = {}
-    _flatten(section["ros__parameters"], "", params, where, keys)
-    problems = []
-    for name, value in params.items():
-        expected = SCHEMA.get(name)
-        if expected is None:
-            problems.append(Diagnostic(keys[name], f"unknown parameter '{name}'", closest(name, SCHEMA)))
-            continue
-        if expected is float and isinstance(value, int) and not isinstance(value, bool):
-            params[name] = value = float(value)
-        if name in LIMITS:
-            problem = LIMITS[name].problem(value)
-            if problem:
-                problems.append(Diagnostic(where[name], f"'{name}' {problem}", number_hint(value)))
-        elif not isinstance(value, expected) or isinstance(value, bool):
-            problems.append(Diagnostic(where[name], f"'{name}' must be a {expected.__name__}, got {value!r}"[:200]))
-        elif isinstance(value, str) and len(value) > 1000:
-            problems.append(Diagnostic(where[name], f"'{name}' is {len(value)} characters long; at most 1000"))
+    absent: set[str] = set()
     for name in SCHEMA:
-        if name not in params:
-            problems.append(Diagnostic(Position(str(path)), f"missing parameter '{name}'", "copy it from config/ros2/hyqreal.yaml"))
-    checks: list[tuple[str, Collection[str]]] = [
-        ("camera.colour_encoding", COLOUR_ENCODINGS),
-        ("camera.depth_encoding", DEPTH_ENCODINGS),
-        ("camera.qos", QOS_PROFILES),
-        ("odom_qos", QOS_PROFILES),
-    ]
-    for name, allowed in checks:
-        if name in params and isinstance(params[name], str) and params[name] not in allowed:
-            problems.append(Diagnostic(where[name], f"'{name}' is {params[name]!r}", f"use one of {', '.join(allowed)}"))
+        prefix, _, key = name.rpartition(".")
+        if prefix not in readers:  # nested keys: one reader per section, 'camera' for 'camera.qos'
+            parent, _, last = prefix.rpartition(".")
+            before = len(problems)
+            readers[prefix] = readers[parent].section(last, required=True)
+            if len(problems) > before or parent in absent:
+                absent.add(prefix)  # missing or not a mapping: said once, not once per key
+        if prefix in absent:
+            continue
+        reader = readers[prefix]
+        params[name] = _read(reader, key, name)
+        where[name] = reader.data.pos_of(key)
+    for reader in readers.values():
+        reader.check_unknown()
     if problems:
         raise VinumError(problems)
     return Ros2Config(params, str(path), where)
