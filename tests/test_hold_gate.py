@@ -2,7 +2,10 @@
 
 The leaves that move the robot are not listed by hand: a first mission runs with a
 recording port under the gate, and every leaf that called ``navigate`` or ``prune``
-is found from the call stack. Then, for each of them and for each input channel
+is found from the call stack. Only ``NavigateTo`` and ``PauseForPruning`` may move it:
+every other motion (the closed loop's staging walk and corrective steps) is tree
+structure, a ``NavigateTo`` node of its own. Then, for each moving node (by its name in
+the tree, so the walk to a vine and a corrective step are held separately) and for each input channel
 (the terminal's keys, the dashboard's button), a mission is held at a random one of
 that leaf's motions: the robot must stand (less than 2 cm of true motion while held),
 nothing may reach the robot while held, and after the release the row completes.
@@ -35,11 +38,11 @@ from vinum_bt.viz.tui import apply_key
 
 
 def _calling_leaf() -> str:
-    """The class of the py_trees behaviour whose code is on the stack (the leaf moving the robot)."""
+    """``Class Name`` of the py_trees leaf whose code is on the stack (the node moving the robot)."""
     for frame in inspect.stack()[2:]:
         owner = frame.frame.f_locals.get("self")
         if isinstance(owner, py_trees.behaviour.Behaviour) and not owner.children:
-            return type(owner).__name__
+            return f"{type(owner).__name__} {owner.name}"
     return "?"
 
 
@@ -85,7 +88,7 @@ def _mission(on_tick: Any = None, params: dict | None = None) -> tuple[Any, Moti
 
 @pytest.fixture(scope="module")
 def movers() -> dict[str, int]:
-    """Every leaf that moved the robot in a whole mission, with how many motions it asked for."""
+    """Every leaf node (``Class Name``) that moved the robot in a whole mission, with how many motions it asked for."""
     result, log, _ = _mission()
     assert result.reason == "success"
     counts: dict[str, int] = {}
@@ -97,8 +100,10 @@ def movers() -> dict[str, int]:
 @pytest.mark.slow
 def test_the_recording_port_finds_the_leaves_that_move_the_robot(movers):
     assert "?" not in movers  # every motion was traced to a leaf
-    assert {"NavigateTo", "PauseForPruning"} <= set(movers)  # the default tree walks and prunes
-    assert {"SightVine", "CorrectArrival"} & set(movers)  # and the closed loop moves the base itself
+    classes = {mover.split()[0] for mover in movers}
+    assert classes == {"NavigateTo", "PauseForPruning"}, f"only NavigateTo and PauseForPruning move the robot, not {sorted(classes - {'NavigateTo', 'PauseForPruning'})}"
+    names = {mover.split()[1].rsplit(".", 1)[-1] for mover in movers}
+    assert {"GoToVine", "CorrectiveStep"} <= names  # the closed loop's corrective steps are NavigateTo nodes of the tree
 
 
 CHANNELS = {

@@ -1,17 +1,20 @@
 # Arriving at a vine: walk to the approach goal, open loop (the paper) or closed loop.
 # Closed loop (docs/accuracy.md): sight the target trunk and its landmarks from where
-# the robot stands, walk to the goal recomputed from that sighting (aimed through the
-# controller's stopping band), then measure the arm-base residual through the
-# landmarks and step sideways until it is under `residual_tolerance` (at most
-# `correction_tries` steps). With no landmark beyond the target (a row's end) and the
-# target far, SightVine first walks to a staging pose that still sees it (`stage`) and
-# sights it there, so only a short last leg is open loop. With `closed_loop: false` SightVine and CorrectArrival do
-# nothing and this is the paper's walk: retry(nav_attempts){NavigateTo}.
-# Used by approach_and_prune.yaml; the final residual is a `residual` event.
+# the robot stands (SightVine writes the approach goal recomputed from that sighting,
+# aimed through the controller's stopping band), walk there, then check the arm-base
+# residual through the landmarks (CheckArrival) and take a corrective sideways step
+# while it is above `residual_tolerance` (at most `correction_tries` steps, then one
+# last check is accepted). With no landmark beyond the target (a row's end) and the
+# target far, SightVine asks for a staging walk first (`stage`): to a pose that still
+# sees the target, where it is sighted again, so only a short last leg is open loop.
+# Every motion is a NavigateTo of this file. With `closed_loop: false` SightVine and
+# CheckArrival do nothing and this is the paper's walk: retry(nav_attempts){NavigateTo}.
+# Used by approach_and_prune.yaml; the accepted residual is a `residual` event.
 params:
   closed_loop: false          # true: sight, walk, measure and correct; false: the paper's open loop
   residual_tolerance: 0.03    # arm-base residual (m) accepted without a corrective step
-  correction_tries: 3         # corrective steps at most per vine
+  correction_tries: 3         # corrective steps at most per vine (at least 1; a large residual_tolerance turns them off)
+  step_timeout: 15.0          # mission seconds for one corrective step
   sight_frames: 2             # frames per sighting / per residual measurement
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
   stage: true                 # closed loop, no landmark beyond a far target: sight it again from a staging pose first
@@ -25,12 +28,47 @@ subtrees:
         children:
           - SightVine:
               name: SightVine
-              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}"}
+              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}"}
+          - selector:
+              name: Stage
+              memory: true
+              children:
+                - CheckValue: {name: NoStaging, ports: {value: "{stage_first}", expected: false}}
+                - sequence:
+                    name: StageAndSight
+                    memory: true
+                    children:
+                      - failure_is_success:
+                          name: StagingWalk
+                          child:
+                            NavigateTo: {name: GoToStaging, ports: {goal: "{staging}", timeout: "${nav_timeout}"}}
+                      - SightVine:
+                          name: SightAgain
+                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}"}
           - retry:
               name: Reach
               num_failures: ${nav_attempts}
               child:
                 NavigateTo: {name: GoToVine, ports: {goal: "{goal}", timeout: "${nav_timeout}", vine: "{vine}"}}
-          - CorrectArrival:
-              name: CorrectArrival
-              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", tolerance: "${residual_tolerance}", max_tries: "${correction_tries}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", residual: "{residual}"}
+          - selector:
+              name: Correct
+              memory: true
+              children:
+                - retry:
+                    name: CorrectionSteps
+                    num_failures: ${correction_tries}
+                    child:
+                      selector:
+                        name: AcceptOrStep
+                        memory: true
+                        children:
+                          - CheckArrival:
+                              name: CheckArrival
+                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", step: "{step}", residual: "{residual}"}
+                          - success_is_failure:
+                              name: StepThenCheck
+                              child:
+                                NavigateTo: {name: CorrectiveStep, ports: {goal: "{step}", timeout: "${step_timeout}"}}
+                - CheckArrival:
+                    name: FinalCheck
+                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", step: "{step}", residual: "{residual}"}
