@@ -3,7 +3,8 @@
 A profile is ``config/robots/<name>.yaml``. The mission reads the approach geometry
 (the parallel offset ``d`` and the arm mount), the adapters read the rest: the
 simulator its body, camera, motion limits, error model and pruning cycle; the ROS 2
-adapter the camera model and its topics (from ``raw``). Values are validated on load
+adapter and bag replay only its name, which picks ``config/ros2/<name>.yaml`` (topics,
+frames, QoS: :mod:`vinum_bt.robot.ros2.config`). Values are validated on load
 and every problem is reported as ``path:line:col``, all problems of a file at once.
 
 Values are read with :class:`vinum_bt.validate.SectionReader`, the reader every
@@ -17,7 +18,6 @@ import importlib.util
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from vinum_bt.errors import Diagnostic, Position, VinumError
 from vinum_bt.resources import config_path
@@ -134,15 +134,13 @@ class RobotProfile:
     point beside it where the arm base should be. ``arm_mount`` is the arm base in the
     base frame (x forward, y left, metres). ``arm_side`` is the side of the body the
     arm works on (``left`` or ``right``): the vine must be on that side. ``body``,
-    ``camera``, ``motion``, ``errors`` and ``pruning`` are what the simulator uses;
-    ``raw`` keeps the whole parsed file for the other adapters.
+    ``camera``, ``motion``, ``errors`` and ``pruning`` are what the simulator uses.
     """
 
     name: str
     approach_offset: float
     arm_mount: tuple[float, float]
     arm_side: RowSide = RowSide.LEFT
-    raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     source: str = ""
     body: BodySpec = field(default_factory=BodySpec)
     camera: CameraSpec = field(default_factory=CameraSpec)
@@ -267,7 +265,7 @@ def load_profile(name_or_path: str | Path) -> RobotProfile:
     motion = _read_motion(top.section("motion"))
     errors = _read_errors(top.section("errors"))
     pruning = _read_pruning(top.section("pruning"))
-    top.check_unknown(extra=("ros2",))
+    top.check_unknown()
     if problems:
         raise VinumError(problems)
     return RobotProfile(
@@ -275,7 +273,6 @@ def load_profile(name_or_path: str | Path) -> RobotProfile:
         approach_offset=d,
         arm_mount=(mount[0], mount[1]),
         arm_side=side,
-        raw=data,
         source=str(path),
         body=body,
         camera=camera,
