@@ -1,5 +1,6 @@
 """The rough edges a new user hits: help texts, hints that name the right flag, a tree that
-picks its own world, --set errors at the --set, built-in subtrees by name, no hard wrap."""
+picks its own world, --set errors at the --set, built-in subtrees by name, no hard wrap, the
+terminal view paced in real time like every live view."""
 
 from __future__ import annotations
 
@@ -117,3 +118,42 @@ def test_plain_output_is_not_wrapped_when_piped_and_has_no_pybullet_noise(tmp_pa
     events = [line for line in lines if re.match(r"\[\s*\d+\.\d\d\] ", line)]
     assert max(len(line) for line in events) > 80  # long lines stay whole...
     assert all(re.match(r"\[\s*\d+\.\d\d\] |tree |vineyard_row: |report: |[a-z]", line) for line in lines)  # ...no wrapped stubs
+
+
+def _pace_of_a_run(tmp_path: Path, *args: str, terminal: bool = False) -> float | None:
+    """The pace ``vinum run ARGS`` resolved (its event log's header: mission seconds per wall second, None: flat out)."""
+    out = tmp_path / "-".join(args or ("default",)).replace("-", "") / "out"
+    command = [sys.executable, "-m", "vinum_bt", "run", *args, "--max-time", "1", "--out", str(out)]
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    if terminal:  # stdout on a pseudo-terminal, drained as the run draws
+        import pty
+        import threading
+
+        master, slave = pty.openpty()
+        proc = subprocess.Popen(command, cwd=REPO, env=env, stdin=subprocess.DEVNULL, stdout=slave, stderr=subprocess.PIPE)
+        os.close(slave)
+
+        def drain() -> None:
+            try:
+                while os.read(master, 65536):
+                    pass
+            except OSError:  # the run closed the terminal
+                pass
+
+        threading.Thread(target=drain, daemon=True).start()
+        proc.wait(timeout=300)
+        os.close(master)
+    else:
+        subprocess.run(command, cwd=REPO, env=env, capture_output=True, timeout=300)
+    header = json.loads((out / "events.jsonl").read_text().splitlines()[0])
+    return header["speed"]
+
+
+@pytest.mark.slow
+def test_the_terminal_view_runs_the_simulator_in_real_time_unless_speed_says_otherwise(tmp_path: Path) -> None:
+    assert _pace_of_a_run(tmp_path, "--view", "tui") == 1.0  # a person watches the terminal view
+    assert _pace_of_a_run(tmp_path, "--view", "auto", terminal=True) == 1.0  # the view a terminal gets by default
+    assert _pace_of_a_run(tmp_path, "--view", "tui", "--speed", "4") == 4.0
+    assert _pace_of_a_run(tmp_path, "--view", "tui", "--speed", "0") is None  # as fast as possible
+    assert _pace_of_a_run(tmp_path, "--view", "plain") is None  # lines into a pipe: nobody is watching
+    assert _pace_of_a_run(tmp_path, "--view", "none") is None

@@ -10,7 +10,8 @@ report.
 Pacing (simulator): ``--speed FACTOR`` runs the simulated robot at FACTOR times real
 time (1: real time, as in the field; 0: as fast as the computer goes). Without
 ``--speed`` a run nobody watches goes as fast as possible, and a run with a person in
-the loop -- supervised autonomy, the web dashboard or Foxglove -- runs in real time.
+the loop -- supervised autonomy, the terminal view (``--view tui``, the default on a
+terminal), the web dashboard or Foxglove -- runs in real time.
 Operator timeouts (the confirmation's) count in the operator's time, whatever the
 pace. With the dashboard, the page keeps serving the final state after the run until
 Ctrl-C.
@@ -84,7 +85,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--speed",
         type=speed,
         metavar="FACTOR",
-        help="simulator pace, times real time (1: real time; 0: as fast as possible; default: real time with supervised autonomy, --dashboard or --foxglove, else as fast as possible)",
+        help="simulator pace, times real time (1: real time; 0: as fast as possible; default: real time with supervised autonomy, the terminal view, --dashboard or --foxglove, else as fast as possible)",
     )
     p.add_argument("--max-time", type=positive(float), default=1800.0, help="stop after this many mission seconds (default 1800)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE", help="override a tree param (repeatable)")
@@ -132,12 +133,15 @@ def _make_robot(args: argparse.Namespace) -> Any:
     return make_ros2_robot(args.profile, params_file=args.ros_params)
 
 
+_PLAIN = {"auto": None, "plain": True, "tui": False}  # --view -> TerminalView's plain
+
+
 def _live_view(mode: str, operator: Any) -> Any:
     if mode == "none":
         return None
     from vinum_bt.viz.tui import TerminalView
 
-    return TerminalView(plain={"auto": None, "plain": True, "tui": False}[mode], operator=operator)
+    return TerminalView(plain=_PLAIN[mode], operator=operator)
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -199,7 +203,10 @@ def _pace(args: argparse.Namespace, params: dict[str, Any]) -> float | None:
         return 1.0
     if args.speed is not None:
         return args.speed or None
-    watched = params.get("autonomy") == "supervised" or args.dashboard is not None or args.foxglove is not None
+    from vinum_bt.viz.tui import draws_live
+
+    terminal_view = args.view != "none" and draws_live(_PLAIN[args.view])  # --view tui, or auto on a terminal
+    watched = params.get("autonomy") == "supervised" or args.dashboard is not None or args.foxglove is not None or terminal_view
     return 1.0 if watched else None
 
 

@@ -79,6 +79,11 @@ def _fmt(value: float | None, unit: str = "", digits: int = 1) -> str:
     return "–" if value is None else f"{value:.{digits}f}{unit}"
 
 
+def draws_live(plain: bool | None, console: Console | None = None) -> bool:
+    """Whether ``TerminalView(console, plain=plain)`` draws the live view (someone watches) rather than plain lines."""
+    return (console or Console()).is_terminal if plain is None else not plain
+
+
 class TerminalView:
     """Show a run in the terminal (see the module docstring).
 
@@ -92,7 +97,7 @@ class TerminalView:
         self.operator = operator
         self._keys_stop = threading.Event()
         self._key_note = ""
-        self.plain = (not self.console.is_terminal) if plain is None else plain
+        self.plain = not draws_live(plain, self.console)
         self.state = TrialState(recent=events)
         self._period = 1.0 / max_fps
         self._queue: deque[Event] = deque()
