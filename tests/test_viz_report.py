@@ -141,3 +141,49 @@ def test_one_colour_per_vine_status_in_the_dashboard_the_report_and_score_png() 
         assert css[part] == VIEW_COLOURS[part]
     scoring = (Path(__file__).resolve().parent.parent / "vinum_bt" / "robot" / "sim" / "scoring.py").read_text()
     assert "tab:" not in scoring.split("def plot", 1)[1].split("class Scoring", 1)[0]  # score.png draws with VIEW_COLOURS only
+
+
+def test_score_png_labels_every_true_vine_once_by_its_number_along_the_row() -> None:
+    from matplotlib.colors import to_hex
+
+    from vinum_bt.robot.interface import PruneRequest
+    from vinum_bt.robot.sim.layout import make_layout
+    from vinum_bt.robot.sim.scenario import load_scenario
+    from vinum_bt.robot.sim.scoring import Scoring
+    from vinum_bt.types import VIEW_COLOURS, Pose2D
+
+    layout = make_layout(load_scenario("default_row"), seed=0)
+    vines = layout.targets
+    scoring = Scoring(layout, 0.9, (0.0, 0.0))
+
+    def beside(k: int, lateral: float = 0.9) -> Pose2D:  # the arm base (no mount offset) where it should be for vine k, or off it
+        return Pose2D(vines[k].x, vines[k].y - lateral, 0.0)
+
+    scoring.prune(1.0, PruneRequest(1, vines[0].x, vines[0].y), beside(0), beside(0))  # vine #1 pruned
+    scoring.arrive(2.0, PruneRequest(2, vines[1].x, vines[1].y), beside(1, 0.95), beside(1))  # #2 reached, 5 cm off, twice
+    scoring.arrive(3.0, PruneRequest(2, vines[1].x, vines[1].y), beside(1), beside(1))
+    middle = Pose2D((vines[2].x + vines[3].x) / 2, vines[2].y - 0.9, 0.0)
+    scoring.arrive(4.0, PruneRequest(3, 50.0, 50.0), middle, middle)  # a false vine: the mission's #3 is nowhere
+    for k in range(4, len(vines)):
+        scoring.prune(5.0 + k, PruneRequest(k, vines[k].x, vines[k].y), beside(k), beside(k))  # the mission numbers them one short
+    report = scoring.report(duration=20.0)
+    fig = report.figure()
+    try:
+        ax = fig.axes[0]
+        labels = [(text.get_text(), text.xy) for text in ax.texts]
+        dots = ax.collections[0]  # the true vines, drawn first
+        dot_colours = [to_hex(colour) for colour in dots.get_facecolors()]
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    numbered = [(text, xy) for text, xy in labels if text.startswith("#")]
+    assert sorted(int(text[1:].split()[0]) for text, _ in numbered) == list(range(1, len(vines) + 1))  # each true vine, once
+    for text, xy in numbered:
+        number = int(text[1:].split()[0])
+        assert xy == vines[number - 1].xy  # at the vine, not at an arrival
+    by_number = {int(text[1:].split()[0]): text for text, _ in numbered}
+    assert by_number[1] == "#1  0.0 cm" and by_number[2] == "#2  5.0 cm"  # the first visit's error
+    assert by_number[3] == "#3  missed" and by_number[4] == "#4  missed"  # never reached (the false vine lies between them)
+    assert [text for text, _ in labels if not text.startswith("#")] == ["false vine"]
+    assert dot_colours[:4] == [VIEW_COLOURS["pruned"], VIEW_COLOURS["reached"], VIEW_COLOURS["skipped"], VIEW_COLOURS["skipped"]]

@@ -196,8 +196,28 @@ class ScoreReport:
         self.plot(png, tracks=list(tracks), row=row)
         return js, png
 
+    def vine_status(self) -> list[str]:
+        """Each true vine's outcome, in row order: ``pruned``, ``reached`` (visited, arm never started) or ``skipped`` (never reached)."""
+        skipped = set(self.skipped)
+        pruned = set(self.pruned_ids)
+        return ["skipped" if i + 1 in skipped else "pruned" if i in pruned else "reached" for i in range(len(self.vines))]
+
     def plot(self, path: str | Path, *, tracks: Sequence[VineTrack] = (), row: RowLine | None = None) -> None:
-        """The top-down PNG: true vines, tracks, row line, goals, arrivals, true and believed paths."""
+        """Write the top-down PNG of :meth:`figure` to ``path``."""
+        import matplotlib.pyplot as plt
+
+        fig = self.figure(tracks=tracks, row=row)
+        fig.savefig(path)
+        plt.close(fig)
+
+    def figure(self, *, tracks: Sequence[VineTrack] = (), row: RowLine | None = None) -> Any:
+        """The top-down plot (a matplotlib Figure): true vines, tracks, row line, goals, arrivals, true and believed paths.
+
+        Every true vine is labelled once, at the vine, with its number along the row (the
+        report's and the dashboard's) and its outcome: the arrival error of its first
+        visit, or "missed" for a vine never reached; the vine's dot has the colour of that
+        outcome. An arrival at no true vine is labelled "false vine" at its arm base.
+        """
         import matplotlib
 
         matplotlib.use("Agg")
@@ -206,7 +226,15 @@ class ScoreReport:
         fig, ax = plt.subplots(figsize=(10, 5), dpi=110)
         if self.vines:
             v = np.asarray(self.vines)
-            ax.scatter(v[:, 0], v[:, 1], s=60, c="#6e4b28", marker="o", label="true vines", zorder=3)
+            status = self.vine_status()
+            ax.scatter(v[:, 0], v[:, 1], s=60, c=[VIEW_COLOURS[st] for st in status], edgecolors="#6e4b28", linewidths=1.2, marker="o", label="true vines", zorder=3)
+            first_error: dict[int, float] = {}
+            for visit in self.arrivals:
+                if not visit.false_vine:
+                    first_error.setdefault(visit.vine_id, visit.error_m)
+            for i, ((x, y), st) in enumerate(zip(self.vines, status)):
+                outcome = "missed" if st == "skipped" else f"{100 * first_error[i]:.1f} cm"  # a vine not skipped was reached
+                ax.annotate(f"#{i + 1}  {outcome}", (x, y), textcoords="offset points", xytext=(0, -16), ha="center", fontsize=8, zorder=7)
         if self.clutter:
             c = np.asarray(self.clutter)
             ax.scatter(c[:, 0], c[:, 1], s=40, c="#a07040", marker="x", label="clutter", zorder=3)
@@ -230,10 +258,9 @@ class ScoreReport:
             ax.scatter(d[:, 0], d[:, 1], s=160, facecolors="none", edgecolors="#263238", linewidths=1.2, label="desired arm base", zorder=5)
             colours = [VIEW_COLOURS["failed"] if arrival.false_vine else VIEW_COLOURS["pruned"] for arrival in self.arrivals]
             ax.scatter(a[:, 0], a[:, 1], s=70, c=colours, edgecolors="#263238", linewidths=0.8, label="achieved arm base (red: a false vine)", zorder=6)
-            for arrival in self.arrivals:  # the mission's vine numbers: the report's and the dashboard's
-                ax.annotate(
-                    f"#{arrival.requested_id}  {100 * arrival.error_m:.1f} cm", arrival.arm_base, textcoords="offset points", xytext=(0, 10), ha="center", fontsize=8, zorder=7
-                )
+            for arrival in self.arrivals:
+                if arrival.false_vine:
+                    ax.annotate("false vine", arrival.arm_base, textcoords="offset points", xytext=(0, 10), ha="center", fontsize=8, zorder=7)
         s = self.stats()
         title = f"{self.scenario} / {self.profile}: {self.visited}/{self.total_vines} vines"
         if not math.isnan(s["mean_m"]):
@@ -245,8 +272,7 @@ class ScoreReport:
         ax.legend(loc="upper left", fontsize=7, ncol=3)
         ax.grid(alpha=0.3)
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
+        return fig
 
 
 class Scoring:
