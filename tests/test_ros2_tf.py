@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vinum_bt.errors import VinumError
-from vinum_bt.robot.ros2.config import load_ros2_config
+from vinum_bt.errors import Position, VinumError
+from vinum_bt.robot.ros2.config import check_params, load_ros2_config
 from vinum_bt.robot.ros2.tf import TransformTree, make_transform, matrix_to_quaternion, quaternion_to_matrix
 
 FIXTURES = Path(__file__).parent / "fixtures" / "ros2"
@@ -98,3 +98,15 @@ def test_bad_interface_file_names_every_problem_with_its_position():
     assert "bad_interface.yaml:6:23: error: camera.depth_encoding must be one of 16UC1, 32FC1; got '16UC2'" in text
     assert "bad_interface.yaml:7:18: error: camera.sync_slop must be a number, got 'fast'" in text
     assert "bad_interface.yaml:3:5: error: missing section 'frames'" in text and "frames.map" not in text  # once per section
+
+
+def test_command_line_overrides_are_checked_as_the_file_is():
+    """What the adapter does with the node's parameters after ``--ros-args -p name:=value``."""
+    params = load_ros2_config("hyqreal").params
+    assert check_params(params, Position("--ros-args -p")) == params
+    with pytest.raises(VinumError) as err:
+        check_params({**params, "camera.sync_slop": -1.0, "odom_qos": "relable"}, Position("--ros-args -p"))
+    assert [d.format() for d in err.value.diagnostics] == [
+        "--ros-args -p: error: camera.sync_slop must be positive, got -1.0",
+        "--ros-args -p: error: odom_qos must be one of sensor_data, reliable, latched; got 'relable' (hint: did you mean 'reliable'?)",
+    ]

@@ -126,6 +126,12 @@ def _empty(pos: Position) -> PosDict:
     return data
 
 
+def _positioned(values: Mapping[str, Any], where: Position) -> PosDict:
+    data = _empty(where)
+    data.update({key: _positioned(value, where) if isinstance(value, Mapping) else value for key, value in values.items()})
+    return data
+
+
 class SectionReader:
     """Typed access to one positioned YAML mapping, collecting problems instead of raising.
 
@@ -150,10 +156,11 @@ class SectionReader:
 
     @classmethod
     def of(cls, values: Mapping[str, Any], name: str, problems: list[Diagnostic], where: Position) -> SectionReader:
-        """A reader over plain values (keyword arguments, command-line options), every one positioned at ``where``."""
-        data = _empty(where)
-        data.update(values)
-        return cls(data, name, problems, where)
+        """A reader over plain values (keyword arguments, command-line options), every one positioned at ``where``.
+
+        Nested mappings become sections, as in a file.
+        """
+        return cls(_positioned(values, where), name, problems, where)
 
     def _label(self, key: str) -> str:
         return f"{self.name}.{key}" if self.name else key

@@ -49,13 +49,13 @@ from typing import Any
 
 import numpy as np
 
-from vinum_bt.errors import VinumError
+from vinum_bt.errors import Position, VinumError
 from vinum_bt.events import Event, TickEvent, TreeEvent
 from vinum_bt.frames import RGBDFrame
 from vinum_bt.robot.interface import ClosesOnExit, PruneRequest
 from vinum_bt.robot.profile import RobotProfile, load_profile
 from vinum_bt.robot.ros2 import mapping as m
-from vinum_bt.robot.ros2.config import SCHEMA, Ros2Config, load_ros2_config
+from vinum_bt.robot.ros2.config import SCHEMA, Ros2Config, check_params, load_ros2_config
 from vinum_bt.robot.ros2.sync import ApproximateSync
 from vinum_bt.robot.ros2.tf import TransformTree
 from vinum_bt.tasks import ManualTask, TaskStatus
@@ -244,10 +244,9 @@ class Ros2Robot(ClosesOnExit):
 
     @staticmethod
     def _declare_parameters(node: Any, config: Ros2Config) -> dict[str, Any]:
-        values = {}
-        for name in SCHEMA:
-            values[name] = node.declare_parameter(name, config[name]).value
-        return values
+        """The file's values as node parameters; ``--ros-args -p`` overrides are checked as the file is."""
+        values = {name: node.declare_parameter(name, config[name]).value for name in SCHEMA}
+        return check_params(values, Position("--ros-args -p"))
 
     # ------------------------------------------------------------ callbacks (executor thread)
 
@@ -459,7 +458,13 @@ def make_ros2_robot(profile: RobotProfile | str | Path, params_file: str | Path 
     if owns:
         rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)  # vinum handles SIGINT/SIGTERM
     node = rclpy.create_node(node_name)
-    robot = Ros2Robot(node, profile, config)
+    try:
+        robot = Ros2Robot(node, profile, config)
+    except VinumError:  # a bad -p override
+        node.destroy_node()
+        if owns:
+            rclpy.try_shutdown()
+        raise
     robot._owns_rclpy = owns
     robot._executor = MultiThreadedExecutor(num_threads=4)
     robot._executor.add_node(node)

@@ -15,7 +15,7 @@ start-up rather than as a silent, never-arriving subscription.
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,7 +26,7 @@ from vinum_bt.robot.ros2.mapping import COLOUR_ENCODINGS, DEPTH_ENCODINGS
 from vinum_bt.validate import Range, SectionReader
 from vinum_bt.yamlpos import PosDict, load_yaml
 
-__all__ = ["SCHEMA", "QOS_PROFILES", "CHOICES", "Ros2Config", "load_ros2_config"]
+__all__ = ["SCHEMA", "QOS_PROFILES", "CHOICES", "Ros2Config", "load_ros2_config", "check_params"]
 
 SCHEMA: dict[str, type] = {
     "robot": str,
@@ -113,6 +113,30 @@ def _read(r: SectionReader, key: str, name: str) -> Any:
     return r.text(key, max_length=MAX_TEXT)
 
 
+def _read_params(root: SectionReader) -> tuple[dict[str, Any], dict[str, Position]]:
+    """Every parameter of :data:`SCHEMA` from the ``ros__parameters`` mapping ``root`` reads, and where each is."""
+    readers = {"": root}
+    params: dict[str, Any] = {}
+    where: dict[str, Position] = {}
+    absent: set[str] = set()
+    for name in SCHEMA:
+        prefix, _, key = name.rpartition(".")
+        if prefix not in readers:  # nested keys: one reader per section, 'camera' for 'camera.qos'
+            parent, _, last = prefix.rpartition(".")
+            before = len(root.problems)
+            readers[prefix] = readers[parent].section(last, required=True)
+            if len(root.problems) > before or parent in absent:
+                absent.add(prefix)  # missing or not a mapping: said once, not once per key
+        if prefix in absent:
+            continue
+        reader = readers[prefix]
+        params[name] = _read(reader, key, name)
+        where[name] = reader.data.pos_of(key)
+    for reader in readers.values():
+        reader.check_unknown()
+    return params, where
+
+
 def load_ros2_config(name_or_path: str | Path) -> Ros2Config:
     """Load ``config/ros2/<name>.yaml`` (or a path) and check it against :data:`SCHEMA`."""
     path = config_path("ros2", name_or_path)
@@ -125,25 +149,26 @@ def load_ros2_config(name_or_path: str | Path) -> Ros2Config:
     if not isinstance(section, PosDict) or not isinstance(section.get("ros__parameters"), PosDict):
         raise VinumError("missing 'ros__parameters' mapping", where=data.pos_of(node_key), hint=hint)
     problems: list[Diagnostic] = []
-    readers = {"": SectionReader(section["ros__parameters"], "", problems, section.pos_of("ros__parameters"))}
-    params: dict[str, Any] = {}
-    where: dict[str, Position] = {}
-    absent: set[str] = set()
-    for name in SCHEMA:
-        prefix, _, key = name.rpartition(".")
-        if prefix not in readers:  # nested keys: one reader per section, 'camera' for 'camera.qos'
-            parent, _, last = prefix.rpartition(".")
-            before = len(problems)
-            readers[prefix] = readers[parent].section(last, required=True)
-            if len(problems) > before or parent in absent:
-                absent.add(prefix)  # missing or not a mapping: said once, not once per key
-        if prefix in absent:
-            continue
-        reader = readers[prefix]
-        params[name] = _read(reader, key, name)
-        where[name] = reader.data.pos_of(key)
-    for reader in readers.values():
-        reader.check_unknown()
+    params, where = _read_params(SectionReader(section["ros__parameters"], "", problems, section.pos_of("ros__parameters")))
     if problems:
         raise VinumError(problems)
     return Ros2Config(params, str(path), where)
+
+
+def check_params(values: Mapping[str, Any], where: Position) -> dict[str, Any]:
+    """Dotted parameter values (the node's, after ``--ros-args -p name:=value``) checked as the file is.
+
+    Every problem is reported at ``where`` (the command line), with the dotted name.
+    """
+    nested: dict[str, Any] = {}
+    for name, value in values.items():
+        *parents, key = name.split(".")
+        node = nested
+        for parent in parents:
+            node = node.setdefault(parent, {})
+        node[key] = value
+    problems: list[Diagnostic] = []
+    params, _ = _read_params(SectionReader.of(nested, "", problems, where))
+    if problems:
+        raise VinumError(problems)
+    return params
