@@ -5,7 +5,9 @@
 the tree panel with its name whole and readable; the details show live port values;
 after the run the page keeps the final state, with no controls, until Ctrl-C. A
 supervised run (real time by default) puts up the confirmation prompt with a
-countdown, and the operator's click is journalled.
+countdown, and the operator's click is journalled. On a big generated tree (481 nodes,
+tests/fixtures/viz/big_tree.py) the running leaf stays in view and readable, and each
+frame writes only to the few elements that changed (counted with a MutationObserver).
 """
 
 from __future__ import annotations
@@ -174,3 +176,67 @@ def test_a_supervised_run_at_real_time_asks_with_a_countdown_and_records_the_cli
         page.close()
         code = run.stop()
     assert code == 130  # interrupted mid-row
+
+
+_STEP_WATCHED = """async ([from, to]) => {
+  // step the page frame by frame, recording which elements of the tree each frame wrote to
+  const S = window.vinumDashboard, tree = document.getElementById('tree');
+  const before = [...tree.querySelectorAll('g.node')];
+  let records = [];
+  const observer = new MutationObserver((batch) => { records.push(...batch); });  // delivered after each frame's drawing
+  observer.observe(tree, { subtree: true, attributes: true, characterData: true, childList: true });
+  const touched = [], painted = S.cost.frames;
+  for (let i = from; i < to; i++) {
+    S.cursor = i; S.dirty = true;
+    await new Promise((r) => requestAnimationFrame(r));
+    records.push(...observer.takeRecords());
+    touched.push(new Set(records.map((r) => (r.target.nodeType === Node.TEXT_NODE ? r.target.parentNode : r.target))).size);
+    records = [];
+  }
+  observer.disconnect();
+  const after = [...tree.querySelectorAll('g.node')];
+  return { touched, painted: S.cost.frames - painted, nodes: after.length,
+           kept: before.length === after.length && before.every((g, i) => g === after[i]),
+           tip: [...tree.querySelectorAll('g.node.tip')].map((g) => g.dataset.name) };
+}"""
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+def test_a_big_tree_follows_its_running_leaf_and_each_frame_touches_only_what_changed(browser) -> None:  # noqa: F811
+    from fixtures.viz.big_tree import big_trial
+
+    from vinum_bt.viz.dashboard import Dashboard
+
+    groups, leaves, frames = 60, 7, 120  # 481 nodes, 420 leaves: the running one moves 3-4 leaves a frame
+    dashboard = Dashboard(port=0, mode="replay", history=None)
+    for event in big_trial(groups, leaves, frames):
+        dashboard(event)
+    dashboard.start()
+    page = browser.new_page(viewport={"width": 1400, "height": 900}, bypass_csp=True)
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    try:
+        page.goto(dashboard.url)
+        page.wait_for_function(f"window.vinumDashboard.frames.length === {frames}")
+        assert page.locator("#tree g.node").count() == 1 + groups * (1 + leaves)
+        # at several moments the running leaf's box is inside the panel and its whole name readable
+        for cursor in (3, 57, 118):
+            page.evaluate("(i) => { const S = window.vinumDashboard; S.cursor = i; S.dirty = true; S.settled = false; }", cursor)
+            (tip,) = page.wait_for_function(f"(() => {{ const tips = ({_TIP})(); return tips && tips.length ? tips : null; }})()").json_value()
+            k = ((cursor + 1) * groups * leaves // (frames + 1)) % leaves  # tick seq = cursor + 1
+            assert tip["name"] == f"Step{k}ApproachAndPrune", tip
+            left, top, right, bottom = tip["panel"]
+            bl, bt, br, bb = tip["box"]
+            tl, tt, tr, tb = tip["text"]
+            assert left <= bl and br <= right and top <= bt and bb <= bottom, f"the running leaf is outside the tree panel: {tip}"
+            assert tip["shown"] == tip["name"] and tr <= br and tb - tt >= 10, f"the running leaf's name is cut or unreadable: {tip}"
+        # each frame writes to the few elements whose status, text or place changed, not to the whole tree
+        stepped = page.evaluate(_STEP_WATCHED, [10, 70])
+        assert stepped["painted"] >= 60 and stepped["kept"]  # every frame drew; no node was rebuilt (no re-layout per tick)
+        assert stepped["tip"] and stepped["tip"][0] != tip["name"]  # the running leaf moved along
+        assert max(stepped["touched"]) <= 30, stepped["touched"]  # of ~1400 elements (481 nodes: box, texts, edge)
+        assert not errors, errors
+    finally:
+        page.close()
+        dashboard.stop()
