@@ -1,9 +1,9 @@
 """The layers of ARCHITECTURE.md, checked on the import statements of every module.
 
 Walks the AST of every module of ``vinum_bt/`` and ``behaviours/`` (lazy imports inside
-functions included) and fails on an import the layers forbid. ``KNOWN`` lists the
-violations that remain today (issue 13, item 4); an entry that is fixed must be
-removed from it, so the list only shrinks.
+functions included) and fails on an import the layers forbid. There are no known
+exceptions left (issue 13, item 4; issue 16: the Foxglove view and the MCAP recorder
+share robot/trial_topics.py): every forbidden import fails.
 """
 
 from __future__ import annotations
@@ -37,10 +37,6 @@ RULES = [
     (r"vinum_bt\.(types|errors|yamlpos)$", r"(vinum_bt|behaviours)\.(?!errors$|types$)", "the data and error types sit at the bottom"),
 ]
 
-KNOWN = {
-    ("vinum_bt.viz.foxglove", "vinum_bt.robot.ros2.record"),  # the Foxglove view reuses the recorder's topics
-}
-
 
 def _imports() -> set[tuple[str, str]]:
     found = set()
@@ -71,13 +67,8 @@ def _violations() -> dict[tuple[str, str], str]:
 
 
 def test_no_module_imports_against_the_layers() -> None:
-    new = {pair: why for pair, why in _violations().items() if pair not in KNOWN}
+    new = _violations()
     assert not new, "imports against ARCHITECTURE.md's layers:\n" + "\n".join(f"  {m} imports {t}: {why}" for (m, t), why in sorted(new.items()))
-
-
-def test_the_known_violations_are_still_there_or_removed_from_the_list() -> None:
-    fixed = KNOWN - set(_violations())
-    assert not fixed, f"fixed, so remove from KNOWN: {sorted(fixed)}"
 
 
 def test_the_checker_sees_a_forbidden_import() -> None:

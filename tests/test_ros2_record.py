@@ -13,8 +13,9 @@ from rosbags.highlevel import AnyReader
 from vinum_bt.errors import VinumError
 from vinum_bt.events import Arrived, GoalSent, NodeInfo, NodeStatus, TickEvent, TreeEvent
 from vinum_bt.geometry.rowfit import RowFit
-from vinum_bt.robot.ros2.record import TOPICS, McapRecorder
+from vinum_bt.robot.ros2.record import McapRecorder
 from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.robot.trial_topics import TOPICS
 from vinum_bt.runner.events import EventStream
 from vinum_bt.types import Approach, Pose2D, RowLine, TrunkDetection, VineTrack
 

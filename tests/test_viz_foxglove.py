@@ -28,7 +28,7 @@ from pathlib import Path
 
 import pytest
 
-from vinum_bt.robot.ros2.record import TOPICS
+from vinum_bt.robot.trial_topics import TOPICS
 
 pytestmark = pytest.mark.slow  # a mission watched over the Foxglove SDK
 

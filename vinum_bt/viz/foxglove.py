@@ -1,7 +1,7 @@
 """Foxglove live: the recorder's channels streamed through the Foxglove SDK's WebSocket server.
 
 ``vinum run --foxglove [HOST:PORT]`` subscribes a :class:`FoxgloveLive` to the event
-stream. It is :class:`vinum_bt.robot.ros2.record.TrialTopics` -- the very messages
+stream. It is :class:`vinum_bt.robot.trial_topics.TrialTopics` -- the very messages
 ``--record`` writes to an MCAP file (camera with its calibration and tf, detections,
 vine tracks, row line, goals, poses arrived at, tree status, mission events) -- sent
 instead to the Foxglove SDK's server (PyPI ``foxglove-sdk``, the ``foxglove`` extra),
@@ -33,7 +33,7 @@ from websockets.typing import Subprotocol
 
 from vinum_bt.errors import VinumError
 from vinum_bt.robot.interface import Robot
-from vinum_bt.robot.ros2.record import TOPICS, TrialTopics
+from vinum_bt.robot.trial_topics import TOPICS, TrialTopics
 from vinum_bt.viz.dashboard import is_loopback, token_in_query
 
 __all__ = ["FoxgloveLive", "DEFAULT_PORT"]
