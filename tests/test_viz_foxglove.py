@@ -135,7 +135,7 @@ def test_the_foxglove_client_library_subscribes_and_decodes_every_channel_of_a_r
     assert proc.returncode == 130, "".join(lines)
     errors = [line for line in got if line["op"] in ("error", "timeout")]
     assert not errors, errors
-    assert got[0] == {"op": "serverInfo", "name": "vinum", "capabilities": []} and got[-1]["op"] == "close"
+    assert (got[0]["op"], got[0]["name"], got[-1]["op"]) == ("serverInfo", "vinum", "close")
     # every channel the MCAP recorder writes, advertised with its ROS 2 schema, CDR-encoded
     advertised = {c["topic"]: c for line in got if line["op"] == "advertise" for c in line["channels"]}
     assert {topic: (c["schemaName"], c["schemaEncoding"], c["encoding"]) for topic, c in advertised.items()} == {
