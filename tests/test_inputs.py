@@ -82,6 +82,22 @@ def test_a_bad_value_in_a_file_is_refused_at_its_line(name: str, tmp_path: Path,
 
 
 @pytest.mark.parametrize(
+    "flags, base, old, new, where",
+    [
+        (["--perception-config"], PERCEPTION, "close_px: 5", "close_px: -5", "39:15: error: segmenters.red_balls.close_px must be >= 0, got -5"),
+        (["--robot", "ros2", "--ros-params"], ROS2, "qos_depth: 10", "qos_depth: 1.5", "43:16: error: qos_depth must be a whole number, got 1.5"),
+        (["--record", "t.mcap", "--record-raw", "--ros-params"], ROS2, "frames:", "frame:", "11:5: error: unknown key 'frame' (hint: did you mean 'frames'?)"),
+    ],
+)
+def test_vinum_run_refuses_a_bad_perception_or_ros2_file_before_it_starts(flags: list[str], base: str, old: str, new: str, where: str, tmp_path: Path, capsys) -> None:
+    path = tmp_path / "settings.yaml"
+    path.write_text(base.replace(old, new, 1))
+    text = _refused_in_one_line(["run", *flags, str(path), "--view", "none", "--out", str(tmp_path / "out")], capsys)
+    assert text.startswith(f"{path}:{where}"), text
+    assert not (tmp_path / "out").exists()  # refused before the run began
+
+
+@pytest.mark.parametrize(
     "argv, needle",
     [
         (["--rate", "nan"], "--rate: must be a finite number"),

@@ -152,7 +152,7 @@ class SectionReader:
         self.name = name
         self.problems = problems
         self._used: set[str] = set()
-        self._missing: dict[str, Diagnostic] = {}  # required keys not there: a typo's unknown key replaces its line
+        self._missing: dict[str, Diagnostic] = {}  # required keys and sections not there: a typo's unknown key replaces its line
 
     @classmethod
     def of(cls, values: Mapping[str, Any], name: str, problems: list[Diagnostic], where: Position) -> SectionReader:
@@ -259,7 +259,8 @@ class SectionReader:
         """The nested mapping under ``key`` (an empty one when absent and not required)."""
         self._used.add(key)
         if key not in self.data and required:
-            self.problems.append(Diagnostic(self.data.pos, f"missing section '{self._label(key)}'", f"add '{key}:' here"))
+            self._missing[key] = Diagnostic(self.data.pos, f"missing section '{self._label(key)}'", f"add '{key}:' here")
+            self.problems.append(self._missing[key])
         return SectionReader(self.data.get(key), self._label(key), self.problems, self.data.pos_of(key))
 
     def raw(self, key: str, default: Any = None) -> Any:

@@ -188,6 +188,14 @@ def _check_before_start(args: argparse.Namespace, tree_name: str, out_dir: Path)
         from vinum_bt.robot.sim.scenario import load_scenario
 
         load_scenario(args.scenario)
+    if args.robot in ("ros2", "replay") or args.record_raw:
+        from vinum_bt.robot.ros2.config import load_ros2_config
+
+        load_ros2_config(args.ros_params or profile)
+    if args.perception_config is not None:  # the leaves read it when the tree is built: refused here, before anything runs
+        from vinum_bt.perception.config import load_perception_config
+
+        load_perception_config(args.perception_config)
     if args.ledger or args.resume:
         from vinum_bt.mission.ledger import Ledger
 
