@@ -19,7 +19,11 @@ corrective steps under the tree's ``selector``/``retry`` decorators).
   it also writes ``stage_first`` true and a ``staging`` goal from which the camera
   still sees the target at close range (``stage``;
   :func:`~vinum_bt.geometry.arrival.view_standoff`): the tree walks there and sights
-  again, so only a short last leg is walked open loop.
+  again, so only a short last leg is walked open loop. When the target is not seen
+  because it stands outside the camera's view (close spacing: right after an arrival
+  the next trunk is beside the camera), the staging goal is a turn on the spot that
+  brings it into view (:func:`~vinum_bt.geometry.viewing.view_turn`). A point nearer
+  another vine's track than this vine's is never taken for the target.
 * ``CheckArrival`` (after the walk) looks again, carries the sighted target into the
   current frame through the landmarks and computes the arm-base residual against its
   ideal point (``d`` beside the trunk): SUCCESS when it is within ``tolerance`` (or
@@ -50,7 +54,7 @@ from vinum_bt.events import Corrected, Residual, Sighted, Staged
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
 from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff
 from vinum_bt.geometry.clustering import ClusterFilter
-from vinum_bt.geometry.viewing import PointMerger, approach_geometry, half_fov, staging_pose
+from vinum_bt.geometry.viewing import CameraView, PointMerger, approach_geometry, half_fov, staging_pose, view_turn
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
 
@@ -139,6 +143,12 @@ class SightVine(MissionLeaf):
             float, description="the staging pose keeps the target at least this far (metres) from the camera: its foot in view, its depth good", default_value=0.8
         ),
         "stage_slack": PortInformation(float, description="stage only when the walk is longer than the staging standoff by this much (metres)", default_value=0.3),
+        "turn_margin": PortInformation(
+            float,
+            description="a target not seen because its track is out of view: turn on the spot until the track is this far (radians) inside the camera's horizontal field of view",
+            default_value=0.35,
+        ),
+        "turn_range": PortInformation(float, description="... and at least this far (metres) from the camera", default_value=0.6),
     }
     OUTPUT_PORTS = {
         "sighting": PortInformation(Sighting, description="the target and its landmarks in the current frame (reset when the target is not seen)"),
@@ -157,11 +167,15 @@ class SightVine(MissionLeaf):
         self._batch = None
         self._started = self.context.now()
 
-    def _standoff(self, goal: Pose2D, target: tuple[float, float]) -> float | None:
-        """How far short of ``goal`` the camera still sees ``target`` (the profile's camera), or None."""
+    def _camera(self, margin: float, least: float) -> CameraView:
+        """The profile's camera, its view less ``margin`` (radians), nearer than ``least`` (metres) left out."""
         cam = self.context.robot.profile.camera
-        fov = half_fov(cam.cx, cam.width, cam.fx, float(self.get_input("view_margin")))
-        return view_standoff(goal, target, (cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], fov, max(cam.depth_min, float(self.get_input("stage_range"))))
+        return CameraView((cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], half_fov(cam.cx, cam.width, cam.fx, margin), max(cam.depth_min, least))
+
+    def _stage(self, vine_id: int, staging: Pose2D, standoff: float, turn: float | None = None) -> None:
+        self._set_output("staging", staging)
+        self._set_output("stage_first", True)
+        self.emit(Staged(vine_id=vine_id, goal=staging, standoff_m=standoff, turn_rad=turn))
 
     def update(self) -> Status:
         self._set_output("stage_first", False)
@@ -181,14 +195,24 @@ class SightVine(MissionLeaf):
         row: RowLine = self.get_input("row")
         band = float(self.get_input("band"))
         self._set_output("corrections", Corrections(vine.id))
-        sighting = take_sighting(vine.id, points or [], (vine.x, vine.y), row, float(self.get_input("associate_radius")), band)
-        if sighting is not None and self.blackboard_client.exists("filter"):
-            confirmed = [(t.x, t.y) for t in self.get_input("filter").confirmed()]
-            tangent = row_tangent(confirmed, sighting.target, row, band, float(self.get_input("tangent_window")))
+        tracks = self.get_input("filter").confirmed() if self.blackboard_client.exists("filter") else []
+        rivals = [(t.x, t.y) for t in tracks if t.id != vine.id]
+        sighting = take_sighting(vine.id, points or [], (vine.x, vine.y), row, float(self.get_input("associate_radius")), band, rivals)
+        if sighting is not None and tracks:
+            tangent = row_tangent([(t.x, t.y) for t in tracks], sighting.target, row, band, float(self.get_input("tangent_window")))
             if tangent is not None:
                 sighting = dataclasses.replace(sighting, direction=tangent)
         goal = approach.goal
-        if sighting is None:
+        turn = (
+            view_turn(pose, (vine.x, vine.y), self._camera(float(self.get_input("turn_margin")), float(self.get_input("turn_range"))))
+            if sighting is None and self.get_input("stage")
+            else None
+        )
+        if sighting is None and turn is not None and abs(turn) > robot.profile.motion.yaw_tolerance:
+            self.reset_port("sighting")
+            self._stage(vine.id, Pose2D(pose.x, pose.y, pose.yaw + turn), 0.0, turn)
+            self.feedback_message = f"vine {vine.id} out of view: turning {turn:+.2f} rad to sight it"
+        elif sighting is None:
             self.reset_port("sighting")
             self.emit(Sighted(vine_id=vine.id, seen=False, objects=len(points or [])))
             self.feedback_message = f"vine {vine.id} not seen: walking to its track"
@@ -197,12 +221,12 @@ class SightVine(MissionLeaf):
             line = RowLine(point=sighting.target, direction=sighting.direction)
             goal = approach_pose(vine.id, sighting.target, line, (pose.x, pose.y), d, robot.profile.arm_mount, side).goal
             self._set_output("sighting", sighting)
-            back = self._standoff(goal, sighting.target) if self.get_input("stage") and not landmarks_beyond(sighting, band) else None
+            far = self.get_input("stage") and not landmarks_beyond(sighting, band)
+            camera = self._camera(float(self.get_input("view_margin")), float(self.get_input("stage_range")))
+            back = view_standoff(goal, sighting.target, camera.xy, camera.yaw, camera.half_fov, camera.min_range) if far else None
             if back is not None and math.hypot(goal.x - pose.x, goal.y - pose.y) > back + float(self.get_input("stage_slack")):
                 staging = staging_pose(goal, back)
-                self._set_output("staging", step_goal(pose, (staging.x - pose.x, staging.y - pose.y), _stop_band(self), yaw=staging.yaw))
-                self._set_output("stage_first", True)
-                self.emit(Staged(vine_id=vine.id, goal=staging, standoff_m=back))
+                self._stage(vine.id, step_goal(pose, (staging.x - pose.x, staging.y - pose.y), _stop_band(self), yaw=staging.yaw), back)
                 self.feedback_message = f"vine {vine.id}: no landmark beyond it, staging {back:.2f} m short of the goal"
             else:
                 moved = math.hypot(sighting.target[0] - vine.x, sighting.target[1] - vine.y)

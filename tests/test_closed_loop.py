@@ -145,3 +145,57 @@ def test_the_staging_standoff_keeps_the_target_in_the_cameras_view():
     shorter = back - 0.05
     assert abs(math.atan2(ry, target[0] + shorter - 0.7) - 0.35) > 0.55 or math.hypot(target[0] + shorter - 0.7, ry) < 0.8, "the least such distance"
     assert view_standoff(goal, (0.0, -5.0), (0.7, 0.0), 0.35, 0.3, 0.8, farthest=1.0) is None
+
+
+def test_a_trunk_nearer_another_vines_track_is_not_taken_for_the_target():
+    from vinum_bt.geometry.arrival import take_sighting
+    from vinum_bt.types import RowLine
+
+    row = RowLine(point=(0.0, 0.0), direction=(1.0, 0.0))
+    seen = [(0.8, 0.0), (1.3, 0.0)]  # 0.5 m spacing; the target's own trunk (0.5) is out of view
+    assert take_sighting(4, seen, (0.5, 0.0), row, 0.35, 0.3) is not None  # without rivals: the neighbour 0.3 m away
+    assert take_sighting(4, seen, (0.5, 0.0), row, 0.35, 0.3, rivals=[(1.0, 0.0), (0.0, 0.0)]) is None  # (0.8, 0) is vine 5's
+
+
+def test_the_view_turn_brings_a_trunk_beside_the_camera_into_view():
+    from vinum_bt.geometry.viewing import CameraView, view_turn
+
+    camera = CameraView((0.7, 0.0), 0.35, 0.4, 0.6)  # HyQReal's camera, 0.35 rad inside its view
+    here = Pose2D(0.0, 0.0, 0.0)
+    beside = (1.05, 0.9)  # the next trunk 0.5 m on, right after an arrival
+    assert not camera.sees(here, beside)
+    turn = view_turn(here, beside, camera)
+    assert turn is not None and 0.0 < turn <= 0.6
+    assert camera.sees(Pose2D(0.0, 0.0, turn), beside) and not camera.sees(Pose2D(0.0, 0.0, turn - 0.05), beside)  # the smallest turn
+    assert view_turn(here, (3.0, 0.8), camera) == 0.0  # already in view
+    assert view_turn(here, (0.9, 0.0), camera) is None  # under the camera: no turn sees it
+
+
+@pytest.mark.slow
+def test_at_half_metre_spacing_every_vine_is_sighted_and_reached_once(tmp_path):
+    # spacing_0.5, seed 1: right after each arrival the next trunk stands beside the camera,
+    # out of its view; the closed loop fell back to open loop for 5 of 6 vines, drifted
+    # 21-25 cm, and associated vine 5's sighting with vine 6 (visited twice, exit 0)
+    from vinum_bt.bench.robustness import VARIANTS
+    from vinum_bt.robot.sim.variants import write_variant
+
+    variant = next(v for v in VARIANTS if v.name == "spacing_0.5")
+    scenario = write_variant(tmp_path / "spacing_0.5.yaml", "default_row", variant.changes)
+    py_trees.blackboard.Blackboard.clear()
+    robot = make_sim_robot(scenario, "hyqreal", seed=1)
+    try:
+        context = MissionContext(robot=robot)
+        events = []
+        context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+        result = Runner(build_tree(load_tree("vineyard_row", params=variant.params), context), context, rate_hz=10.0, max_time=600.0).run()
+        score = robot.score()
+    finally:
+        robot.close()
+        py_trees.blackboard.Blackboard.clear()
+    assert score.visited == score.total_vines == 6 and not score.visited_twice and score.false_vines == 0
+    assert result.exit_code == 0
+    sighted = {e.data["vine_id"] for e in events if isinstance(e, Sighted) and e.data["seen"]}
+    assert len(sighted) == 6, f"every vine sighted before its walk, not only {sorted(sighted)}"
+    assert any(e.data.get("turn_rad") for e in events if isinstance(e, Staged)), "the targets beside the camera were sighted after a turn"
+    stats = score.stats()
+    assert stats["mean_m"] < 0.07 and stats["max_m"] < 0.15

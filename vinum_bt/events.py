@@ -340,12 +340,13 @@ class Sighted(MissionEvent):
 
 @dataclass(frozen=True, kw_only=True)
 class Staged(MissionEvent):
-    """The robot walks first to a staging pose ``standoff_m`` short of the goal that still sees the target."""
+    """The robot walks first to a staging pose ``standoff_m`` short of the goal that still sees the target (or turns ``turn_rad`` on the spot to see it)."""
 
     name: ClassVar[str] = "staged"
     vine_id: int
     goal: Pose2D
     standoff_m: float
+    turn_rad: float | None = optional()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vinum_bt.geometry.linefit import orient, perpendicular_distances, tls_line
+from vinum_bt.geometry.viewing import CameraView
 from vinum_bt.types import Pose2D, RowLine
 
 __all__ = ["Sighting", "take_sighting", "row_tangent", "rigid_fit", "relocate", "arm_residual", "step_goal", "Relocation", "landmarks_beyond", "view_standoff"]
@@ -92,11 +93,14 @@ def take_sighting(
     row: RowLine,
     associate_radius: float,
     band: float,
+    rivals: Sequence[tuple[float, float]] = (),
 ) -> Sighting | None:
     """The :class:`Sighting` of the point nearest ``guess`` (within ``associate_radius``), or None.
 
-    ``points`` are the objects seen from one standpoint (averaged over a few frames);
-    the row direction is refitted
+    ``points`` are the objects seen from one standpoint (averaged over a few frames).
+    ``rivals`` are the other vines' tracks: a point nearer one of them than ``guess``
+    is that vine's trunk, not the target (at 0.5 m spacing, 0.35 m of drift would
+    otherwise take the neighbour), so then there is no sighting. The row direction is refitted
     through the target and the points within ``band`` of ``row`` when there are at
     least two, else ``row``'s.
     """
@@ -106,6 +110,8 @@ def take_sighting(
     gap = np.hypot(pts[:, 0] - guess[0], pts[:, 1] - guess[1])
     k = int(np.argmin(gap))
     if gap[k] > associate_radius:
+        return None
+    if len(rivals) and float(np.min(np.hypot(*(np.asarray(rivals, dtype=float).reshape(-1, 2) - pts[k]).T))) < gap[k]:
         return None
     direction = np.asarray(row.direction, dtype=float)
     near = perpendicular_distances(pts, pts[k], direction) <= band
@@ -246,13 +252,10 @@ def view_standoff(
     ``min_range`` from it. ``s`` is searched in ``step`` increments up to ``farthest``;
     None when no such pose is found.
     """
+    camera = CameraView(camera_xy, camera_yaw, half_fov, min_range)
     c, si = math.cos(goal.yaw), math.sin(goal.yaw)
-    dx, dy = target[0] - goal.x, target[1] - goal.y
-    ahead, left = c * dx + si * dy, -si * dx + c * dy  # the target in the goal's base frame
     for k in range(int(round(farthest / step)) + 1):
         back = k * step
-        rx, ry = ahead + back - camera_xy[0], left - camera_xy[1]
-        bearing = math.atan2(ry, rx) - camera_yaw
-        if abs(math.atan2(math.sin(bearing), math.cos(bearing))) <= half_fov and math.hypot(rx, ry) >= min_range:
+        if camera.sees(Pose2D(goal.x - back * c, goal.y - back * si, goal.yaw), target):
             return back
     return None

@@ -6,6 +6,11 @@
   objects (far depth is noisy);
 * :func:`half_fov` is a camera's horizontal half field of view, less a margin;
 * :func:`staging_pose` is the pose ``back`` metres short of a goal along its heading;
+* :class:`CameraView` is where a robot's camera looks from its base (mount, yaw,
+  usable half field of view, least range): :meth:`CameraView.sees` says whether it
+  sees a point from a pose, :func:`view_turn` how far the base must turn on the spot
+  to see one (close spacing: right after an arrival the next trunk stands beside the
+  camera, outside its view);
 * :func:`approach_geometry` recovers the offset ``d`` and the arm side an
   :class:`~vinum_bt.types.Approach` was computed with.
 """
@@ -14,11 +19,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 from vinum_bt.geometry.clustering import ClusterFilter
-from vinum_bt.types import Approach, Pose2D, RowSide, TrunkDetection
+from vinum_bt.types import Approach, Pose2D, RowSide, TrunkDetection, wrap_angle
 
-__all__ = ["MERGE_RADIUS", "PointMerger", "half_fov", "staging_pose", "approach_geometry"]
+__all__ = ["MERGE_RADIUS", "PointMerger", "half_fov", "staging_pose", "approach_geometry", "CameraView", "view_turn"]
 
 MERGE_RADIUS = 0.15
 """Metres: detections of one object over a few still frames lie well within this."""
@@ -57,3 +63,38 @@ def approach_geometry(approach: Approach) -> tuple[float, RowSide]:
     c, s = math.cos(approach.goal.yaw), math.sin(approach.goal.yaw)
     tx, ty = approach.trunk[0] - approach.arm_base[0], approach.trunk[1] - approach.arm_base[1]
     return d, RowSide.LEFT if c * ty - s * tx > 0 else RowSide.RIGHT
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """A camera on a base: at ``xy`` (base frame, metres) looking ``yaw`` off the base's heading.
+
+    It sees a point within ``half_fov`` (radians) of its axis and at least ``min_range``
+    metres away (closer, a trunk's foot leaves the image and depth is poor).
+    """
+
+    xy: tuple[float, float]
+    yaw: float
+    half_fov: float
+    min_range: float
+
+    def sees(self, pose: Pose2D, point: tuple[float, float]) -> bool:
+        """Whether the camera of a base at ``pose`` sees ``point`` (map frame)."""
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        dx, dy = point[0] - pose.x, point[1] - pose.y
+        rx, ry = c * dx + s * dy - self.xy[0], -s * dx + c * dy - self.xy[1]
+        return abs(wrap_angle(math.atan2(ry, rx) - self.yaw)) <= self.half_fov and math.hypot(rx, ry) >= self.min_range
+
+
+def view_turn(pose: Pose2D, point: tuple[float, float], camera: CameraView, largest: float = 1.2, step: float = 0.05) -> float | None:
+    """The smallest turn on the spot (radians, positive to the left) after which ``camera`` sees ``point``.
+
+    0 when it sees it already; turns are tried in ``step`` increments up to ``largest``
+    either way (the smallest keeps the point at the edge of the view, the row beyond
+    it inside); None when none does (the point is too close to the camera).
+    """
+    for k in range(int(round(largest / step)) + 1):
+        for turn in (k * step, -k * step) if k else (0.0,):
+            if camera.sees(Pose2D(pose.x, pose.y, pose.yaw + turn), point):
+                return turn
+    return None
