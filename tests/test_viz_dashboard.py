@@ -189,7 +189,9 @@ def _pixels(page, colour: tuple[int, int, int]) -> int:
 @pytest.mark.slow
 @pytest.mark.browser
 def test_live_dashboard_in_a_browser(browser, trial_events) -> None:
-    dashboard = Dashboard(port=0).start()
+    # the trial arrives in two bursts, faster than any mission ticks: a queue that holds all of it,
+    # so that a slow browser on a loaded machine gets every frame (dropping is tested above)
+    dashboard = Dashboard(port=0, queue_size=len(trial_events) + 8).start()
     errors: list[str] = []
     page = browser.new_page(viewport={"width": 1400, "height": 900}, bypass_csp=True)  # lets wait_for_function evaluate
     page.on("pageerror", lambda e: errors.append(str(e)))
