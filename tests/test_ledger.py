@@ -77,8 +77,11 @@ def _writer(path: str, ready) -> None:  # runs in a child process that gets SIGK
 
 def test_sigkill_loses_nothing_committed(tmp_path) -> None:
     path = tmp_path / "killed.sqlite"
-    ready = multiprocessing.Event()
-    child = multiprocessing.get_context("fork").Process(target=_writer, args=(str(path), ready))
+    # spawn, not fork: by now the process has native threads (BLAS, OpenCV), and Python 3.12 warns
+    # (rightly) that forking it may deadlock the child
+    ctx = multiprocessing.get_context("spawn")
+    ready = ctx.Event()
+    child = ctx.Process(target=_writer, args=(str(path), ready))
     child.start()
     assert ready.wait(20)
     os.kill(child.pid, signal.SIGKILL)
