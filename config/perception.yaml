@@ -20,14 +20,17 @@ segmenters:
     close_px: 7
     min_area_px: 150
 
-  bark_robust:              # bark in fog and low light too: fog fades saturation (HSV S ~45 at 2.5 m in the fog scenario)
+  bark_robust:              # bark of any brown-to-grey shade, in fog and low light too; learns the row's own bark (adapt)
     kind: colour
     label: trunk
-    ranges:
-      - {low: [8, 40, 25], high: [24, 230, 190]}
+    ranges:                 # the envelope, bark's natural range: red-orange to yellow hue (not the ground's green, H ~38),
+      - {low: [0, 20, 20], high: [34, 230, 200]}      # saturation above a grey post's (S < 20), value above the shadows'
+      - {low: [165, 20, 20], high: [179, 230, 200]}   # grey bark's reddish tint, past hue 0
     open_px: 3
     close_px: 7
     min_area_px: 150
+    adapt: true             # learn the row's bark window inside the envelope from the first trunks (docs/perception.md)
+    adapt_trunks: 6         # trunk-shaped blobs learned from before the window narrows
 
   red_balls:                # the lab's red balls, about RGB(200, 30, 30): red wraps around hue 0
     kind: colour

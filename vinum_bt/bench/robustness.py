@@ -1,9 +1,10 @@
 """The robustness benchmark: vineyards nobody shipped, the paper's method against ours.
 
 :data:`VARIANTS` derives generated vineyards from ``default_row`` (a 6-vine row, so a
-run stays short): spacing from 0.5 to 1.2 m, grey-brown and dark bark, dense clutter,
-a line of stakes across the row and one beside it, 6 cm lateral jitter, fog, low light
-and missing vines. :func:`write_variants` writes them as scenario files
+run stays short): spacing from 0.5 to 1.2 m, bark shades from light brown through dark
+to grey-brown and weathered grey, dense clutter, a line of stakes across the row and one
+beside it, 6 cm lateral jitter, uniform fog and fog patches (the simulator's ``fog``
+faults: thick fog while the robot stands in a region), low light and missing vines. :func:`write_variants` writes them as scenario files
 (:func:`vinum_bt.robot.sim.variants.write_variant`, validated like any scenario), and
 the benchmark is a sweep (:mod:`vinum_bt.sweep`) over variant x method x seed with the
 methods of :mod:`vinum_bt.bench.accuracy`. A variant may carry the layout knowledge a
@@ -54,13 +55,28 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("spacing_1.2", {"rows": {**_ROW, "vine_spacing": 1.2}}, {}, "vines 1.2 m apart"),
     Variant("bark_grey", {"rows": _ROW, "trunk": {"colour": [118, 104, 92], "colour_jitter": 12}}, {}, "grey-brown, low-saturation bark"),
     Variant("bark_dark", {"rows": _ROW, "trunk": {"colour": [72, 50, 32], "colour_jitter": 10}}, {}, "dark bark"),
+    Variant("bark_greybrown", {"rows": _ROW, "trunk": {"colour": [112, 98, 86], "colour_jitter": 8}}, {}, "grey-brown bark, HSV S ~35 as rendered"),
+    Variant("bark_ash", {"rows": _ROW, "trunk": {"colour": [128, 117, 104], "colour_jitter": 8}}, {}, "weathered bark, four fifths of the way to grey"),
+    Variant("bark_light", {"rows": _ROW, "trunk": {"colour": [140, 96, 52], "colour_jitter": 8}}, {}, "light, sunlit brown bark"),
     Variant("clutter_dense", {"rows": _ROW, "clutter": {"count": 8, "offset": [0.45, 1.2]}}, {}, "8 bark-coloured stakes off the row"),
     Variant("clutter_across", {"rows": _ROW, "clutter": {"at": [[1.6, 0.45], [1.6, 0.9], [1.6, 1.35], [1.6, 1.8], [1.6, -0.45]]}}, {}, "a stake line across the row"),
     Variant(
         "clutter_beside", {"rows": _ROW, "clutter": {"at": [[-0.8 + 1.1 * k, -0.5] for k in range(6)]}}, {"row_spacing": 0.8}, "a stake line 0.5 m beside the row (spacing known)"
     ),
     Variant("jitter_6cm", {"rows": {**_ROW, "jitter": 0.06}}, {}, "6 cm lateral jitter"),
-    Variant("fog", {"rows": _ROW, "weather": {"fog": {"density": 0.25, "dropout": 0.8}, "light": 0.8}}, {}, "uniform fog (no patches)"),
+    Variant("fog", {"rows": _ROW, "weather": {"fog": {"density": 0.25, "dropout": 0.8}, "light": 0.8}}, {}, "uniform fog"),
+    Variant(
+        "fog_patches",
+        {
+            "rows": _ROW,
+            "faults": [
+                {"kind": "fog", "region": [0.4, -2.0, 1.6, 1.0], "density": 0.8, "dropout": 0.9},
+                {"kind": "fog", "region": [2.4, -2.0, 3.4, 1.0], "density": 0.8, "dropout": 0.9},
+            ],
+        },
+        {},
+        "two thick fog patches the robot walks through",
+    ),
     Variant("low_light", {"rows": _ROW, "weather": {"light": 0.45}}, {}, "light at 45%"),
     Variant("missing", {"rows": {**_ROW, "vines": 7, "missing": [3]}}, {}, "one dead vine: suspected missing, the run ends incomplete"),
 )

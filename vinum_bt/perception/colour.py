@@ -8,6 +8,21 @@ and make one :class:`~vinum_bt.perception.segmenter.Instance` per connected blob
 least ``min_area_px`` large. The ranges live in ``config/perception.yaml``
 (:mod:`vinum_bt.perception.config`), never in this code. A colour match carries no
 confidence of its own, so every instance scores 1.0.
+
+**Calibrating to the row** (``adapt: true``, the ``bark_robust`` setting). Bark comes
+in every shade from brown to grey, and a window wide enough for all of them also
+holds the fog-faded ground and a dim post. With ``adapt`` the configured ranges are
+the *envelope*, the natural range of bark: hue red-orange to yellow, saturation above
+a grey post's, value above the shadows'. The segmenter learns the bark of the row it
+sees from the first ``adapt_trunks`` trunk-shaped blobs (at least
+:data:`TRUNK_ASPECT` times as tall as wide, clear of the image's sides): their pixels'
+2nd-98th percentiles of hue, saturation and value, widened by :data:`MARGIN`. From
+then on a pixel is bark when it lies inside the envelope *and* inside the learned
+window, so what the learning sees can narrow the window but never move it outside
+the envelope: a green canopy or a grey post or stake is never learned, however many
+frames show it. Hue is learned on a scale turned by :data:`HUE_TURN` so that the
+reds either side of hue 0 are one interval. One segmenter learns once per run (the
+mission caches its detector); :meth:`ColourSegmenter.learned` shows the window.
 """
 
 from __future__ import annotations
@@ -19,7 +34,17 @@ import numpy as np
 
 from vinum_bt.perception.segmenter import Instance
 
-__all__ = ["HsvRange", "ColourConfig", "ColourSegmenter"]
+__all__ = ["HsvRange", "ColourConfig", "ColourSegmenter", "TRUNK_ASPECT", "MARGIN", "HUE_TURN"]
+
+TRUNK_ASPECT = 2.5
+"""A blob at least this many times as tall as wide (its box) is trunk-shaped: what ``adapt`` learns from."""
+
+MARGIN = (4, 15, 25)
+"""How far (hue, saturation, value, OpenCV's scale) the learned window reaches beyond its pixels' 2nd-98th percentiles:
+the per-vine variation of a row's bark and the shading round a trunk."""
+
+HUE_TURN = 30
+"""Hue is learned as ``(h + HUE_TURN) mod 180``: bark's reds below 180 and oranges above 0 become one interval."""
 
 
 @dataclass(frozen=True)
@@ -36,6 +61,8 @@ class ColourConfig:
 
     ``open_px`` / ``close_px`` are the diameters of the elliptical kernels of the
     opening and closing (0 skips that step); blobs under ``min_area_px`` are dropped.
+    ``adapt`` learns the row's own window inside the ranges from the first
+    ``adapt_trunks`` trunk-shaped blobs (the module docstring).
     """
 
     label: str
@@ -43,6 +70,8 @@ class ColourConfig:
     open_px: int = 3
     close_px: int = 5
     min_area_px: int = 100
+    adapt: bool = False
+    adapt_trunks: int = 6
 
 
 def _kernel(diameter: int) -> np.ndarray | None:
@@ -62,24 +91,74 @@ class ColourSegmenter:
         self._open = _kernel(config.open_px)
         self._close = _kernel(config.close_px)
         self._bounds = [(np.array(r.low, np.uint8), np.array(r.high, np.uint8)) for r in config.ranges]
+        self._window: tuple[np.ndarray, np.ndarray] | None = None  # learned, on the turned-hue scale
+        self._samples: list[np.ndarray] = []
+
+    def learned(self) -> HsvRange | None:
+        """The window learned from the row's trunks (hue on OpenCV's scale, low > high where it wraps past 0); None before."""
+        if self._window is None:
+            return None
+        low, high = (tuple(int(v) for v in b) for b in self._window)
+        unturn = [(h - HUE_TURN) % 180 for h in (low[0], high[0])]
+        return HsvRange((unturn[0], low[1], low[2]), (unturn[1], high[1], high[2]))
 
     def colour_mask(self, rgb: np.ndarray) -> np.ndarray:
-        """The cleaned uint8 mask (255 inside the ranges) of an RGB image."""
+        """The cleaned uint8 mask (255 inside the ranges, and inside the learned window once there is one) of an RGB image."""
+        mask, _ = self._mask(rgb)
+        return mask
+
+    def _mask(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"expected an HxWx3 uint8 RGB image, got {rgb.dtype} {rgb.shape}")
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-        mask = cv2.inRange(hsv, *self._bounds[0])
-        for low, high in self._bounds[1:]:
+        if self.config.adapt:
+            hsv[..., 0] = (hsv[..., 0] + HUE_TURN) % 180  # OpenCV's hue is 0-179: no overflow in uint8
+        mask = np.zeros(hsv.shape[:2], np.uint8)
+        for low, high in (part for bounds in self._bounds for part in self._turned(*bounds)):
             mask = cv2.bitwise_or(mask, cv2.inRange(hsv, low, high))
+        if self._window is not None:
+            mask = cv2.bitwise_and(mask, cv2.inRange(hsv, *self._window))
         if self._open is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, self._open)
         if self._close is not None:
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self._close)
-        return mask
+        return mask, hsv
+
+    def _turned(self, low: np.ndarray, high: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """A configured range on the scale the mask is taken on: itself, or with ``adapt`` the turned hue (two parts where it spans the turn's seam)."""
+        if not self.config.adapt:
+            return [(low, high)]
+        seam = 180 - HUE_TURN  # hues from here on turn to 0 and up
+        parts = []
+        if low[0] < seam:
+            parts.append(((int(low[0]) + HUE_TURN, low[1], low[2]), (min(int(high[0]), seam - 1) + HUE_TURN, high[1], high[2])))
+        if high[0] >= seam:
+            parts.append(((max(int(low[0]), seam) - seam, low[1], low[2]), (int(high[0]) - seam, high[1], high[2])))
+        return [(np.array(lo, np.uint8), np.array(hi, np.uint8)) for lo, hi in parts]
+
+    def _learn(self, hsv: np.ndarray, instances: list[Instance], width: int) -> None:
+        """Take the pixels of trunk-shaped instances; with ``adapt_trunks`` of them, fix the learned window."""
+        for i in instances:
+            x0, y0, x1, y1 = i.box
+            if y1 - y0 >= TRUNK_ASPECT * (x1 - x0) and x0 > 0 and x1 < width:
+                self._samples.append(hsv[i.mask])
+        if len(self._samples) >= self.config.adapt_trunks:
+            pixels = np.concatenate(self._samples).astype(float)
+            low = np.percentile(pixels, 2, axis=0) - MARGIN
+            high = np.percentile(pixels, 98, axis=0) + MARGIN
+            self._window = (np.clip(low, 0, 255).astype(np.uint8), np.clip(high, 0, 255).astype(np.uint8))
+            self._samples = []
 
     def segment(self, rgb: np.ndarray) -> list[Instance]:
-        """One instance per connected blob of in-range colour, largest first."""
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(self.colour_mask(rgb), connectivity=8)
+        """One instance per connected blob of in-range colour, largest first (learning the row's window first with ``adapt``)."""
+        mask, hsv = self._mask(rgb)
+        instances = self._instances(mask)
+        if self.config.adapt and self._window is None:
+            self._learn(hsv, instances, rgb.shape[1])
+        return instances
+
+    def _instances(self, mask: np.ndarray) -> list[Instance]:
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
         blobs = [i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= self.config.min_area_px]
         blobs.sort(key=lambda i: -int(stats[i, cv2.CC_STAT_AREA]))
         instances = []

@@ -95,6 +95,7 @@ LIMITS: dict[str, Range] = {
     "open_px": Range(0, 101, integer=True),
     "close_px": Range(0, 101, integer=True),
     "min_area_px": Range(1, 4096 * 4096, integer=True),
+    "adapt_trunks": Range(1, 10_000, integer=True),
     "min_size": Range(0, 4096, integer=True),
     "max_size": Range(0, 8192, integer=True),
     "score_threshold": Range(0.0, 1.0),
