@@ -46,12 +46,14 @@ DETECTOR_PORTS = {
 class TrunkSensing:
     """Non-blocking detections from ``context.robot``'s newest frame with one configured detector."""
 
-    def __init__(self, context: MissionContext, segmenter: str, trunk_point: str, options: dict[str, Any]) -> None:
+    def __init__(self, context: MissionContext, segmenter: str, trunk_point: str, options: dict[str, Any], relaxed: bool = False) -> None:
         self.context = context
-        key = (segmenter, trunk_point, repr(sorted(options.items())))
-        cache: dict[tuple[str, str, str], TrunkDetector | BackgroundDetector] = context.services.setdefault("detectors", {})
+        key = (segmenter, trunk_point, repr(sorted(options.items())), relaxed)
+        cache: dict[tuple[str, str, str, bool], TrunkDetector | BackgroundDetector] = context.services.setdefault("detectors", {})
         if key not in cache:
             detector = make_detector(segmenter, trunk_point, config=context.services.get("perception_config"), **options)
+            if relaxed:
+                detector = detector.relaxed()
             cache[key] = BackgroundDetector(detector) if detector.slow else detector
         self.detector = cache[key]
         self._last_stamp = -math.inf
@@ -89,6 +91,9 @@ class DetectTrunks(MissionLeaf):
     INPUT_PORTS = {
         **DETECTOR_PORTS,
         "timeout": PortInformation(float, description="mission seconds to wait for a frame and its detections before FAILURE", default_value=10.0),
+        "relaxed": PortInformation(
+            bool, description="relax the segmenter's thresholds (the whole bark range, smaller blobs): a second look where a vine is expected", default_value=False
+        ),
     }
     OUTPUT_PORTS = {
         "detections": PortInformation(list[TrunkDetection], description="trunks seen in the frame, map frame, best score first"),
@@ -101,7 +106,9 @@ class DetectTrunks(MissionLeaf):
 
     def initialise(self) -> None:
         if self._sensing is None:
-            self._sensing = sensing_from_ports(self)
+            self._sensing = TrunkSensing(
+                self.context, self.get_input("segmenter"), self.get_input("trunk_point"), dict(self.get_input("detector_options")), bool(self.get_input("relaxed"))
+            )
         self._started = self.context.now()
 
     def update(self) -> Status:

@@ -325,6 +325,24 @@ class Backstep(MissionEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class GapRelook(MissionEvent):
+    """A second look, with relaxed thresholds, at a gap where the row's spacing expects a vine at ``expected``, from ``goal``."""
+
+    name: ClassVar[str] = "gap_relook"
+    expected: Point
+    goal: Pose2D
+
+
+@dataclass(frozen=True, kw_only=True)
+class Realigned(MissionEvent):
+    """The row's tracks moved onto the trunks seen now, through ``vines`` confirmed vines; the largest move ``moved_m``."""
+
+    name: ClassVar[str] = "realigned"
+    vines: int
+    moved_m: float
+
+
+@dataclass(frozen=True, kw_only=True)
 class Sighted(MissionEvent):
     """The camera looked for the target trunk (``seen``) before the approach."""
 

@@ -1,12 +1,13 @@
 # The paper's mission for one row, as a reusable template (docs/mission.md):
 #   start row -> initial search -> row fit -> loop { next vine (or look ahead and
 #   re-detect) -> visit it, or step back, re-detect and try once more, or skip it and record why -> re-detect and refit }
-#   -> camera still seeing? -> row complete (else a clear camera fault, FAILURE); a row with
+#   -> camera still seeing? -> look again at every gap where a vine should be (gap_relook.yaml) -> row complete (else a clear camera fault, FAILURE); a row with
 #   skipped, failed or suspected-missing vines beyond max_* ends the run "incomplete", exit 4.
 # trees/vineyard_row.yaml and trees/lab_red_balls.yaml instantiate it.
 imports:
   - sense_row.yaml
   - approach_and_prune.yaml
+  - gap_relook.yaml
 params:
   cluster_radius: 0.3      # clustering window r (m)
   min_hits: 2              # a track is a vine once hits > min_hits (the paper: 2)
@@ -109,6 +110,7 @@ subtrees:
                     memory: true
                     children:
                       - CameraHealthy: {name: CameraHealthy, ports: {max_age: "${camera_max_age}"}}
+                      - subtree: {id: gap_relook, name: Gaps, ports: {book: "{book}", row: "{row}", tracks: "{tracks}", filter: "{filter}"}}
                       - RowComplete:
                           name: RowComplete
                           ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}"}

@@ -51,7 +51,7 @@ from vinum_bt.geometry.linefit import orient, perpendicular_distances, tls_line
 from vinum_bt.geometry.viewing import CameraView
 from vinum_bt.types import Pose2D, RowLine
 
-__all__ = ["Sighting", "take_sighting", "row_tangent", "rigid_fit", "relocate", "arm_residual", "step_goal", "Relocation", "landmarks_beyond", "view_standoff"]
+__all__ = ["Sighting", "take_sighting", "row_tangent", "rigid_fit", "match_points", "relocate", "arm_residual", "step_goal", "Relocation", "landmarks_beyond", "view_standoff"]
 
 
 @dataclass(frozen=True)
@@ -167,17 +167,13 @@ def rigid_fit(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.nd
     return rot, cd - rot @ cs
 
 
-def relocate(sighting: Sighting, points: Sequence[tuple[float, float]], match_radius: float) -> Relocation | None:
-    """Carry the sighted target into the frame of ``points`` (seen now) through the landmarks.
-
-    Each landmark is paired with the nearest point seen now within ``match_radius``
-    (each point used once, closest pairs first); None when no landmark is found.
-    """
-    if not sighting.landmarks or not points:
-        return None
-    old = np.asarray(sighting.landmarks, float).reshape(-1, 2)
-    new = np.asarray(points, float).reshape(-1, 2)
-    dist = np.hypot(old[:, None, 0] - new[None, :, 0], old[:, None, 1] - new[None, :, 1])
+def match_points(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, float]], match_radius: float) -> list[tuple[int, int]]:
+    """Pairs ``(i, j)`` of ``old[i]`` with ``new[j]`` within ``match_radius``: closest pairs first, each point used once."""
+    if not len(old) or not len(new):
+        return []
+    a = np.asarray(old, float).reshape(-1, 2)
+    b = np.asarray(new, float).reshape(-1, 2)
+    dist = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
     pairs: list[tuple[int, int]] = []
     used_old: set[int] = set()
     used_new: set[int] = set()
@@ -189,10 +185,22 @@ def relocate(sighting: Sighting, points: Sequence[tuple[float, float]], match_ra
             pairs.append((i, j))
             used_old.add(i)
             used_new.add(j)
+    return pairs
+
+
+def relocate(sighting: Sighting, points: Sequence[tuple[float, float]], match_radius: float) -> Relocation | None:
+    """Carry the sighted target into the frame of ``points`` (seen now) through the landmarks.
+
+    Each landmark is paired with the nearest point seen now within ``match_radius``
+    (each point used once, closest pairs first); None when no landmark is found.
+    """
+    if not sighting.landmarks or not points:
+        return None
+    pairs = match_points(sighting.landmarks, points, match_radius)
     if not pairs:
         return None
-    src = old[[i for i, _ in pairs]]
-    dst = new[[j for _, j in pairs]]
+    src = np.asarray(sighting.landmarks, float).reshape(-1, 2)[[i for i, _ in pairs]]
+    dst = np.asarray(points, float).reshape(-1, 2)[[j for _, j in pairs]]
     rot, shift = rigid_fit(src, dst)
     rms = float(np.sqrt(np.mean(np.sum((src @ rot.T + shift - dst) ** 2, axis=1))))
     target = rot @ np.asarray(sighting.target, float) + shift

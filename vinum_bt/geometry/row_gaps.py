@@ -9,7 +9,13 @@ vines the mission handled (their positions), projects them on the row line and
 returns the expected positions of the vines that should stand in every gap longer
 than ``factor`` spacings, and -- when the row's vine count is known -- after the last
 vine found, up to that count. The spacing is the prior when given, else the median
-gap between consecutive vines (needs three vines). Pure numpy, no robot.
+gap between consecutive vines (needs three vines).
+
+Before such a vine is given up, the mission looks at the gap again:
+:func:`gap_view_pose` is the pose from which the camera sees the expected position --
+short of where the arm would stand beside that vine, by the least distance at which
+the camera still has it in view (:func:`~vinum_bt.geometry.arrival.view_standoff`).
+Pure numpy, no robot.
 """
 
 from __future__ import annotations
@@ -18,10 +24,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from vinum_bt.geometry.approach import approach_pose
+from vinum_bt.geometry.arrival import view_standoff
 from vinum_bt.geometry.linefit import along
-from vinum_bt.types import RowLine
+from vinum_bt.geometry.viewing import staging_pose
+from vinum_bt.types import Pose2D, RowLine, RowSide
 
-__all__ = ["row_spacing", "spacing_agreement", "suspected_missing"]
+__all__ = ["row_spacing", "spacing_agreement", "suspected_missing", "gap_view_pose"]
 
 
 def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, spacing: float, tolerance: float = 0.25) -> float:
@@ -94,3 +103,28 @@ def suspected_missing(
 def _point(p0: np.ndarray, d: np.ndarray, normal: np.ndarray, at: float, offset: float) -> tuple[float, float]:
     xy = p0 + d * at + normal * offset
     return (float(xy[0]), float(xy[1]))
+
+
+def gap_view_pose(
+    expected: tuple[float, float],
+    row: RowLine,
+    robot_xy: tuple[float, float],
+    offset_d: float,
+    arm_mount: tuple[float, float],
+    arm_side: RowSide,
+    camera_xy: tuple[float, float],
+    camera_yaw: float,
+    half_fov: float,
+    min_range: float,
+) -> Pose2D | None:
+    """The base pose, on the robot's side of ``row`` and facing along it, from which the camera sees ``expected``.
+
+    It stands on the approach line of a vine at ``expected`` (offset ``offset_d``, the
+    arm on ``arm_side``), short of that approach goal by the least distance at which the
+    camera (at ``camera_xy`` in the base frame, looking ``camera_yaw`` off the heading)
+    has ``expected`` within ``half_fov`` and at least ``min_range`` away; None when no
+    such pose is found within 3 m.
+    """
+    goal = approach_pose(-1, expected, row, robot_xy, offset_d, arm_mount, arm_side).goal
+    back = view_standoff(goal, expected, camera_xy, camera_yaw, half_fov, min_range)
+    return None if back is None else staging_pose(goal, back)

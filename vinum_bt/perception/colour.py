@@ -27,6 +27,7 @@ mission caches its detector); :meth:`ColourSegmenter.learned` shows the window.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import cv2
@@ -93,6 +94,16 @@ class ColourSegmenter:
         self._bounds = [(np.array(r.low, np.uint8), np.array(r.high, np.uint8)) for r in config.ranges]
         self._window: tuple[np.ndarray, np.ndarray] | None = None  # learned, on the turned-hue scale
         self._samples: list[np.ndarray] = []
+
+    def relaxed(self) -> ColourSegmenter:
+        """This segmenter with its thresholds relaxed, for a second look where a vine is expected.
+
+        The whole of the configured ranges (no learned window: a one-off darker or paler
+        vine the row's window leaves out) and blobs down to a third of ``min_area_px``
+        (a thin or partly hidden trunk).
+        """
+        config = dataclasses.replace(self.config, adapt=False, min_area_px=max(1, self.config.min_area_px // 3))
+        return ColourSegmenter(config, name=f"{self.name} (relaxed)")
 
     def learned(self) -> HsvRange | None:
         """The window learned from the row's trunks (hue on OpenCV's scale, low > high where it wraps past 0); None before."""

@@ -59,6 +59,13 @@ class TrunkDetector:
         """True when one ``detect`` may take longer than a tick (run it in a :class:`BackgroundDetector`)."""
         return bool(self.segmenter.slow)
 
+    def relaxed(self) -> TrunkDetector:
+        """This detector with its segmenter's thresholds relaxed (a colour segmenter's
+        :meth:`~vinum_bt.perception.colour.ColourSegmenter.relaxed`; any other unchanged):
+        for a second look where a vine is expected."""
+        segmenter = self.segmenter.relaxed() if isinstance(self.segmenter, ColourSegmenter) else self.segmenter
+        return TrunkDetector(segmenter, self.trunk_point, self.labels, self.source)
+
     def detect(self, frame: RGBDFrame) -> list[TrunkDetection]:
         """The trunks seen in ``frame``, best score first."""
         return self.locate(frame, self.segmenter.segment(frame.rgb))

@@ -122,7 +122,10 @@ def make_layout(scenario: Scenario, seed: int = 0) -> Layout:
                 targets.append(Placed("ball", len(targets), x + jitter[0], y + jitter[1], b.radius, 2 * b.radius, b.colour, r, i, tangent, b.height))
             else:
                 t = scenario.trunk
-                targets.append(Placed("vine", len(targets), x + jitter[0], y + jitter[1], t.diameter / 2, t.height, colour, r, i, tangent, t.height / 2))
+                odd = i in t.odd_vines
+                diameter = t.odd_diameter if odd and t.odd_diameter is not None else t.diameter
+                bark = t.odd_colour if odd and t.odd_colour is not None else colour
+                targets.append(Placed("vine", len(targets), x + jitter[0], y + jitter[1], diameter / 2, t.height, bark, r, i, tangent, t.height / 2))
         samples = np.arange(-spacing / 2, length + spacing / 2 + 1e-9, 0.1)
         lines.append(np.array([row_point(scenario, r, s)[:2] for s in samples]))
         if scenario.posts is not None and not ball:

@@ -76,12 +76,19 @@ class RowsSpec:
 
 @dataclass(frozen=True)
 class TrunkSpec:
-    """Vine trunks: bark-brown cylinders; each vine's colour varies by up to ``colour_jitter``."""
+    """Vine trunks: bark-brown cylinders; each vine's colour varies by up to ``colour_jitter``.
+
+    ``odd_vines`` (indices in every row) are one-off trunks unlike the rest: ``odd_colour``
+    and ``odd_diameter`` (default the row's) -- a darker or thinner vine that is hard to see.
+    """
 
     diameter: float = 0.08
     height: float = 1.0
     colour: Colour = (110, 75, 40)
     colour_jitter: int = 8
+    odd_vines: tuple[int, ...] = ()
+    odd_colour: Colour | None = None
+    odd_diameter: float | None = None
 
 
 @dataclass(frozen=True)
@@ -222,6 +229,9 @@ def _read_trunk(r: SectionReader) -> TrunkSpec:
         height=r.number("height", d.height, positive=True, high=5.0),
         colour=_colour(r, "colour", d.colour),
         colour_jitter=r.integer("colour_jitter", d.colour_jitter, low=0, high=255),
+        odd_vines=_int_list(r, "odd_vines"),
+        odd_colour=_colour(r, "odd_colour", (0, 0, 0)) if r.has("odd_colour") else None,
+        odd_diameter=r.number("odd_diameter", 0.0, positive=True, high=1.0) if r.has("odd_diameter") else None,
     )
     r.check_unknown()
     return spec

@@ -1,0 +1,75 @@
+"""The gap re-look: before a row is declared complete, a gap where a vine should stand is
+looked at again with relaxed thresholds; a vine found there is visited, one still not
+found is suspected missing and the run ends incomplete (exit 4).
+
+Whole missions on short generated rows, and the view pose's geometry.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from vinum_bt.events import GapRelook, SuspectedMissing
+from vinum_bt.geometry.row_gaps import gap_view_pose
+from vinum_bt.geometry.viewing import half_fov
+from vinum_bt.robot.profile import load_profile
+from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.robot.sim.variants import write_variant
+from vinum_bt.runner.context import MissionContext
+from vinum_bt.runner.loop import INCOMPLETE_EXIT, Runner
+from vinum_bt.tree import build_tree, load_tree
+from vinum_bt.types import RowLine
+
+# vine 3 of 6: a one-off thin trunk of very dark bark (HSV V ~26 as rendered), outside the
+# window bark_robust learns from the row's brown trunks: never detected on the walk down the row
+ODD_VINE = {"rows": {"vines": 6}, "trunk": {"odd_vines": [3], "odd_colour": [30, 22, 15], "odd_diameter": 0.03}}
+
+
+def _mission(scenario, params: dict | None = None):
+    robot = make_sim_robot(scenario, "hyqreal", seed=0)
+    context = MissionContext(robot=robot)
+    events: list = []
+    context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+    result = Runner(build_tree(load_tree("vineyard_row", params=params or {}), context), context, rate_hz=10.0, max_time=400.0).run()
+    robot.close()
+    return result, robot.score(), events
+
+
+def test_the_view_pose_sees_the_expected_vine_from_the_robots_side_of_the_row():
+    hyq = load_profile("hyqreal")
+    cam = hyq.camera
+    fov = half_fov(cam.cx, cam.width, cam.fx, 0.2)
+    row = RowLine(point=(0.0, 0.0), direction=(1.0, 0.0))
+    pose = gap_view_pose((2.4, 0.0), row, (4.0, -0.9), 0.9, hyq.arm_mount, hyq.arm_side, (cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], fov, 0.8)
+    assert pose is not None and pose.yaw == pytest.approx(0.0) and pose.y == pytest.approx(-0.9)
+    cx, cy = pose.x + cam.mount_xyz[0], pose.y + cam.mount_xyz[1]
+    bearing = math.atan2(0.0 - cy, 2.4 - cx) - cam.mount_rpy[2]
+    assert abs(bearing) <= fov + 1e-9 and math.hypot(2.4 - cx, cy) >= 0.8
+    assert pose.x < 2.4 - hyq.arm_mount[0]  # short of where the arm would stand beside it
+
+
+@pytest.mark.slow
+def test_a_vine_hard_to_see_from_the_path_is_found_by_the_relook_and_visited(tmp_path):
+    row = write_variant(tmp_path / "odd.yaml", "default_row", ODD_VINE)
+    without, score, _ = _mission(row, {"gap_relook": False})
+    assert score.visited == 5 and without.exit_code == INCOMPLETE_EXIT  # what the walk down the row alone finds
+    result, score, events = _mission(row)
+    (look,) = [e for e in events if isinstance(e, GapRelook)]
+    assert math.hypot(look.expected[0] - 2.4, look.expected[1]) < 0.25
+    assert score.visited == 6 and not score.false_vines and not score.visited_twice, score.table()
+    assert result.reason == "success" and result.exit_code == 0
+    assert not [e for e in events if isinstance(e, SuspectedMissing)]
+
+
+@pytest.mark.slow
+def test_a_truly_missing_vine_is_still_suspected_missing_after_the_relook(tmp_path):
+    row = write_variant(tmp_path / "gap.yaml", "default_row", {"rows": {"vines": 6, "missing": [3]}})
+    result, score, events = _mission(row)
+    assert [e for e in events if isinstance(e, GapRelook)], "the gap was looked at again"
+    (missing,) = [e for e in events if isinstance(e, SuspectedMissing)]
+    assert math.hypot(missing.x - 2.4, missing.y) < 0.25
+    assert result.exit_code == INCOMPLETE_EXIT and score.visited == 5 and not score.false_vines
+    (headline,) = result.incomplete
+    assert headline.startswith("ROW INCOMPLETE: 1 vine(s) suspected missing (-1 at (2.")
