@@ -23,8 +23,9 @@ segmenters:
   bark_robust:              # bark of any brown-to-grey shade, in fog and low light too; learns the row's own bark (adapt)
     kind: colour
     label: trunk
-    ranges:                 # the envelope, bark's natural range: red-orange to yellow hue (not the ground's green, H ~38),
-      - {low: [0, 20, 20], high: [34, 230, 200]}      # saturation above a grey post's (S < 20), value above the shadows'
+    ranges:                 # the envelope, bark's natural range: red-orange to yellow hue, not the grass's green (H ~38, S ~80),
+      - {low: [0, 20, 20], high: [30, 230, 200]}      # saturation above a grey post's (S < 20), value above the shadows'
+      - {low: [31, 20, 20], high: [36, 55, 200]}      # grey bark's yellowish tint: at low saturation only (grass is S 69-88)
       - {low: [165, 20, 20], high: [179, 230, 200]}   # grey bark's reddish tint, past hue 0
     open_px: 3
     close_px: 7

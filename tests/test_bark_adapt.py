@@ -49,7 +49,7 @@ def test_grey_brown_trunks_are_found_and_a_post_or_the_canopy_never():
     window = segmenter.learned()
     assert window is not None
     # learned inside the envelope: not the grass's or the canopy's green (hue ~38 and up), not a grey post's saturation
-    assert window.low[1] >= 20 and (window.high[0] <= 34 or window.high[0] >= 165)
+    assert window.low[1] >= 20 and (window.high[0] <= 36 or window.high[0] >= 165)
     assert _columns(segmenter.segment(_image([*trunks, (270, POST)], seed=5))) == [40, 120, 200]
 
 

@@ -155,8 +155,10 @@ class ColourSegmenter:
                 self._samples.append(hsv[i.mask])
         if len(self._samples) >= self.config.adapt_trunks:
             pixels = np.concatenate(self._samples).astype(float)
-            low = np.percentile(pixels, 2, axis=0) - MARGIN
-            high = np.percentile(pixels, 98, axis=0) + MARGIN
+            parts = [part for bounds in self._bounds for part in self._turned(*bounds)]
+            hull_low, hull_high = np.min([lo for lo, _ in parts], axis=0), np.max([hi for _, hi in parts], axis=0)
+            low = np.maximum(np.percentile(pixels, 2, axis=0) - MARGIN, hull_low)  # never beyond the envelope
+            high = np.minimum(np.percentile(pixels, 98, axis=0) + MARGIN, hull_high)
             self._window = (np.clip(low, 0, 255).astype(np.uint8), np.clip(high, 0, 255).astype(np.uint8))
             self._samples = []
 
