@@ -40,9 +40,10 @@ __all__ = ["HsvRange", "ColourConfig", "ColourSegmenter", "TRUNK_ASPECT", "MARGI
 TRUNK_ASPECT = 2.5
 """A blob at least this many times as tall as wide (its box) is trunk-shaped: what ``adapt`` learns from."""
 
-MARGIN = (4, 15, 25)
+MARGIN = (8, 20, 25)
 """How far (hue, saturation, value, OpenCV's scale) the learned window reaches beyond its pixels' 2nd-98th percentiles:
-the per-vine variation of a row's bark and the shading round a trunk."""
+the per-vine variation of a row's bark and the shading round a trunk (a hue margin of 4 lost a fifth of a grey row's
+trunks, frame by frame: benchmarks/bark_shades.py)."""
 
 HUE_TURN = 30
 """Hue is learned as ``(h + HUE_TURN) mod 180``: bark's reds below 180 and oranges above 0 become one interval."""
