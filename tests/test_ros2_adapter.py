@@ -206,3 +206,22 @@ def test_estop_and_pause_topics_reach_the_runs_operator():
     finally:
         robot.close()
         node.destroy_node()
+
+
+@pytest.mark.parametrize(
+    "override, needle",
+    [
+        ("camera.sync_slop:=-1.0", "--ros-args -p: error: camera.sync_slop must be positive, got -1.0"),
+        ("camera.sync_slop:=abc", "--ros-args -p: error: Trying to set parameter 'camera.sync_slop' to 'abc' of type 'STRING', expecting type 'DOUBLE'"),
+    ],
+)
+def test_a_bad_parameter_override_is_one_line_and_exit_2(override: str, needle: str, tmp_path) -> None:
+    import subprocess
+    import sys
+
+    argv = [sys.executable, "-m", "vinum_bt", "run", "--robot", "ros2", "--profile", "hyqreal", "--view", "none", "--out", str(tmp_path / "run"), "--ros-args", "-p", override]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert any(line.startswith(needle) for line in lines), done.stderr
+    assert "Traceback" not in done.stderr

@@ -244,8 +244,17 @@ class Ros2Robot(ClosesOnExit):
 
     @staticmethod
     def _declare_parameters(node: Any, config: Ros2Config) -> dict[str, Any]:
-        """The file's values as node parameters; ``--ros-args -p`` overrides are checked as the file is."""
-        values = {name: node.declare_parameter(name, config[name]).value for name in SCHEMA}
+        """The file's values as node parameters; ``--ros-args -p`` overrides are checked as the file is.
+
+        An override of another type than the file's (``camera.sync_slop:=abc``) is refused by
+        rclpy itself; it is reported the same way, at the command line.
+        """
+        from rclpy.exceptions import ParameterException
+
+        try:
+            values = {name: node.declare_parameter(name, config[name]).value for name in SCHEMA}
+        except ParameterException as exc:
+            raise VinumError(f"{exc}", where=Position("--ros-args -p"), hint="give the value in the type the parameters file uses (docs/ros2.md)") from None
         return check_params(values, Position("--ros-args -p"))
 
     # ------------------------------------------------------------ callbacks (executor thread)
