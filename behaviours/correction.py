@@ -12,7 +12,7 @@ corrective steps under the tree's ``selector``/``retry`` decorators).
   frames from where the robot stands, finds the target trunk near its track, keeps
   the other trunks and stakes seen with it as landmarks, and writes the approach
   goal recomputed from this close, fresh sighting -- the heading from the row's
-  confirmed vines around the target when ``tangent_window`` > 0
+  confirmed vines around the target (``tangent_window``: the whole row seen so far)
   (:func:`~vinum_bt.geometry.arrival.row_tangent`) -- aimed through the controller's
   stopping band so the base stops at the goal rather than a band short of it. When
   the sighting has no landmark beyond the target (a row's end) and the target is far,
@@ -132,8 +132,8 @@ class SightVine(MissionLeaf):
         ),
         "tangent_window": PortInformation(
             float,
-            description="the row direction at the target is fitted through the confirmed vines this far (metres) either side of it (1.7 against jitter); 0: through the objects in view only",
-            default_value=0.0,
+            description="the row direction at the target is the tangent of a line or parabola through the confirmed vines this far (metres) either side of it; 0: through the objects in view only",
+            default_value=3.0,
         ),
         "stage": PortInformation(
             bool, description="with no landmark beyond a far target, ask for a staging walk (stage_first, staging) to sight it again from closer", default_value=True

@@ -83,16 +83,17 @@ def test_spacing_agreement_and_suspected_missing_vines():
 
 
 def test_the_approach_heading_comes_from_the_row_around_the_vine_not_two_jittered_trunks(tmp_path):
-    # 6 cm lateral jitter: the heading refitted through 2-3 trunks in view was off by up to
-    # 0.24 rad at the first vine (20.8 cm at the arm on main, seed 1)
+    # 6 cm lateral jitter, the shipped tree's defaults: the heading refitted through 2-3
+    # trunks in view was off by up to 0.24 rad at the first vine (20.8 cm at the arm,
+    # mean 11.3 cm, seed 1, with tangent_window 0); the row seen so far gives 8.9 / 4.6 cm
     row = write_variant(tmp_path / "jitter.yaml", "default_row", {"rows": {"vines": 6, "jitter": 0.06}})
     robot = make_sim_robot(row, "hyqreal", seed=1)
     context = MissionContext(robot=robot)
-    result = Runner(build_tree(load_tree("vineyard_row", params={"tangent_window": 1.7}), context), context, rate_hz=10.0, max_time=400.0).run()
+    result = Runner(build_tree(load_tree("vineyard_row"), context), context, rate_hz=10.0, max_time=400.0).run()
     score = robot.score()
     robot.close()
     assert result.reason == "success" and score.visited == 6
-    assert max(score.errors_m) < 0.15
+    assert max(score.errors_m) < 0.11 and score.stats()["mean_m"] < 0.065
     assert max(abs(a.heading_error_rad) for a in score.arrivals) < 0.12
 
 
@@ -104,7 +105,7 @@ def test_row_tangent_averages_jitter_and_follows_a_curve():
     jittered = [(0.8 * k, float(rng.normal(0, 0.06))) for k in range(8)]
     d = row_tangent(jittered, jittered[3], line, band=0.3, window=1.7)
     assert d is not None and abs(math.atan2(d[1], d[0])) < 0.06
-    first = row_tangent(jittered, jittered[0], line, band=0.3, window=1.7)  # the row's start: one-sided, longer
+    first = row_tangent(jittered, jittered[0], line, band=0.3, window=3.0)  # the row's start: one-sided
     assert first is not None and abs(math.atan2(first[1], first[0])) < 0.08
     radius = 12.5  # curvature 0.08 / m
     arc = [(radius * math.sin(0.8 * k / radius), radius * (1 - math.cos(0.8 * k / radius))) for k in range(10)]
@@ -113,3 +114,9 @@ def test_row_tangent_averages_jitter_and_follows_a_curve():
     d = row_tangent(arc, arc[at], RowLine(point=arc[0], direction=(math.cos(tangent), math.sin(tangent))), band=0.3, window=1.7)
     assert d is not None and abs(math.atan2(d[1], d[0]) - tangent) < 0.01
     assert row_tangent(arc[:2], arc[0], line, band=0.3, window=1.7) is None  # too few vines: the caller keeps its own
+    # a row's end, the working line the whole row's chord (0.29 rad off there): a parabola
+    # through the row seen so far (6+ vines over 3 m) gives the tangent, not a chord
+    chord = math.atan2(arc[-1][1] - arc[0][1], arc[-1][0] - arc[0][0])
+    whole = RowLine(point=arc[0], direction=(math.cos(chord), math.sin(chord)))
+    end = row_tangent(arc, arc[-1], whole, band=0.3, window=5.0)
+    assert end is not None and abs(math.atan2(end[1], end[0]) - 0.8 * 9 / radius) < 0.01

@@ -18,7 +18,7 @@ params:
   sight_frames: 2             # frames per sighting / per residual measurement
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
   stage: true                 # closed loop, no landmark beyond a far target: sight it again from a staging pose first
-  tangent_window: 0.0         # > 0: the approach heading from the row's confirmed vines this far (m) either side of the target (1.7 against jitter, docs/accuracy.md); 0: the objects in view only
+  tangent_window: 3.0         # the approach heading: the tangent of the row's confirmed vines this far (m) either side of the target (a line or parabola, docs/accuracy.md); 0: the objects in view only
 subtrees:
   arrive:
     tree:

@@ -12,9 +12,9 @@ whatever the odometry believes. Closing the loop uses that:
    is the detection nearest to the vine's track (the track may be smeared by
    drift); the local row direction is the total-least-squares line through the
    target and the landmarks near the row, or -- robust to trunks that stand off the
-   line (jitter) -- :func:`row_tangent`: the line through the row's confirmed vines
-   in a window centred on the target (the whole row seen so far; centred, so on a
-   curved row the chord stays parallel to the tangent).
+   line (jitter) -- :func:`row_tangent`: the tangent at the target of a line or
+   parabola fitted through the row's confirmed vines (the whole row seen so far, so a
+   curved row's tangent is not its chord).
 2. **Relocation** (after arriving, :func:`relocate`): the camera of a quadruped looks
    ahead, so the target beside the arm base is out of view, but the landmarks ahead
    are not. Matching them to the sighting's landmarks gives the rigid motion
@@ -122,30 +122,48 @@ def take_sighting(
     return Sighting(vine_id, (float(pts[k, 0]), float(pts[k, 1])), others, (float(direction[0]), float(direction[1])))
 
 
-def row_tangent(points: Sequence[tuple[float, float]], at: tuple[float, float], row: RowLine, band: float, window: float, min_points: int = 4) -> tuple[float, float] | None:
-    """The row direction at ``at``: the TLS line through the ``points`` within ``band`` of the
-    row line through ``at`` and ``window`` metres either side of it along the row.
+def row_tangent(
+    points: Sequence[tuple[float, float]], at: tuple[float, float], row: RowLine, band: float, window: float, min_points: int = 4, seed: float = 1.5
+) -> tuple[float, float] | None:
+    """The row direction at ``at``: the tangent at ``at`` of a curve fitted through the row's ``points``.
 
-    Centred, the chord of a curved row stays parallel to its tangent at ``at``. At a
-    row's end (fewer than a third of them on one side) it reaches ``2 * window`` on
-    the side that has vines, with ``at`` itself (more vines against jitter; on a curved
-    row the one-sided chord turns off the tangent by about the curvature times the
-    window). None with fewer than ``min_points`` vines in the window.
+    The fit starts from the points within ``2 * band`` of the row line through ``at`` and
+    ``seed`` metres either side of it along the row (at least the three nearest), and grows
+    a metre at a time up to ``window`` metres, each time taking the points within
+    ``band`` of the curve fitted so far: a line, or a parabola (in the row's frame) once
+    at least 6 points span 3 m, so a curved row's tangent is not its chord's direction.
+    The whole row seen so far averages the trunks' lateral jitter. None with fewer than
+    ``min_points`` points (the caller keeps its own direction).
     """
     if not points or window <= 0:
         return None
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     here, d0 = np.asarray(at, dtype=float), np.asarray(row.direction, dtype=float)
-    s = (pts - here) @ d0
-    lateral = perpendicular_distances(pts, here, d0) <= band
-    near = lateral & (np.abs(s) <= window)
-    ahead, behind = int((near & (s > 0.05)).sum()), int((near & (s < -0.05)).sum())
-    if min(ahead, behind) < int(near.sum()) // 3:  # a row's end: the one-sided chord
-        near = lateral & (np.abs(s) <= 2 * window) & ((s >= -0.05) if ahead > behind else (s <= 0.05))
-    if int(near.sum()) < min_points:
+    d0 = d0 / np.linalg.norm(d0)
+    n0 = np.array([-d0[1], d0[0]])
+    s, lat = (pts - here) @ d0, (pts - here) @ n0
+    reach = min(seed, window)
+    near = (np.abs(s) <= window) & (np.abs(lat) <= 2 * band)  # the row line may be a curved row's chord
+    chosen = near & (np.abs(s) <= reach)
+    if int(chosen.sum()) < 3:  # at least the three nearest along the row: two jittered trunks tilt a line
+        nearest = np.flatnonzero(near)[np.argsort(np.abs(s[near]))[:3]]
+        chosen = np.zeros(len(pts), dtype=bool)
+        chosen[nearest] = True
+        reach = max(reach, float(np.abs(s[nearest]).max(initial=0.0)))
+    coef = np.zeros(2)
+    while True:
+        if int(chosen.sum()) < 2:
+            return None
+        degree = 2 if int(chosen.sum()) >= 6 and float(np.ptp(s[chosen])) >= 3.0 else 1
+        coef = np.polyfit(s[chosen], lat[chosen], degree)
+        if reach >= window:
+            break
+        reach = min(window, reach + 1.0)
+        chosen = (np.abs(s) <= reach) & (np.abs(lat - np.polyval(coef, s)) <= band)
+    if int(chosen.sum()) < min_points:
         return None
-    _, fitted, _ = tls_line(pts[near])
-    direction = orient(fitted, d0)
+    direction = d0 + float(coef[-2]) * n0  # the slope at s = 0
+    direction = orient(direction / np.linalg.norm(direction), d0)
     return (float(direction[0]), float(direction[1]))
 
 
