@@ -33,6 +33,7 @@ FILE_CASES = {
     "fault_region": (SCENARIO, "start:", "faults: [{kind: fog, region: [1, 2]}]\nstart:", (22, "faults[0].region must be a list of 4 numbers")),
     "curvature_text": (SCENARIO, "heading: 0.0", "heading: 0.0\n  curvature: 1e6", (13, "write it as 1.0e+6")),
     "profile_ros2": (PROFILE, "name: hyqreal", "name: hyqreal\nros2: {colour_topic: x}", (4, "unknown key 'ros2'")),  # topics live in config/ros2
+    "approach_typo": (PROFILE, "approach:", "aproach:", (5, "unknown key 'aproach' (hint: did you mean 'approach'?)")),
     "resolution": (PROFILE, "resolution: [672, 376]", "resolution: [100000, 376]", (17, "camera.resolution[0] must be <= 4096")),
     "open_px": (PERCEPTION, "open_px: 3", "open_px: 100000000", (19, "segmenters.bark.open_px must be <= 101")),
     "segmenter_typo": (PERCEPTION, "min_area_px: 150", "min_area: 150", (21, "unknown key 'segmenters.bark.min_area' (hint: did you mean 'min_area_px'?)")),

@@ -254,7 +254,8 @@ def load_profile(name_or_path: str | Path) -> RobotProfile:
     name = top.text("name", path.stem)
     top.text("description", "")
     approach = top.section("approach", required=True)
-    if problems:
+    if problems:  # no approach section: a misspelt one says so, with a did-you-mean
+        top.check_unknown(extra=("body", "camera", "motion", "errors", "pruning"))
         raise VinumError(problems)
     d = approach.number("offset_d", positive=True, high=5.0)
     mount = approach.vector("arm_mount", 2, (0.0, 0.0), low=-5.0, high=5.0)
