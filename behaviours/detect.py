@@ -12,7 +12,9 @@ never waits for a forward pass; the last result collected is shown to viewers as
 On a simulated robot (:class:`~vinum_bt.robot.interface.Steppable`) a poll waits up
 to :data:`SIM_PACE_S` for a busy detector, so simulated time does not race ahead of
 a forward pass (a 0.5 s pass costs about 0.5 s of mission time, as on a robot).
-Each frame is processed at most once (by its stamp).
+Each frame is processed at most once (by its stamp). ``DetectTrunks`` with ``relaxed``
+detects with the segmenter's thresholds relaxed (:meth:`~vinum_bt.perception.pipeline.TrunkDetector.relaxed`;
+the gap re-look, ``behaviours/gap_relook.py``), a detector of its own in the cache.
 """
 
 from __future__ import annotations

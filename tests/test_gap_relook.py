@@ -12,7 +12,7 @@ import math
 import pytest
 
 from vinum_bt.events import GapRelook, SuspectedMissing
-from vinum_bt.geometry.row_gaps import gap_view_pose
+from vinum_bt.geometry.row_gaps import gap_view_pose, suspected_missing
 from vinum_bt.geometry.viewing import half_fov
 from vinum_bt.robot.profile import load_profile
 from vinum_bt.robot.sim import make_sim_robot
@@ -73,3 +73,12 @@ def test_a_truly_missing_vine_is_still_suspected_missing_after_the_relook(tmp_pa
     assert result.exit_code == INCOMPLETE_EXIT and score.visited == 5 and not score.false_vines
     (headline,) = result.incomplete
     assert headline.startswith("ROW INCOMPLETE: 1 vine(s) suspected missing (-1 at (2.")
+
+
+def test_a_row_that_lost_every_other_vine_has_its_gaps_found_without_a_spacing_prior():
+    """Vines 0, 1, 3, 5 of a 0.8 m row: the median gap is 1.6 m, but the spacing is 0.8 m (bark_grey, seed 1, exited 0 with 4/6)."""
+    row = RowLine(point=(0.0, 0.0), direction=(1.0, 0.0))
+    found = [(0.0, 0.0), (0.8, 0.02), (2.4, -0.01), (4.0, 0.0)]
+    assert [round(x, 1) for x, _ in suspected_missing(found, row)] == [1.6, 3.2]
+    # one trunk seen twice, 0.45 m from its neighbour, among regular gaps does not halve the spacing
+    assert suspected_missing([(0.0, 0.0), (0.8, 0.0), (1.25, 0.0), (2.05, 0.0), (2.85, 0.0)], row) == []

@@ -46,13 +46,22 @@ def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, sp
 
 
 def row_spacing(positions: Sequence[tuple[float, float]], row: RowLine) -> float | None:
-    """The median gap (m) between consecutive vines along ``row``; None with fewer than three."""
+    """The vine spacing (m) the gaps between consecutive vines along ``row`` show; None with fewer than three vines.
+
+    The median of the gaps of about one spacing (up to 1.5 times the shortest) when they
+    are at least a third of all gaps, else the median gap: a row that lost every other
+    vine (gaps 0.8, 1.6, 1.6 m) has a spacing of 0.8 m, not the median 1.6 m, while one
+    short gap among regular ones (a trunk seen twice) does not halve it.
+    """
     if len(positions) < 3:
         return None
     s = np.sort(along(np.asarray(positions, float).reshape(-1, 2), np.array(row.point), np.array(row.direction)))
     gaps = np.diff(s)
     gaps = gaps[gaps > 1e-6]
-    return float(np.median(gaps)) if gaps.size else None
+    if not gaps.size:
+        return None
+    unit = gaps[gaps <= 1.5 * gaps.min()]
+    return float(np.median(unit if 3 * unit.size >= gaps.size else gaps))
 
 
 def suspected_missing(
