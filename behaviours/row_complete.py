@@ -5,6 +5,9 @@ vines were pruned, reached, skipped, failed or suspected missing, the confirmed 
 never visited) and succeeds. The tree reaches it only after ``SelectNextVine`` has
 found nothing, the robot has walked the look-ahead and detected again, and still nothing.
 
+Confirmed vines within ``same_vine_radius`` of a handled one are that vine seen twice
+(as ``SelectNextVine`` takes them), not vines left unvisited.
+
 It also judges the row. Where the row's spacing says a vine should stand between the
 vines handled (a gap longer than ``gap_factor`` spacings) or after them (fewer than
 ``expected_vines``) it records a *suspected-missing* vine at the expected position,
@@ -33,6 +36,7 @@ from py_trees.ports import PortInformation
 from behaviours.base import MissionLeaf
 from vinum_bt.events import RowCompleted, SuspectedMissing
 from vinum_bt.geometry.linefit import perpendicular_distances
+from vinum_bt.geometry.next_vine import same_trunk_ids
 from vinum_bt.geometry.row_gaps import spacing_agreement, suspected_missing
 from vinum_bt.geometry.row_ransac import ransac_inliers
 from vinum_bt.geometry.vine_book import VineBook
@@ -59,6 +63,9 @@ class RowComplete(MissionLeaf):
             float, description="a line of unvisited confirmed trunks parallel to the row within this distance (m) makes the row suspect; 0 never", default_value=1.0
         ),
         "min_line": PortInformation(int, description="unvisited trunks such a line must hold", default_value=3),
+        "same_vine_radius": PortInformation(
+            float, description="an unvisited vine this close (metres) to a handled one is the same trunk seen twice, not a vine left", default_value=0.4
+        ),
         "max_skipped": PortInformation(int, description="skipped vines a complete row may have", default_value=0),
         "max_failed": PortInformation(int, description="vines whose pruning failed that a complete row may have", default_value=0),
         "max_missing": PortInformation(int, description="suspected-missing vines a complete row may have (a row with known dead plants)", default_value=0),
@@ -71,6 +78,7 @@ class RowComplete(MissionLeaf):
         "expected_vines": Range(0, 100_000, integer=True),
         "beside": Range(0.0, 10.0),
         "min_line": Range(2, 100_000, integer=True),
+        "same_vine_radius": Range(0.0, 5.0),
         "max_skipped": Range(0, 100_000, integer=True),
         "max_failed": Range(0, 100_000, integer=True),
         "max_missing": Range(0, 100_000, integer=True),
@@ -80,7 +88,8 @@ class RowComplete(MissionLeaf):
         book: VineBook = self.get_input("book")
         tracks: list[VineTrack] = self.get_input("tracks")
         row: RowLine | None = self.get_input("row") if self.blackboard_client.exists("row") else None
-        unvisited = sorted(t.id for t in tracks if t.id not in book)
+        seen_twice = same_trunk_ids(tracks, book.handled_ids(), float(self.get_input("same_vine_radius")))
+        unvisited = sorted(t.id for t in tracks if t.id not in book and t.id not in seen_twice)
         on_row: list[int] = []
         beside: list[int] = []
         missing: list[tuple[float, float]] = []

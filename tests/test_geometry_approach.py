@@ -10,7 +10,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
-from vinum_bt.geometry.next_vine import look_ahead_pose, select_next_vine
+from vinum_bt.geometry.next_vine import look_ahead_pose, same_trunk_ids, select_next_vine
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import Pose2D, RowLine, VineStatus, VineTrack, wrap_angle
 
@@ -114,3 +114,18 @@ def test_the_vine_book_only_moves_forward_and_lists_handled_vines():
     assert book.get(2).reason == "unreachable"
     assert book.handled_ids() == {1, 2}
     assert book.count(VineStatus.PRUNED) == 1 and 3 not in book
+
+
+@given(
+    st.floats(-10, 10),
+    st.floats(-10, 10),
+    st.floats(0, 2 * math.pi),
+    st.floats(0.0, 1.2),
+    st.floats(0.05, 0.8),
+)
+def test_a_track_within_the_radius_of_a_handled_vine_is_that_vine_seen_twice(x, y, bearing, distance, radius):
+    assume(abs(distance - radius) > 1e-6)
+    handled = VineTrack(1, x, y, 3, 0.0, True)
+    other = VineTrack(2, x + distance * math.cos(bearing), y + distance * math.sin(bearing), 3, 0.0, True)
+    assert same_trunk_ids([handled, other], {1}, radius) == ({2} if distance < radius else set())
+    assert same_trunk_ids([handled, other], set(), radius) == set()  # nothing handled: nothing seen twice

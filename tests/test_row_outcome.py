@@ -22,8 +22,8 @@ from vinum_bt.types import VineStatus
 pytestmark = pytest.mark.slow  # whole missions
 
 
-def _mission(scenario, params: dict | None = None, ledger: RowLedger | None = None, tree: str = "vineyard_row"):
-    robot = make_sim_robot(scenario, "hyqreal", seed=0)
+def _mission(scenario, params: dict | None = None, ledger: RowLedger | None = None, tree: str = "vineyard_row", seed: int = 0):
+    robot = make_sim_robot(scenario, "hyqreal", seed=seed)
     context = MissionContext(robot=robot)
     if ledger is not None:
         context.services["ledger"] = ledger
@@ -43,6 +43,19 @@ def test_an_inspection_pass_is_scored_at_each_arrival(tmp_path):
     assert not [e for e in events if isinstance(e, PruneStarted) and not e.data["dwell"]], "dwell: the arm never runs"
     assert score.visited == 4 and score.pruned == 0 and not score.visited_twice
     assert len(score.errors_m) == 4 and max(score.errors_m) < 0.1
+
+
+def test_a_trunk_confirmed_twice_is_one_vine_and_the_row_is_complete():
+    """default_row, seed 2: vine 6 is confirmed from the start (0.2 m off, from 4 m away) and again from close by.
+
+    The mission prunes it once, from the close track; the far track is the same trunk, not
+    a vine left unvisited, so all 8 pruned is a complete row (it ended 'incomplete', exit 4).
+    """
+    result, score, events = _mission("default_row", seed=2)
+    assert score.pruned == 8 and not score.visited_twice and not score.false_vines
+    (done,) = [e.data for e in events if isinstance(e, RowCompleted)]
+    assert done["unvisited"] == [] and done["complete"], done["headline"]
+    assert result.reason == "success" and result.exit_code == 0
 
 
 def test_a_missing_vine_is_suspected_where_the_spacing_expects_it_and_the_row_is_incomplete(tmp_path):

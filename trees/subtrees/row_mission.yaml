@@ -113,4 +113,4 @@ subtrees:
                       - subtree: {id: gap_relook, name: Gaps, ports: {book: "{book}", row: "{row}", tracks: "{tracks}", filter: "{filter}"}}
                       - RowComplete:
                           name: RowComplete
-                          ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}"}
+                          ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}", same_vine_radius: "${same_vine_radius}"}

@@ -40,7 +40,20 @@ import numpy as np
 from vinum_bt.geometry.linefit import along, perpendicular_distances
 from vinum_bt.types import Pose2D, RowLine, VineTrack, wrap_angle
 
-__all__ = ["candidates_ahead", "select_next_vine", "look_ahead_pose", "back_step_pose", "along_row_pose", "turn_around_pose"]
+__all__ = ["same_trunk_ids", "candidates_ahead", "select_next_vine", "look_ahead_pose", "back_step_pose", "along_row_pose", "turn_around_pose"]
+
+
+def same_trunk_ids(tracks: Sequence[VineTrack], handled: Collection[int], radius: float) -> set[int]:
+    """Ids of the unhandled tracks within ``radius`` m of a handled one: the same trunk seen twice.
+
+    A trunk first confirmed from far off (a few centimetres of depth error per metre) and
+    again from close by can leave two tracks a few decimetres apart; once one of them is
+    handled the other is that vine, never a vine of its own.
+    """
+    done = np.array([[t.x, t.y] for t in tracks if t.id in handled], dtype=float).reshape(-1, 2)
+    if not len(done) or not radius > 0:
+        return set()
+    return {t.id for t in tracks if t.id not in handled and float(np.hypot(done[:, 0] - t.x, done[:, 1] - t.y).min()) <= radius}
 
 
 def candidates_ahead(
@@ -55,20 +68,14 @@ def candidates_ahead(
     """The vines still to visit, nearest ahead first (see the module docstring)."""
     if not tracks:
         return []
-    done = np.array([[t.x, t.y] for t in tracks if t.id in handled], dtype=float).reshape(-1, 2)
     point, direction = np.array(row.point), np.array(row.direction)
     pts = np.array([[t.x, t.y] for t in tracks], dtype=float)
     s = along(pts, point, direction)
     s_ref = float(along(np.array([reference]), point, direction)[0])
     lateral = perpendicular_distances(pts, point, direction)
-    if len(done):
-        gap = np.hypot(pts[:, None, 0] - done[None, :, 0], pts[:, None, 1] - done[None, :, 1]).min(axis=1)
-    else:
-        gap = np.full(len(pts), np.inf)
+    seen_twice = same_trunk_ids(tracks, handled, same_vine_radius)
     keep = [
-        k
-        for k, t in enumerate(tracks)
-        if t.confirmed and t.id not in handled and gap[k] > same_vine_radius and lateral[k] <= lateral_tolerance and s[k] >= s_ref - behind_tolerance
+        k for k, t in enumerate(tracks) if t.confirmed and t.id not in handled and t.id not in seen_twice and lateral[k] <= lateral_tolerance and s[k] >= s_ref - behind_tolerance
     ]
     keep.sort(key=lambda k: (s[k], math.hypot(pts[k, 0] - reference[0], pts[k, 1] - reference[1]), tracks[k].id))
     return [tracks[k] for k in keep]
