@@ -119,7 +119,7 @@ def test_simulated_time_does_not_race_ahead_of_a_slow_detector() -> None:
 
     with make_sim_robot("default_row", "hyqreal", seed=0) as robot:
         context = MissionContext(robot=robot)
-        context.services["detectors"] = {("sleepy", "", "[]"): BackgroundDetector(TrunkDetector(_Sleepy(0.35)))}
+        context.services["detectors"] = {("sleepy", "", "[]", False): BackgroundDetector(TrunkDetector(_Sleepy(0.35)))}
         sensing = TrunkSensing(context, "sleepy", "", {})
         polls = 0
         while sensing.poll() is None:
