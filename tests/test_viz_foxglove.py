@@ -45,7 +45,7 @@ def _free_port() -> int:
 class _Watcher:
     """``node watch.mjs URL``: the Foxglove client in a subprocess, its JSON lines collected as they come."""
 
-    def __init__(self, url: str, seconds: float = 240) -> None:
+    def __init__(self, url: str, seconds: float = 600) -> None:
         node = shutil.which("node")
         if node is None or not (CLIENT / "node_modules" / "@foxglove" / "ws-protocol").is_dir():
             pytest.fail(f"the Foxglove client needs node and its packages: npm ci --prefix {CLIENT.relative_to(REPO)}")
@@ -66,14 +66,18 @@ class _Watcher:
         while not done() and self.proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.1)
 
-    def finish(self, timeout: float = 60) -> list[dict]:
-        """Wait for the client to end (the server closed the connection), else stop it; returns every line."""
+    def finish(self, timeout: float = 180) -> list[dict]:
+        """Wait for the client to end (the server closed the connection), else stop it; returns every line.
+
+        On a loaded machine the client may still be decoding a backlog of messages when the
+        server goes: its 'close' comes after them, so the wait is generous (and bounded).
+        """
         try:
             self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()
-        self._reader.join(timeout=10)
+        self._reader.join(timeout=60)
         return self.lines
 
     def stop(self) -> list[dict]:

@@ -142,7 +142,9 @@ class BackgroundDetector:
             if self.busy:
                 return False
             self._result, self._error = None, None
-            self._thread = threading.Thread(target=self._work, args=(frame,), name="vinum-detector", daemon=True)
+            # not a daemon: the process waits for the one frame in flight before it exits (torch
+            # torn down under a running forward pass aborts it: "terminate called without an active exception")
+            self._thread = threading.Thread(target=self._work, args=(frame,), name="vinum-detector", daemon=False)
             self._thread.start()
             return True
 
