@@ -38,18 +38,17 @@ from behaviours.base import MissionLeaf
 from behaviours.correction import FrameBatch
 from behaviours.detect import DETECTOR_PORTS, sensing_from_ports
 from vinum_bt.events import GapRelook, Realigned
-from vinum_bt.geometry.arrival import match_points, rigid_fit
+from vinum_bt.geometry.arrival import fit_matched
 from vinum_bt.geometry.clustering import ClusterFilter
+from vinum_bt.geometry.next_vine import tracks_near
 from vinum_bt.geometry.row_gaps import gap_view_pose, suspected_missing
 from vinum_bt.geometry.viewing import half_fov
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.runner.context import MissionContext
-from vinum_bt.types import Pose2D, RowLine, VineStatus, VineTrack
+from vinum_bt.types import Pose2D, RowLine, VineTrack
 from vinum_bt.validate import Range
 
 __all__ = ["NextGap", "RealignTracks", "SelectGapVine"]
-
-_FOUND = (VineStatus.REACHED, VineStatus.PRUNED, VineStatus.SKIPPED, VineStatus.FAILED)
 
 
 class NextGap(MissionLeaf):
@@ -94,7 +93,7 @@ class NextGap(MissionLeaf):
             return Status.FAILURE
         book: VineBook = self.get_input("book")
         row: RowLine = self.get_input("row")
-        found = [(r.x, r.y) for r in book.records() if r.status in _FOUND]
+        found = book.found()
         spacing = float(self.get_input("spacing"))
         expected = suspected_missing(found, row, spacing=spacing, factor=float(self.get_input("gap_factor")), expected_vines=int(self.get_input("expected_vines")))
         near = 0.4 * (spacing or 0.8)  # the same gap, seen again after a refit
@@ -149,13 +148,9 @@ class SelectGapVine(MissionLeaf):
         x, y = self.get_input("expected")
         book: VineBook = self.get_input("book")
         handled = book.handled_ids()
-        done = [(r.x, r.y) for r in book.records() if r.status in _FOUND]
-        apart = float(self.get_input("same_vine_radius"))
-        candidates = [
-            t
-            for t in self.get_input("tracks")
-            if t.id not in handled and math.hypot(t.x - x, t.y - y) <= float(self.get_input("radius")) and all(math.hypot(t.x - a, t.y - b) > apart for a, b in done)
-        ]
+        tracks: list[VineTrack] = self.get_input("tracks")
+        seen_twice = tracks_near(tracks, book.found(), float(self.get_input("same_vine_radius")))
+        candidates = [t for t in tracks if t.id not in handled and t.id not in seen_twice and math.hypot(t.x - x, t.y - y) <= float(self.get_input("radius"))]
         if not candidates:
             self.feedback_message = f"no vine found in the gap at ({x:.2f}, {y:.2f})"
             return Status.FAILURE
@@ -203,15 +198,13 @@ class RealignTracks(MissionLeaf):
             return Status.RUNNING
         tracks: ClusterFilter = self.get_input("filter")
         known = [(t.x, t.y) for t in tracks.confirmed()]
-        pairs = match_points(known, points, float(self.get_input("match_radius")))
-        if not pairs:
+        fit = fit_matched(known, points, float(self.get_input("match_radius")))
+        if fit is None:
             self.feedback_message = f"none of the {len(points)} trunk(s) seen is a confirmed vine: tracks left where they are"
             return Status.FAILURE
-        src = np.asarray(known, float)[[i for i, _ in pairs]]
-        dst = np.asarray(points, float)[[j for _, j in pairs]]
-        rotation, shift = rigid_fit(src, dst)
+        src, _, rotation, shift = fit
         tracks.transform(rotation.tolist(), shift.tolist())
         moved = float(np.max(np.hypot(*(src @ rotation.T + shift - src).T)))
-        self.emit(Realigned(vines=len(pairs), moved_m=moved))
-        self.feedback_message = f"tracks realigned on {len(pairs)} vine(s), moved up to {moved * 100:.0f} cm"
+        self.emit(Realigned(vines=len(src), moved_m=moved))
+        self.feedback_message = f"tracks realigned on {len(src)} vine(s), moved up to {moved * 100:.0f} cm"
         return Status.SUCCESS

@@ -45,8 +45,6 @@ from vinum_bt.validate import Range
 
 __all__ = ["RowComplete"]
 
-_FOUND = (VineStatus.REACHED, VineStatus.PRUNED, VineStatus.SKIPPED, VineStatus.FAILED)
-
 
 class RowComplete(MissionLeaf):
     """Publish the row summary (``row_complete``), record suspected-missing vines, judge completeness; succeed."""
@@ -95,9 +93,9 @@ class RowComplete(MissionLeaf):
         missing: list[tuple[float, float]] = []
         if row is not None:
             on_row = self._on_row([t for t in tracks if t.id in unvisited], row)
-            handled = sum(1 for r in book.records() if r.status in _FOUND)
+            found = book.found()
+            handled = len(found)
             beside = self._line_beside([t for t in tracks if t.id in unvisited and t.id not in on_row], row, handled)
-            found = [(r.x, r.y) for r in book.records() if r.status in _FOUND]
             missing = suspected_missing(
                 found, row, spacing=float(self.get_input("spacing")), factor=float(self.get_input("gap_factor")), expected_vines=int(self.get_input("expected_vines"))
             )
@@ -178,7 +176,7 @@ class RowComplete(MissionLeaf):
         if on_row:
             problems.append(f"{len(on_row)} confirmed vine(s) on the row never visited (tracks {', '.join(map(str, on_row))})")
         expected = int(self.get_input("expected_vines"))
-        found = sum(1 for r in book.records() if r.status in _FOUND)
+        found = len(book.found())
         if expected and found < expected:
             problems.append(f"{found} of the {expected} vines expected were found")
         return problems

@@ -51,7 +51,20 @@ from vinum_bt.geometry.linefit import orient, perpendicular_distances, tls_line
 from vinum_bt.geometry.viewing import CameraView
 from vinum_bt.types import Pose2D, RowLine
 
-__all__ = ["Sighting", "take_sighting", "row_tangent", "rigid_fit", "match_points", "relocate", "arm_residual", "step_goal", "Relocation", "landmarks_beyond", "view_standoff"]
+__all__ = [
+    "Sighting",
+    "take_sighting",
+    "row_tangent",
+    "rigid_fit",
+    "match_points",
+    "fit_matched",
+    "relocate",
+    "arm_residual",
+    "step_goal",
+    "Relocation",
+    "landmarks_beyond",
+    "view_standoff",
+]
 
 
 @dataclass(frozen=True)
@@ -206,27 +219,38 @@ def match_points(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, 
     return pairs
 
 
+def fit_matched(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, float]], match_radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Pair ``old`` with ``new`` points (:func:`match_points`) and fit the rigid motion between the pairs.
+
+    Returns ``(src, dst, rotation, shift)``: the paired old and new points, and the
+    :func:`rigid_fit` carrying ``src`` onto ``dst``; None when no point pairs up.
+    """
+    pairs = match_points(old, new, match_radius)
+    if not pairs:
+        return None
+    src = np.asarray(old, float).reshape(-1, 2)[[i for i, _ in pairs]]
+    dst = np.asarray(new, float).reshape(-1, 2)[[j for _, j in pairs]]
+    rot, shift = rigid_fit(src, dst)
+    return src, dst, rot, shift
+
+
 def relocate(sighting: Sighting, points: Sequence[tuple[float, float]], match_radius: float) -> Relocation | None:
     """Carry the sighted target into the frame of ``points`` (seen now) through the landmarks.
 
     Each landmark is paired with the nearest point seen now within ``match_radius``
     (each point used once, closest pairs first); None when no landmark is found.
     """
-    if not sighting.landmarks or not points:
+    fit = fit_matched(sighting.landmarks, points, match_radius)
+    if fit is None:
         return None
-    pairs = match_points(sighting.landmarks, points, match_radius)
-    if not pairs:
-        return None
-    src = np.asarray(sighting.landmarks, float).reshape(-1, 2)[[i for i, _ in pairs]]
-    dst = np.asarray(points, float).reshape(-1, 2)[[j for _, j in pairs]]
-    rot, shift = rigid_fit(src, dst)
+    src, dst, rot, shift = fit
     rms = float(np.sqrt(np.mean(np.sum((src @ rot.T + shift - dst) ** 2, axis=1))))
     target = rot @ np.asarray(sighting.target, float) + shift
     direction = rot @ np.asarray(sighting.direction, float)
     return Relocation(
         (float(target[0]), float(target[1])),
         (float(direction[0]), float(direction[1])),
-        len(pairs),
+        len(src),
         rms,
         ((float(rot[0, 0]), float(rot[0, 1])), (float(rot[1, 0]), float(rot[1, 1]))),
         (float(shift[0]), float(shift[1])),

@@ -40,7 +40,15 @@ import numpy as np
 from vinum_bt.geometry.linefit import along, perpendicular_distances
 from vinum_bt.types import Pose2D, RowLine, VineTrack, wrap_angle
 
-__all__ = ["same_trunk_ids", "candidates_ahead", "select_next_vine", "look_ahead_pose", "back_step_pose", "along_row_pose", "turn_around_pose"]
+__all__ = ["tracks_near", "same_trunk_ids", "candidates_ahead", "select_next_vine", "look_ahead_pose", "back_step_pose", "along_row_pose", "turn_around_pose"]
+
+
+def tracks_near(tracks: Sequence[VineTrack], points: Sequence[tuple[float, float]], radius: float) -> set[int]:
+    """Ids of the tracks within ``radius`` m of any of ``points``."""
+    done = np.asarray(points, dtype=float).reshape(-1, 2)
+    if not len(done):
+        return set()
+    return {t.id for t in tracks if float(np.hypot(done[:, 0] - t.x, done[:, 1] - t.y).min()) <= radius}
 
 
 def same_trunk_ids(tracks: Sequence[VineTrack], handled: Collection[int], radius: float) -> set[int]:
@@ -50,10 +58,7 @@ def same_trunk_ids(tracks: Sequence[VineTrack], handled: Collection[int], radius
     again from close by can leave two tracks a few decimetres apart; once one of them is
     handled the other is that vine, never a vine of its own.
     """
-    done = np.array([[t.x, t.y] for t in tracks if t.id in handled], dtype=float).reshape(-1, 2)
-    if not len(done) or not radius > 0:
-        return set()
-    return {t.id for t in tracks if t.id not in handled and float(np.hypot(done[:, 0] - t.x, done[:, 1] - t.y).min()) <= radius}
+    return tracks_near([t for t in tracks if t.id not in handled], [(t.x, t.y) for t in tracks if t.id in handled], radius)
 
 
 def candidates_ahead(

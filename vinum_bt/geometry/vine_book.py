@@ -14,6 +14,8 @@ from vinum_bt.types import VineRecord, VineStatus
 
 __all__ = ["VineBook"]
 
+_FOUND = (VineStatus.REACHED, VineStatus.PRUNED, VineStatus.SKIPPED, VineStatus.FAILED)
+
 _RANK = {VineStatus.PENDING: 0, VineStatus.MISSING: 1, VineStatus.REACHED: 1, VineStatus.FAILED: 2, VineStatus.SKIPPED: 2, VineStatus.PRUNED: 3}
 
 
@@ -54,6 +56,10 @@ class VineBook:
     def records(self) -> list[VineRecord]:
         """Every record, in the order vines were first marked."""
         return list(self._records.values())
+
+    def found(self) -> list[tuple[float, float]]:
+        """Where the vines the mission stood at are (reached, pruned, skipped, failed; not suspected missing)."""
+        return [(r.x, r.y) for r in self._records.values() if r.status in _FOUND]
 
     def count(self, status: VineStatus) -> int:
         """How many vines have ``status``."""
