@@ -105,7 +105,7 @@ def test_the_tree_view_keeps_the_running_leaf_in_view_through_a_whole_mission(br
         assert page.locator("#tree g.node").count() > 60  # the main job's tree: too tall to fit readably
         seen: list[str] = []
         deadline = time.monotonic() + 240
-        while len(seen) < 6 and time.monotonic() < deadline and page.locator("#ended").is_hidden():
+        while len(set(seen)) < 3 and time.monotonic() < deadline and page.locator("#ended").is_hidden():
             page.wait_for_timeout(500)
             for tip in page.evaluate(_TIP) or []:
                 left, top, right, bottom = tip["panel"]

@@ -32,8 +32,8 @@ if (!url) {
   process.exit(2);
 }
 
-const print = (object) =>
-  process.stdout.write(JSON.stringify(object, (_key, value) => (typeof value === "bigint" ? Number(value) : value)) + "\n");
+const print = (object, done) =>
+  process.stdout.write(JSON.stringify(object, (_key, value) => (typeof value === "bigint" ? Number(value) : value)) + "\n", done);
 
 // Byte arrays (JPEG bytes, raw images) are replaced by their length: the test needs their size, not their content.
 const summarise = (value) => {
@@ -78,11 +78,11 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
 });
 client.on("error", (error) => print({ op: "error", message: error.message }));
 client.on("close", (event) => {
-  print({ op: "close", code: event.code });
-  process.exit(0);
+  // exit once stdout has taken this last line: process.exit() drops writes still queued
+  // for a full pipe, which cut the last lines (the reader saw half a line and no "close")
+  print({ op: "close", code: event.code }, () => process.exit(0));
 });
 
 setTimeout(() => {
-  print({ op: "timeout", seconds: Number(seconds) });
-  process.exit(1);
+  print({ op: "timeout", seconds: Number(seconds) }, () => process.exit(1));
 }, Number(seconds) * 1000).unref();
