@@ -98,7 +98,7 @@ _TIP = """() => {
 @pytest.mark.slow
 @pytest.mark.browser
 def test_the_tree_view_keeps_the_running_leaf_in_view_through_a_whole_mission(browser, tmp_path: Path) -> None:  # noqa: F811
-    run = _Run(tmp_path, "--speed", "4")
+    run = _Run(tmp_path, "--speed", "2")
     page, errors = _open(browser, run.url)
     try:
         page.wait_for_selector("#tree g.node.tip")
