@@ -52,7 +52,7 @@ from behaviours.base import MissionLeaf
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from vinum_bt.events import Corrected, Residual, Sighted, Staged
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
-from vinum_bt.geometry.arrival import Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff
+from vinum_bt.geometry.arrival import Relocation, Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.viewing import CameraView, PointMerger, approach_geometry, half_fov, staging_pose, view_turn
 from vinum_bt.runner.context import MissionContext
@@ -149,6 +149,12 @@ class SightVine(MissionLeaf):
             default_value=0.35,
         ),
         "turn_range": PortInformation(float, description="... and at least this far (metres) from the camera", default_value=0.6),
+        "landmark_reach": PortInformation(
+            float,
+            description="when no landmark within max_range stays in view from the goal (nor from an overshoot of it), objects up to this much farther (metres) are landmarks too",
+            default_value=0.75,
+        ),
+        "overshoot": PortInformation(float, description="... the overshoot (metres past the goal along its heading) a landmark must stay in view from", default_value=0.3),
     }
     OUTPUT_PORTS = {
         "sighting": PortInformation(Sighting, description="the target and its landmarks in the current frame (reset when the target is not seen)"),
@@ -177,19 +183,39 @@ class SightVine(MissionLeaf):
         self._set_output("stage_first", True)
         self.emit(Staged(vine_id=vine_id, goal=staging, standoff_m=standoff, turn_rad=turn))
 
+    def _reach_further(self, sighting: Sighting, goal: Pose2D, beyond: list[tuple[float, float]]) -> Sighting:
+        """``sighting`` with the objects ``beyond`` max_range as landmarks too, when none of its own stays in view after the walk.
+
+        At 0.8 m spacing the only landmark is often the next trunk, which a walk that
+        overshoots its goal turns out of the camera's view; nothing is then measured
+        and the map stops following the drift. Farther trunks (noisier depth) are
+        better than none.
+        """
+        if not beyond:
+            return sighting
+        camera = self._camera(0.0, 0.0)
+        ahead = float(self.get_input("overshoot"))
+        past = Pose2D(goal.x + ahead * math.cos(goal.yaw), goal.y + ahead * math.sin(goal.yaw), goal.yaw)
+        if any(camera.sees(goal, p) and camera.sees(past, p) for p in sighting.landmarks):
+            return sighting
+        return dataclasses.replace(sighting, landmarks=sighting.landmarks + tuple(beyond))
+
     def update(self) -> Status:
         self._set_output("stage_first", False)
         if not self.get_input("enabled"):
             self.feedback_message = "open loop"
             return Status.SUCCESS
+        max_range = float(self.get_input("max_range"))
         if self._batch is None:
-            self._batch = FrameBatch(sensing_from_ports(self), int(self.get_input("frames")), float(self.get_input("max_range")))
+            self._batch = FrameBatch(sensing_from_ports(self), int(self.get_input("frames")), max_range + float(self.get_input("landmark_reach")))
         robot = self.context.robot
         pose = robot.base_pose()
-        points = self._batch.poll(pose)
-        if points is None and self.context.now() - self._started < float(self.get_input("timeout")):
+        seen = self._batch.poll(pose)
+        if seen is None and self.context.now() - self._started < float(self.get_input("timeout")):
             self.feedback_message = "looking at the vine"
             return Status.RUNNING
+        points = [p for p in seen or [] if math.hypot(p[0] - pose.x, p[1] - pose.y) <= max_range]
+        beyond = [p for p in seen or [] if p not in points]
         vine: VineTrack = self.get_input("vine")
         approach: Approach = self.get_input("approach")
         row: RowLine = self.get_input("row")
@@ -197,7 +223,7 @@ class SightVine(MissionLeaf):
         self._set_output("corrections", Corrections(vine.id))
         tracks = self.get_input("filter").confirmed() if self.blackboard_client.exists("filter") else []
         rivals = [(t.x, t.y) for t in tracks if t.id != vine.id]
-        sighting = take_sighting(vine.id, points or [], (vine.x, vine.y), row, float(self.get_input("associate_radius")), band, rivals)
+        sighting = take_sighting(vine.id, points, (vine.x, vine.y), row, float(self.get_input("associate_radius")), band, rivals)
         if sighting is not None and tracks:
             tangent = row_tangent([(t.x, t.y) for t in tracks], sighting.target, row, band, float(self.get_input("tangent_window")))
             if tangent is not None:
@@ -214,12 +240,13 @@ class SightVine(MissionLeaf):
             self.feedback_message = f"vine {vine.id} out of view: turning {turn:+.2f} rad to sight it"
         elif sighting is None:
             self.reset_port("sighting")
-            self.emit(Sighted(vine_id=vine.id, seen=False, objects=len(points or [])))
+            self.emit(Sighted(vine_id=vine.id, seen=False, objects=len(points)))
             self.feedback_message = f"vine {vine.id} not seen: walking to its track"
         else:
             d, side = approach_geometry(approach)
             line = RowLine(point=sighting.target, direction=sighting.direction)
             goal = approach_pose(vine.id, sighting.target, line, (pose.x, pose.y), d, robot.profile.arm_mount, side).goal
+            sighting = self._reach_further(sighting, goal, beyond)
             self._set_output("sighting", sighting)
             far = self.get_input("stage") and not landmarks_beyond(sighting, band)
             camera = self._camera(float(self.get_input("view_margin")), float(self.get_input("stage_range")))
@@ -255,10 +282,14 @@ class CheckArrival(MissionLeaf):
             required=False,
             description="the row's clustering filter: moved by the measured drift when the arrival is accepted, so its tracks stay where the trunks are seen",
         ),
+        "drift": PortInformation(
+            Relocation, required=False, description="the drift measured at the last measured arrival: the filter is moved by it when this arrival cannot be measured"
+        ),
     }
     OUTPUT_PORTS = {
         "step": PortInformation(Pose2D, description="the corrective step's goal, aimed through the stopping band (written on FAILURE)"),
         "residual": PortInformation(float, description="the accepted arm-base residual (metres; NaN when it could not be measured)"),
+        "last_drift": PortInformation(Relocation, description="the drift this arrival measured (written when it is accepted measured; wire to drift's key)"),
     }
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
@@ -283,6 +314,14 @@ class CheckArrival(MissionLeaf):
         self.feedback_message = f"vine {vine.id}: residual {size * 100:.1f} cm after {record.steps} step(s)" if residual else f"vine {vine.id}: residual not measured"
         return Status.SUCCESS
 
+    def _unmeasured(self, vine: VineTrack, record: Corrections) -> Status:
+        """No landmark seen again: the map follows the drift last measured (a walk drifts much as the one before), so the next track is not stale."""
+        drift = self.get_input("drift") if self.blackboard_client.exists("drift") else None
+        if isinstance(drift, Relocation) and self.blackboard_client.exists("filter"):
+            self.get_input("filter").transform(drift.rotation, drift.translation)
+            return self._finish(vine, record, None, reason="no landmark seen again; the map moved by the drift last measured", drift_m=math.hypot(*drift.translation))
+        return self._finish(vine, record, None, reason="no landmark seen again")
+
     def update(self) -> Status:
         if not self.get_input("enabled"):
             self.feedback_message = "open loop"
@@ -304,7 +343,7 @@ class CheckArrival(MissionLeaf):
         sighting: Sighting = self.get_input("sighting")
         found = relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
-            return self._finish(vine, record, None, reason="no landmark seen again")
+            return self._unmeasured(vine, record)
         d, _ = approach_geometry(self.get_input("approach"))
         residual = arm_residual(arm_base_of(pose, robot.profile.arm_mount), found.target, found.direction, d)
         size = math.hypot(*residual)
@@ -313,6 +352,7 @@ class CheckArrival(MissionLeaf):
         if size <= float(self.get_input("tolerance")) or self.get_input("accept"):
             if self.blackboard_client.exists("filter"):
                 self.get_input("filter").transform(found.rotation, found.translation)
+            self._set_output("last_drift", found)
             return self._finish(vine, record, residual, landmarks=found.matched, landmark_rms_m=found.rms_m, drift_m=math.hypot(*found.translation))
         goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))
         self._set_output("step", goal)

@@ -63,6 +63,11 @@ class FitRow(MissionLeaf):
         "ransac_threshold": PortInformation(float, description="RANSAC: inlier distance from the line (metres)", default_value=0.15),
         "ransac_iterations": PortInformation(int, description="RANSAC: hypotheses drawn per line", default_value=200),
         "band": PortInformation(float, description="update: vines within this distance (metres) of the previous line refine it", default_value=0.4),
+        "window": PortInformation(
+            float,
+            description="update: only those within this distance (metres) along the row of the robot refine it, so a curved row is followed by its local tangent; 0: the whole row",
+            default_value=0.0,
+        ),
         "seed": PortInformation(int, description="RANSAC random seed (fits are deterministic for a seed)", default_value=0),
         "row_heading": PortInformation(float, description="the row's heading (rad) relative to the robot's at the first fit (0: facing down the row)", default_value=0.0),
         "heading_tolerance": PortInformation(
@@ -78,7 +83,7 @@ class FitRow(MissionLeaf):
     OUTPUT_PORTS = {
         "row": PortInformation(RowLine, description="the working row line: first trunk, direction of travel, side, inlier ids"),
     }
-    PORT_RANGES = {"row_heading": Range(-math.pi, math.pi), "heading_tolerance": Range(0.0, 1.6, positive=True), "spacing": Range(0.0, 20.0)}
+    PORT_RANGES = {"window": Range(0.0, 1000.0), "row_heading": Range(-math.pi, math.pi), "heading_tolerance": Range(0.0, 1.6, positive=True), "spacing": Range(0.0, 20.0)}
 
     def update(self) -> Status:
         method = str(self.get_input("method"))
@@ -104,6 +109,7 @@ class FitRow(MissionLeaf):
                 seed=int(self.get_input("seed")),
                 previous=previous,
                 band=float(self.get_input("band")),
+                window=float(self.get_input("window")),
                 side=side,
                 prior=with_prior,
             )

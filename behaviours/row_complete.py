@@ -14,7 +14,9 @@ vines handled (a gap longer than ``gap_factor`` spacings) or after them (fewer t
 in the vine book and the ledger (:func:`vinum_bt.geometry.row_gaps.suspected_missing`).
 The row is **complete** when no more than ``max_skipped`` vines were skipped,
 ``max_failed`` failed, ``max_missing`` are suspected missing, no confirmed vine on the
-row line was left unvisited, no line of unvisited confirmed trunks (at least
+row was left unvisited (near the row line, or past the last vine on the curve through
+the vines handled: a row bending away from a straight line,
+:func:`~vinum_bt.geometry.row_gaps.continuing_the_row`), no line of unvisited confirmed trunks (at least
 ``min_line``, and three quarters as many as the vines handled: a rival row, not three
 stakes that happen to line up) runs parallel to the row within ``beside`` metres of it (the row line may have
 followed clutter while the vines stood beside it; with ``spacing`` known, only a line
@@ -37,7 +39,7 @@ from behaviours.base import MissionLeaf
 from vinum_bt.events import RowCompleted, SuspectedMissing
 from vinum_bt.geometry.linefit import perpendicular_distances
 from vinum_bt.geometry.next_vine import same_trunk_ids
-from vinum_bt.geometry.row_gaps import spacing_agreement, suspected_missing
+from vinum_bt.geometry.row_gaps import continuing_the_row, row_spacing, spacing_agreement, suspected_missing
 from vinum_bt.geometry.row_ransac import ransac_inliers
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import RowLine, VineStatus, VineTrack
@@ -92,8 +94,8 @@ class RowComplete(MissionLeaf):
         beside: list[int] = []
         missing: list[tuple[float, float]] = []
         if row is not None:
-            on_row = self._on_row([t for t in tracks if t.id in unvisited], row)
             found = book.found()
+            on_row = self._on_row([t for t in tracks if t.id in unvisited], row, found)
             handled = len(found)
             beside = self._line_beside([t for t in tracks if t.id in unvisited and t.id not in on_row], row, handled)
             missing = suspected_missing(
@@ -125,12 +127,16 @@ class RowComplete(MissionLeaf):
         self.feedback_message = headline
         return Status.SUCCESS
 
-    def _on_row(self, tracks: list[VineTrack], row: RowLine) -> list[int]:
+    def _on_row(self, tracks: list[VineTrack], row: RowLine, found: list[tuple[float, float]]) -> list[int]:
+        """Ids of the unvisited ``tracks`` on the row: near its line, or past its last vine on the curve through the vines ``found``."""
         if not tracks:
             return []
+        tolerance = float(self.get_input("lateral_tolerance"))
         pts = np.array([[t.x, t.y] for t in tracks])
-        near = perpendicular_distances(pts, np.array(row.point), np.array(row.direction)) <= float(self.get_input("lateral_tolerance"))
-        return sorted(t.id for t, n in zip(tracks, near, strict=True) if n)
+        near = perpendicular_distances(pts, np.array(row.point), np.array(row.direction)) <= tolerance
+        spacing = float(self.get_input("spacing")) or row_spacing(found, row) or 1.0
+        bending = set(continuing_the_row(found, [(t.x, t.y) for t in tracks], row, tolerance, 2.5 * spacing))
+        return sorted(t.id for k, (t, n) in enumerate(zip(tracks, near, strict=True)) if n or k in bending)
 
     def _line_beside(self, tracks: list[VineTrack], row: RowLine, handled: int) -> list[int]:
         """Ids of the unvisited trunks (at least ``min_line`` and three quarters as many as were handled) lined up parallel to the row within ``beside`` m."""

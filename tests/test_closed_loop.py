@@ -199,3 +199,43 @@ def test_at_half_metre_spacing_every_vine_is_sighted_and_reached_once(tmp_path):
     assert any(e.data.get("turn_rad") for e in events if isinstance(e, Staged)), "the targets beside the camera were sighted after a turn"
     stats = score.stats()
     assert stats["mean_m"] < 0.07 and stats["max_m"] < 0.15
+
+
+def _run_scenario(scenario: str, seed: int, params: dict | None = None):
+    py_trees.blackboard.Blackboard.clear()
+    robot = make_sim_robot(scenario, "hyqreal", seed=seed)
+    try:
+        context = MissionContext(robot=robot)
+        events = []
+        context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+        result = Runner(build_tree(load_tree("vineyard_row", params=params or {}), context), context, rate_hz=10.0, max_time=600.0).run()
+        score = robot.score()
+    finally:
+        robot.close()
+        py_trees.blackboard.Blackboard.clear()
+    return result, score, events
+
+
+@pytest.mark.slow
+def test_an_arrival_that_loses_its_landmark_still_moves_the_map_with_the_drift():
+    # default_row, seed 6 (a stride scale that overshoots every walk): the one landmark, the
+    # next trunk, left the camera's view after the walk to vine 7, nothing was measured, the
+    # tracks lagged the drift, and the robot approached a point between vines 7 and 8 (a
+    # false vine), never reached vine 8 and still exited 0 (13.9 cm mean)
+    result, score, events = _run_scenario("default_row", 6)
+    assert score.visited == score.total_vines == 8 and score.false_vines == 0 and not score.visited_twice
+    assert result.exit_code == 0
+    carried = [e.data for e in events if isinstance(e, Residual) and not e.data["measured"] and e.data.get("drift_m")]
+    assert carried, "an unmeasured arrival moves the map by the drift last measured"
+    assert score.stats()["mean_m"] < 0.06
+
+
+@pytest.mark.slow
+def test_a_curved_row_is_followed_to_its_last_vine():
+    # curved_row, seed 5: the row line was refitted through the whole row, its chord; the
+    # last three vines, 0.5-1 m off that chord, were "not on the row", and the mission
+    # ended "row complete" with 7 of 10 vines, exit 0
+    result, score, _ = _run_scenario("curved_row", 5)
+    assert score.visited == score.total_vines == 10 and score.false_vines == 0 and not score.visited_twice
+    assert result.exit_code == 0
+    assert score.stats()["mean_m"] < 0.08

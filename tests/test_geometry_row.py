@@ -113,3 +113,68 @@ def test_unknown_method_and_too_few_vines():
 def test_every_method_and_side_a_tree_may_name_is_one_the_fit_takes() -> None:
     assert [m.value for m in RowMethod] == list(ROW_METHODS)
     assert [s.value for s in RowSideChoice] == [*ROW_SIDES, "arm"]  # arm: resolved to the profile's side by FitRow
+
+
+def _arc(n: int, spacing: float, curvature: float) -> list[tuple[float, float]]:
+    """Trunks ``spacing`` apart along an arc from the origin heading +x, bending left."""
+    return [(math.sin(curvature * k * spacing) / curvature, (1 - math.cos(curvature * k * spacing)) / curvature) for k in range(n)]
+
+
+def test_a_windowed_update_follows_a_curved_row_by_its_local_tangent_not_its_chord():
+    # curved_row: 10 trunks 0.8 m apart bending at 0.08 rad/m; the robot works vine 8 (s = 5.6 m, tangent 0.45 rad)
+    trunks = _arc(10, 0.8, 0.08)
+    first = fit_row(_tracks(trunks[:4]), Pose2D(-1.0, -1.0, 0.0), method="ransac")
+    assert first is not None
+    robot = Pose2D(trunks[7][0], trunks[7][1] - 0.9, 0.45)
+    chord = local = first
+    for _ in range(3):  # the mission updates the line at every vine; each window update turns it further
+        chord = fit_row(_tracks(trunks), robot, method="ransac", previous=chord.working, band=0.4)
+        local = fit_row(_tracks(trunks), robot, method="ransac", previous=local.working, band=0.4, window=2.5)
+        assert chord is not None and local is not None
+    tangent = 0.08 * 5.6
+    local_heading, chord_heading = (math.atan2(f.working.direction[1], f.working.direction[0]) for f in (local, chord))
+    assert abs(local_heading - tangent) < 0.06, f"windowed line at {local_heading:.2f} rad, tangent {tangent:.2f}"
+    assert abs(chord_heading - tangent) > 0.15  # the whole-row line lags behind the curve
+    assert set(local.working.inlier_ids) <= {5, 6, 7, 8, 9, 10}
+
+
+@given(heading=st.floats(-math.pi, math.pi), window=st.floats(0.5, 20.0), at=st.floats(-2.0, 10.0))
+def test_on_a_straight_row_the_window_changes_nothing_but_the_vines_it_holds(heading, window, at):
+    c, s = math.cos(heading), math.sin(heading)
+    trunks = [(k * 0.8 * c, k * 0.8 * s) for k in range(12)]
+    first = fit_row(_tracks(trunks[:3]), Pose2D(-0.9 * s - c, 0.9 * c - s, heading), method="ransac")
+    assert first is not None
+    robot = Pose2D(at * c - 0.9 * s, at * s + 0.9 * c, heading)
+    whole = fit_row(_tracks(trunks), robot, method="ransac", previous=first.working, band=0.4)
+    local = fit_row(_tracks(trunks), robot, method="ransac", previous=first.working, band=0.4, window=window)
+    assert whole is not None and local is not None
+    assert abs(local.working.direction[0] * whole.working.direction[0] + local.working.direction[1] * whole.working.direction[1]) > 1 - 1e-9
+    assert len(local.working.inlier_ids) >= 3 and set(local.working.inlier_ids) <= set(whole.working.inlier_ids)
+    assert local.working.side == whole.working.side
+
+
+def test_the_points_that_continue_a_bending_row_past_its_last_vine():
+    from vinum_bt.geometry.row_gaps import continuing_the_row
+    from vinum_bt.types import RowLine
+
+    trunks = _arc(10, 0.8, 0.08)
+    chord = RowLine(point=(0.0, 0.0), direction=(1.0, 0.0))
+    stake = (trunks[8][0], trunks[8][1] - 0.9)  # beside the row, not on its curve
+    far = (trunks[9][0] + 4.0, trunks[9][1] + 1.2)  # on past a gap of five spacings: another row's
+    points = [trunks[8], trunks[9], stake, far]
+    assert continuing_the_row(trunks[:8], points, chord, 0.4, 2.0) == [0, 1]
+    assert continuing_the_row(trunks[:2], points, chord, 0.4, 2.0) == []  # too few vines to know the curve
+
+
+@given(heading=st.floats(-math.pi, math.pi), offset=st.floats(0.6, 3.0))
+def test_nothing_beside_a_straight_row_or_behind_its_end_continues_it(heading, offset):
+    from vinum_bt.geometry.row_gaps import continuing_the_row
+    from vinum_bt.types import RowLine
+
+    c, s = math.cos(heading), math.sin(heading)
+    trunks = [(k * 0.8 * c, k * 0.8 * s) for k in range(6)]
+    row = RowLine(point=(0.0, 0.0), direction=(c, s))
+    beside = [(x - offset * s, y + offset * c) for x, y in trunks] + [(x + offset * s, y - offset * c) for x, y in trunks]
+    behind = [(-0.8 * c, -0.8 * s)]
+    assert continuing_the_row(trunks, beside + behind, row, 0.4, 2.0) == []
+    assert continuing_the_row(trunks, [(4.8 * c, 4.8 * s)], row, 0.4, 2.0) == [0]

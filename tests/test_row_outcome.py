@@ -80,3 +80,18 @@ def test_a_tree_author_sets_what_counts_as_complete(tmp_path):
     assert result.reason == "success" and result.exit_code == 0
     (done,) = [e.data for e in events if isinstance(e, RowCompleted)]
     assert done["complete"] and len(done["missing"]) == 1
+
+
+def test_vines_left_where_a_row_bends_away_from_a_straight_line_make_it_incomplete():
+    """curved_row, seed 5, the whole-row straight line (``row_window: 0``, the paper's line).
+
+    Vines 9 and 10 stand 0.5-1 m off the row's chord, so they were "not on the row": the
+    mission walked on, found nothing ahead and ended "row complete" with 8 of 10, exit 0.
+    They continue the curve through the vines handled, so the row is incomplete and names them.
+    """
+    result, score, events = _mission("curved_row", {"row_window": 0.0}, seed=5)
+    assert score.visited < score.total_vines
+    (done,) = [e.data for e in events if isinstance(e, RowCompleted)]
+    assert not done["complete"] and done["unvisited_on_row"], done["headline"]
+    assert result.reason == "incomplete" and result.exit_code == INCOMPLETE_EXIT
+    assert all(str(track) in done["headline"] for track in done["unvisited_on_row"])

@@ -12,6 +12,7 @@ params:
   ransac_threshold: 0.15     # RANSAC inlier distance (m)
   ransac_iterations: 200     # RANSAC hypotheses per line
   row_band: 0.4              # row update: vines within this distance (m) of the line refine it
+  row_window: 2.5            # ... and within this distance (m) along the row of the robot: a curved row's local tangent; 0 the whole row (the paper's straight line)
   row_heading: 0.0           # layout prior: the row's heading (rad) relative to the robot's at the first fit
   heading_tolerance: 0.6     # row fits further off it (rad), or later off the direction of travel, are rejected; 1.571 accepts any
   row_spacing: 0.0           # layout prior: the vine spacing (m) when known (0: unknown, estimated for gaps)
@@ -48,5 +49,6 @@ subtrees:
                 ransac_threshold: "${ransac_threshold}"
                 ransac_iterations: "${ransac_iterations}"
                 band: "${row_band}"
+                window: "${row_window}"
                 heading_tolerance: "${heading_tolerance}"
                 spacing: "${row_spacing}"

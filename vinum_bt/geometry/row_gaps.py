@@ -11,6 +11,11 @@ than ``factor`` spacings, and -- when the row's vine count is known -- after the
 vine found, up to that count. The spacing is the prior when given, else the median
 gap between consecutive vines (needs three vines).
 
+A row that bends away from a straight working line leaves its last vines beside that
+line: :func:`continuing_the_row` finds the points past the last vine handled that lie
+on the curve (a parabola in the row's frame) through the vines handled, so a row is
+not declared complete while the confirmed vines its curve leads to were never visited.
+
 Before such a vine is given up, the mission looks at the gap again:
 :func:`gap_view_pose` is the pose from which the camera sees the expected position --
 short of where the arm would stand beside that vine, by the least distance at which
@@ -30,7 +35,7 @@ from vinum_bt.geometry.linefit import along
 from vinum_bt.geometry.viewing import staging_pose
 from vinum_bt.types import Pose2D, RowLine, RowSide
 
-__all__ = ["row_spacing", "spacing_agreement", "suspected_missing", "gap_view_pose"]
+__all__ = ["row_spacing", "spacing_agreement", "suspected_missing", "continuing_the_row", "gap_view_pose"]
 
 
 def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, spacing: float, tolerance: float = 0.25) -> float:
@@ -43,6 +48,36 @@ def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, sp
     ratio = np.diff(s) / spacing
     whole = np.round(ratio)
     return float(np.mean((whole >= 1) & (np.abs(ratio - whole) <= tolerance)))
+
+
+def continuing_the_row(found: Sequence[tuple[float, float]], points: Sequence[tuple[float, float]], row: RowLine, tolerance: float, reach: float) -> list[int]:
+    """Indices of ``points`` that continue the row past the last of the ``found`` vines.
+
+    The found vines' lateral offsets from ``row`` are fitted against their along-row
+    coordinates (a parabola with four or more vines spanning 2 m, else a line; nothing
+    with fewer than three vines); walking on past the last one, a point within
+    ``tolerance`` metres of that curve and within ``reach`` metres of the previous vine
+    along the row continues it.
+    """
+    if len(found) < 3 or not points:
+        return []
+    p0, d = np.array(row.point, float), np.array(row.direction, float)
+    normal = np.array([-d[1], d[0]])
+    f = np.asarray(found, float).reshape(-1, 2) - p0
+    s, lateral = f @ d, f @ normal
+    coef = np.polyfit(s, lateral, 2 if len(s) >= 4 and float(np.ptp(s)) >= 2.0 else 1)
+    q = np.asarray(points, float).reshape(-1, 2) - p0
+    qs, ql = q @ d, q @ normal
+    end, taken = float(s.max()), []
+    for k in np.argsort(qs, kind="stable"):
+        if qs[k] <= end:
+            continue
+        if qs[k] - end > reach:
+            break
+        if abs(ql[k] - float(np.polyval(coef, qs[k]))) <= tolerance:
+            taken.append(int(k))
+            end = float(qs[k])
+    return taken
 
 
 def row_spacing(positions: Sequence[tuple[float, float]], row: RowLine) -> float | None:

@@ -101,11 +101,26 @@ def _nearest_line(lines: Sequence[RowLine], robot: Pose2D) -> RowLine:
     )
 
 
-def _updated(pts: np.ndarray, ids: Sequence[int], previous: RowLine, robot: Pose2D, band: float, min_points: int, trim: float | None = None) -> RowLine:
+def _local(near: np.ndarray, pts: np.ndarray, previous: RowLine, robot: Pose2D, window: float, need: int) -> np.ndarray:
+    """``near`` narrowed to the trunks within ``window`` m along the row of the robot (at least the ``need`` nearest)."""
+    p0, d0 = np.array(previous.point), np.array(previous.direction)
+    gap = np.abs(along(pts, p0, d0) - float(along(np.array([[robot.x, robot.y]]), p0, d0)[0]))
+    idx = np.flatnonzero(near)
+    keep = idx[gap[idx] <= window]
+    if len(keep) < need:
+        keep = idx[np.argsort(gap[idx], kind="stable")[:need]]
+    local = np.zeros_like(near)
+    local[keep] = True
+    return local
+
+
+def _updated(pts: np.ndarray, ids: Sequence[int], previous: RowLine, robot: Pose2D, band: float, min_points: int, trim: float | None = None, window: float = 0.0) -> RowLine:
     p0, d0 = np.array(previous.point), np.array(previous.direction)
     near = perpendicular_distances(pts, p0, d0) <= band
     if int(near.sum()) < max(2, min_points):
         return previous
+    if window > 0:
+        near = _local(near, pts, previous, robot, window, max(2, min_points))
     centroid, direction, residual = tls_line(pts[near])
     for _ in range(2 if trim is not None else 0):  # robust: drop band trunks off the refitted line (a stake beside the row)
         kept = near & (perpendicular_distances(pts, centroid, direction) <= trim)
@@ -141,12 +156,16 @@ def fit_row(
     band: float = 0.4,
     side: str = "nearest",
     prior: RowPrior | None = None,
+    window: float = 0.0,
 ) -> RowFit | None:
     """Fit (or update) the row through the confirmed ``tracks``; None when no line can be found.
 
     ``side`` (initial fit only): the working line is the nearest line, or the nearest
     on the robot's ``left`` / ``right``; None when no line lies on that side.
     ``prior``: only lines it accepts (:class:`RowPrior`); None when none is.
+    ``window`` (updates only): when positive, only the band's trunks within this many
+    metres along the row of the robot (at least the ``min_points`` nearest) refine the
+    line, so the working line follows a curved row as a local tangent instead of its chord.
     """
     if method not in ROW_METHODS:
         raise ValueError(f"unknown row-fit method {method!r}; use one of {', '.join(ROW_METHODS)}")
@@ -155,7 +174,7 @@ def fit_row(
     pts = np.array([[t.x, t.y] for t in tracks], dtype=float).reshape(-1, 2)
     ids = [t.id for t in tracks]
     if previous is not None:
-        working = _updated(pts, ids, previous, robot, band, min_points, ransac_threshold if method == "ransac" else None)
+        working = _updated(pts, ids, previous, robot, band, min_points, ransac_threshold if method == "ransac" else None, window)
         if prior is not None and heading_gap(working, prior.heading) > prior.max_angle:
             working = previous
         lines: list[RowLine] = [working]
