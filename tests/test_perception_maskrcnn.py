@@ -237,3 +237,42 @@ def test_the_learning_rate_warms_up_then_follows_the_cosine():
     assert learning_rate(s, 100, 0.5) == pytest.approx(1e-3 * (0.05 + 0.95 * 0.5))
     assert learning_rate(s, 100, 1.0) == pytest.approx(5e-5)
     assert learning_rate(TrainSettings(lr=3e-4), 100, 0.9) == pytest.approx(3e-4)
+
+
+def test_a_per_image_normalised_network_sees_a_dim_frame_as_the_bright_one():
+    from vinum_bt.perception.maskrcnn import PerImageTransform
+
+    rgb = render(Scene(trunks=[(0.2, 2.0, 0.05, 1.0), (-0.6, 3.0, 0.05, 1.0)], width=320, height=240)).rgb
+    bright = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float() / 255.0
+    model = build_model("mobilenet_v3_lite", 3, min_size=240, max_size=320, normalise="per_image")
+    assert isinstance(model.transform, PerImageTransform)
+    dim = bright * 0.3  # low light: a third of the exposure
+    assert torch.allclose(model.transform.normalize(dim), model.transform.normalize(bright), atol=1e-4)
+    fixed = build_model("mobilenet_v3_lite", 3, min_size=240, max_size=320)
+    assert not torch.allclose(fixed.transform.normalize(dim), fixed.transform.normalize(bright), atol=0.1)  # torchvision's constants do not
+    with pytest.raises(VinumError, match="unknown input normalisation"):
+        build_model("mobilenet_v3_lite", 3, normalise="histogram")
+
+
+def test_the_normalisation_travels_with_the_checkpoint_and_its_weights_only_export(trained, tmp_path):
+    from vinum_bt.perception.maskrcnn import PerImageTransform, export_weights, load_checkpoint, model_from_checkpoint
+
+    root, _ = trained
+    settings = TrainSettings(**{**LITE.__dict__, "epochs": 1, "normalise": "per_image", "light_jitter": True})
+    result = train(root, tmp_path / "n.pt", settings, progress=False)
+    assert load_checkpoint(result.checkpoint)["normalise"] == "per_image"
+    weights = export_weights(result.checkpoint, tmp_path / "n_weights.pt")
+    assert isinstance(model_from_checkpoint(load_checkpoint(weights)).transform, PerImageTransform)
+    old = {k: v for k, v in load_checkpoint(weights).items() if k != "normalise"}  # written before the option existed
+    assert not isinstance(model_from_checkpoint(old).transform, PerImageTransform)
+
+
+def test_the_light_jitter_stays_an_image_and_keeps_low_light_unseen():
+    from vinum_bt.perception.train import jitter_light
+
+    image = torch.rand(3, 40, 60)
+    draws = [jitter_light(image, np.random.default_rng(seed)) for seed in range(200)]
+    assert all(d.shape == image.shape and float(d.min()) >= 0.0 and float(d.max()) <= 1.0 for d in draws)
+    ratio = np.array([float(d.mean() / image.mean()) for d in draws])
+    assert ratio.min() > 0.3 and ratio.max() > 1.0  # darker and brighter, never the held-out x0.25-0.42 of the scene's light
+    assert torch.equal(jitter_light(image, np.random.default_rng(5)), jitter_light(image, np.random.default_rng(5)))

@@ -71,6 +71,8 @@ def _train(args: argparse.Namespace) -> int:
         "max_iterations": args.max_iterations,
         "schedule": args.schedule,
         "warmup": args.warmup,
+        "normalise": args.normalise,
+        "light_jitter": args.light_jitter,
         "budget_s": args.budget_min * 60.0 if args.budget_min is not None else None,
     }
     settings = dataclasses.replace(base, device=args.device, seed=args.seed, flip=not args.no_flip, **{k: v for k, v in given.items() if v is not None})
@@ -225,6 +227,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--max-iterations", type=number(int, low=0, high=10**9), default=None, help="stop this call after N iterations (0: run to --epochs)")
     train.add_argument("--seed", type=SEED, default=0)
     train.add_argument("--no-flip", action="store_true", help="no random horizontal flips")
+    train.add_argument(
+        "--normalise",
+        choices=("imagenet", "per_image"),
+        default=None,
+        help="input normalisation: imagenet (fixed mean/std) or per_image (each image to zero mean, unit std: dim and foggy frames look like clear ones); default imagenet, preset sim: per_image",
+    )
+    train.add_argument(
+        "--light-jitter",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="random exposure, gamma and white balance per training image (default off; preset sim: on)",
+    )
     _add_network_options(train)
     train.set_defaults(func=_train)
 

@@ -17,6 +17,13 @@ share one code path:
     of 64 channels (256-wide box MLP), anchors of aspect ratio 1 to 16 (tall, thin
     trunks), 600/300 proposals in training and 300/100 at test time.
 
+Each takes ``normalise``: ``imagenet`` (torchvision's fixed per-channel mean and std)
+or ``per_image`` (:class:`PerImageTransform`: every image scaled to zero mean and unit
+standard deviation over all its pixels, before the network sees it, in training and at
+inference alike). With ``per_image`` a dim or fog-washed frame reaches the network with
+the contrast of a bright, clear one, and the colours keep their relative balance; the
+checkpoint records which one the weights were trained with.
+
 Nothing is ever downloaded: models are built with ``weights=None`` and
 ``weights_backbone=None`` and get their weights from a checkpoint written by
 :mod:`vinum_bt.perception.train`. A checkpoint is a ``torch.save`` dict (loaded with
@@ -40,6 +47,7 @@ from torchvision.models.detection.anchor_utils import AnchorGenerator
 from torchvision.models.detection.backbone_utils import BackboneWithFPN, mobilenet_backbone
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
 from torchvision.models.detection.mask_rcnn import MaskRCNNHeads, MaskRCNNPredictor
+from torchvision.models.detection.transform import GeneralizedRCNNTransform
 from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
 
 from vinum_bt.errors import Position, VinumError
@@ -48,6 +56,8 @@ from vinum_bt.perception.segmenter import Instance
 
 __all__ = [
     "CHECKPOINT_FORMAT",
+    "NORMALISATIONS",
+    "PerImageTransform",
     "build_model",
     "resolve_device",
     "load_checkpoint",
@@ -61,6 +71,20 @@ __all__ = [
 
 CHECKPOINT_FORMAT = "vinum_bt.maskrcnn/1"
 _LITE_CHANNELS = 64
+NORMALISATIONS = ("imagenet", "per_image")
+"""How an image is normalised before the network (the module docstring)."""
+
+
+class PerImageTransform(GeneralizedRCNNTransform):
+    """torchvision's resize-and-batch transform, normalising each image by its own mean and standard deviation."""
+
+    def normalize(self, image: torch.Tensor) -> torch.Tensor:
+        return (image - image.mean()) / image.std().clamp_min(1e-3)
+
+
+def normalisation_of(model: MaskRCNN) -> str:
+    """The ``normalise`` option ``model`` was built with."""
+    return "per_image" if isinstance(model.transform, PerImageTransform) else "imagenet"
 
 
 def cache_dir() -> Path:
@@ -100,8 +124,20 @@ def _lite(num_classes: int, common: dict[str, Any]) -> MaskRCNN:
     )
 
 
-def build_model(variant: str, num_classes: int, min_size: int = 480, max_size: int = 640, score_threshold: float = 0.05, detections_per_img: int = 100) -> MaskRCNN:
-    """A randomly initialised Mask R-CNN of ``variant`` with ``num_classes`` (background included)."""
+def build_model(
+    variant: str, num_classes: int, min_size: int = 480, max_size: int = 640, score_threshold: float = 0.05, detections_per_img: int = 100, normalise: str = "imagenet"
+) -> MaskRCNN:
+    """A randomly initialised Mask R-CNN of ``variant`` with ``num_classes`` (background included), normalising its input by ``normalise``."""
+    if normalise not in NORMALISATIONS:
+        raise VinumError(f"unknown input normalisation '{normalise}'", hint=f"use one of {', '.join(NORMALISATIONS)}")
+    model = _network(variant, num_classes, min_size, max_size, score_threshold, detections_per_img)
+    if normalise == "per_image":
+        t = model.transform
+        model.transform = PerImageTransform(t.min_size, t.max_size, t.image_mean, t.image_std, size_divisible=t.size_divisible, fixed_size=t.fixed_size)
+    return model
+
+
+def _network(variant: str, num_classes: int, min_size: int, max_size: int, score_threshold: float, detections_per_img: int) -> MaskRCNN:
     common: dict[str, Any] = dict(
         num_classes=num_classes,
         min_size=min_size,
@@ -144,6 +180,7 @@ def save_checkpoint(path: Path, model: MaskRCNN, variant: str, categories: list[
         "categories": list(categories),
         "min_size": int(model.transform.min_size[0]),
         "max_size": int(model.transform.max_size),
+        "normalise": normalisation_of(model),
         "model": model.state_dict(),
         **extra,
     }
@@ -152,7 +189,7 @@ def save_checkpoint(path: Path, model: MaskRCNN, variant: str, categories: list[
     tmp.replace(path)
 
 
-_WEIGHTS_KEYS = ("format", "variant", "categories", "min_size", "max_size", "model", "iteration", "epoch", "seconds")
+_WEIGHTS_KEYS = ("format", "variant", "categories", "min_size", "max_size", "normalise", "model", "iteration", "epoch", "seconds")
 
 
 def export_weights(checkpoint: str | Path, out: str | Path) -> Path:
@@ -186,7 +223,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
 
 def model_from_checkpoint(data: dict[str, Any], **sizes: Any) -> MaskRCNN:
     """The network of a loaded checkpoint; ``sizes`` override build options (``min_size``, ...)."""
-    options = {"min_size": data["min_size"], "max_size": data["max_size"], **sizes}
+    options = {"min_size": data["min_size"], "max_size": data["max_size"], "normalise": data.get("normalise", "imagenet"), **sizes}
     model = build_model(data["variant"], len(data["categories"]) + 1, **options)
     try:
         model.load_state_dict(data["model"])

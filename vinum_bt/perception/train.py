@@ -40,7 +40,10 @@ class TrainSettings:
     from (torchvision's default 512; fewer is much faster on a CPU);
     ``max_iterations`` (0: none) stops the call early, for smoke runs;
     ``budget_s`` (0: none) is the total training wall-clock time; ``schedule`` is
-    ``constant`` or ``cosine`` after ``warmup`` iterations.
+    ``constant`` or ``cosine`` after ``warmup`` iterations; ``normalise`` is the
+    network's input normalisation (:data:`~vinum_bt.perception.maskrcnn.NORMALISATIONS`)
+    and ``light_jitter`` draws a camera exposure, gamma and white balance per image
+    (:func:`jitter_light`).
     """
 
     variant: str = "mobilenet_v3"
@@ -59,6 +62,8 @@ class TrainSettings:
     budget_s: float = 0.0
     schedule: str = "constant"
     warmup: int = 0
+    normalise: str = "imagenet"
+    light_jitter: bool = False
 
 
 PRESETS: dict[str, TrainSettings] = {
@@ -75,6 +80,8 @@ PRESETS: dict[str, TrainSettings] = {
         schedule="cosine",
         warmup=50,
         budget_s=3600.0,
+        normalise="per_image",
+        light_jitter=True,
     ),
 }
 
@@ -127,8 +134,19 @@ def learning_rate(settings: TrainSettings, iteration: int, progress: float) -> f
     return settings.lr * warm
 
 
-def to_target(sample: CocoSample, device: torch.device, flip: bool = False) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-    """A sample as torchvision's (image CHW float in [0, 1], target dict), flipped left-right if asked."""
+def jitter_light(image: torch.Tensor, rng: np.random.Generator) -> torch.Tensor:
+    """``image`` (CHW in [0, 1]) under a random camera exposure (x0.5-1.3), gamma (0.7-1.5) and white balance (+-10 % a channel).
+
+    The randomised renders already vary the scene's light; this varies what a camera
+    makes of it. The exposure stops at half: the held-out ``low_light`` condition
+    (x0.25-0.42) stays unseen.
+    """
+    gain = torch.as_tensor(rng.uniform(0.9, 1.1, 3), dtype=image.dtype, device=image.device)[:, None, None]
+    return (image.clamp(0.0, 1.0) ** float(rng.uniform(0.7, 1.5)) * gain * float(rng.uniform(0.5, 1.3))).clamp_(0.0, 1.0)
+
+
+def to_target(sample: CocoSample, device: torch.device, flip: bool = False, light: np.random.Generator | None = None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """A sample as torchvision's (image CHW float in [0, 1], target dict), flipped left-right if asked, its light jittered with ``light``'s draws."""
     rgb, boxes, masks = sample.rgb, sample.boxes.copy(), sample.masks
     if flip:
         # copies: ascontiguousarray keeps the negative strides of an empty (0, H, W) array
@@ -136,6 +154,8 @@ def to_target(sample: CocoSample, device: torch.device, flip: bool = False) -> t
         rgb, masks = rgb[:, ::-1].copy(), masks[:, :, ::-1].copy()
         boxes[:, [0, 2]] = w - boxes[:, [2, 0]]
     image = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).float().div_(255.0).to(device)
+    if light is not None:
+        image = jitter_light(image, light)
     target = {
         "boxes": torch.from_numpy(boxes).to(device),
         "labels": torch.from_numpy(sample.labels).to(device),
@@ -212,7 +232,7 @@ def train(
         spent = float(state.get("seconds", 0.0))
     else:
         variant = settings.variant
-        model = build_model(variant, len(dataset.categories) + 1, settings.min_size, settings.max_size)
+        model = build_model(variant, len(dataset.categories) + 1, settings.min_size, settings.max_size, normalise=settings.normalise)
     model.roi_heads.fg_bg_sampler.batch_size_per_image = settings.rois_per_image
     model.to(device).train()
     optimiser = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=settings.lr, weight_decay=settings.weight_decay)
@@ -256,7 +276,10 @@ def train(
                 run_progress = max(iteration / planned, elapsed / settings.budget_s if settings.budget_s else 0.0)
                 for group in optimiser.param_groups:
                     group["lr"] = learning_rate(settings, iteration, run_progress)
-                batch = [to_target(dataset[int(i)], device, settings.flip and bool(rng.random() < 0.5)) for i in order[b * settings.batch_size : (b + 1) * settings.batch_size]]
+                batch = [
+                    to_target(dataset[int(i)], device, settings.flip and bool(rng.random() < 0.5), rng if settings.light_jitter else None)
+                    for i in order[b * settings.batch_size : (b + 1) * settings.batch_size]
+                ]
                 images, targets = zip(*batch)
                 losses = model(list(images), list(targets))
                 loss = sum(losses.values())
