@@ -239,3 +239,16 @@ def test_a_curved_row_is_followed_to_its_last_vine():
     assert score.visited == score.total_vines == 10 and score.false_vines == 0 and not score.visited_twice
     assert result.exit_code == 0
     assert score.stats()["mean_m"] < 0.08
+
+
+@pytest.mark.slow
+def test_stakes_beside_the_row_do_not_tilt_the_approach_heading():
+    # false_positives, seed 0: bark-coloured stakes 0.45-1.2 m off the row are confirmed
+    # tracks too; the row tangent's first fit took those within 0.6 m of the line, tilted
+    # the approach heading and left vines 2, 3 and 5 16-27 cm off (9.1 cm mean) while the
+    # measured residuals said 1-2 cm
+    result, score, _ = _run_scenario("false_positives", 0)
+    assert score.visited == score.total_vines == 8 and score.false_vines == 0
+    assert result.exit_code == 0
+    stats = score.stats()
+    assert stats["mean_m"] < 0.05 and stats["max_m"] < 0.14

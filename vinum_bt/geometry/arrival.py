@@ -140,7 +140,8 @@ def row_tangent(
 ) -> tuple[float, float] | None:
     """The row direction at ``at``: the tangent at ``at`` of a curve fitted through the row's ``points``.
 
-    The fit starts from the points within ``2 * band`` of the row line through ``at`` and
+    The fit starts from the points within ``band`` of the row line through ``at`` (not the
+    stakes beside it) and
     ``seed`` metres either side of it along the row (at least the three nearest), and grows
     a metre at a time up to ``window`` metres, each time taking the points within
     ``band`` of the curve fitted so far: a line, or a parabola (in the row's frame) once
@@ -156,7 +157,7 @@ def row_tangent(
     n0 = np.array([-d0[1], d0[0]])
     s, lat = (pts - here) @ d0, (pts - here) @ n0
     reach = min(seed, window)
-    near = (np.abs(s) <= window) & (np.abs(lat) <= 2 * band)  # the row line may be a curved row's chord
+    near = (np.abs(s) <= window) & (np.abs(lat) <= band)
     chosen = near & (np.abs(s) <= reach)
     if int(chosen.sum()) < 3:  # at least the three nearest along the row: two jittered trunks tilt a line
         nearest = np.flatnonzero(near)[np.argsort(np.abs(s[near]))[:3]]
