@@ -315,11 +315,16 @@ class CheckArrival(MissionLeaf):
         return Status.SUCCESS
 
     def _unmeasured(self, vine: VineTrack, record: Corrections) -> Status:
-        """No landmark seen again: the map follows the drift last measured (a walk drifts much as the one before), so the next track is not stale."""
+        """No landmark seen again: the map follows the drift last measured (a walk drifts much as the one before), so the next track is not stale.
+
+        Only the shift under the robot is applied: a rotation about the map's origin
+        applied again would swing the far end of the row.
+        """
         drift = self.get_input("drift") if self.blackboard_client.exists("drift") else None
         if isinstance(drift, Relocation) and self.blackboard_client.exists("filter"):
-            self.get_input("filter").transform(drift.rotation, drift.translation)
-            return self._finish(vine, record, None, reason="no landmark seen again; the map moved by the drift last measured", drift_m=math.hypot(*drift.translation))
+            shift = drift.shift_at(self.context.robot.base_pose())
+            self.get_input("filter").transform(((1.0, 0.0), (0.0, 1.0)), shift)
+            return self._finish(vine, record, None, reason="no landmark seen again; the map moved by the drift last measured", drift_m=math.hypot(*shift))
         return self._finish(vine, record, None, reason="no landmark seen again")
 
     def update(self) -> Status:

@@ -111,25 +111,30 @@ def test_the_correction_converges_with_hyqreal_and_beats_the_open_loop():
 
 
 @pytest.mark.slow
-def test_a_far_row_end_vine_is_sighted_again_from_a_staging_pose_and_corrected():
+@pytest.mark.parametrize("reach", [0.0, 0.75])
+def test_a_far_row_end_vine_is_sighted_again_from_a_staging_pose_and_corrected(reach):
     # two_rows, seed 0: vine 16 (the first of the second side, after the turn) is sighted
-    # from far with no landmark beyond it; open loop it arrived 19.7 cm off
+    # from far with no landmark within sight_range beyond it; open loop it arrived 19.7 cm
+    # off. Without the farther landmarks (landmark_reach 0) it is staged; with them its
+    # arrival is measured through them
     py_trees.blackboard.Blackboard.clear()
     robot = make_sim_robot("two_rows", "hyqreal", seed=0)
     try:
         context = MissionContext(robot=robot)
         events = []
         context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
-        Runner(build_tree(load_tree("vineyard_row_both_sides"), context), context, rate_hz=10.0, max_time=600.0).run()
+        Runner(build_tree(load_tree("vineyard_row_both_sides", params={"landmark_reach": reach}), context), context, rate_hz=10.0, max_time=600.0).run()
         score = robot.score()
     finally:
         robot.close()
         py_trees.blackboard.Blackboard.clear()
     staged = [e.data["vine_id"] for e in events if isinstance(e, Staged)]
-    assert staged, "a far target with no landmark beyond it is approached in two legs"
     residuals = {e.data["vine_id"]: e.data for e in events if isinstance(e, Residual)}
-    for vine_id in staged:
+    if not reach:
+        assert staged, "a far target with no landmark beyond it is approached in two legs"
+    for vine_id in staged or [16]:
         assert residuals[vine_id]["measured"] and residuals[vine_id]["residual_m"] <= 0.03
+    assert score.visited == score.total_vines == 16
     assert score.stats()["max_m"] < 0.15
 
 

@@ -17,6 +17,7 @@ params:
   step_timeout: 15.0          # mission seconds for one corrective step
   sight_frames: 2             # frames per sighting / per residual measurement
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
+  landmark_reach: 0.75        # ... unless none would stay in view after the walk: then those up to this much farther (m) too; 0 never
   stage: true                 # closed loop, no landmark beyond a far target: sight it again from a staging pose first
   tangent_window: 3.0         # the approach heading: the tangent of the row's confirmed vines this far (m) either side of the target (a line or parabola, docs/accuracy.md); 0: the objects in view only
 subtrees:
@@ -28,7 +29,7 @@ subtrees:
         children:
           - SightVine:
               name: SightVine
-              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}"}
+              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}"}
           - selector:
               name: Stage
               memory: true
@@ -44,7 +45,7 @@ subtrees:
                             NavigateTo: {name: GoToStaging, ports: {goal: "{staging}", timeout: "${nav_timeout}"}}
                       - SightVine:
                           name: SightAgain
-                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}"}
+                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}"}
           - retry:
               name: Reach
               num_failures: ${nav_attempts}

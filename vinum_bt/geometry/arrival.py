@@ -98,6 +98,11 @@ class Relocation:
     rotation: tuple[tuple[float, float], tuple[float, float]] = ((1.0, 0.0), (0.0, 1.0))
     translation: tuple[float, float] = (0.0, 0.0)
 
+    def shift_at(self, pose: Pose2D) -> tuple[float, float]:
+        """How far the motion moves the point under ``pose``: the drift there, as a pure translation."""
+        (a, b), (c, d) = self.rotation
+        return (a * pose.x + b * pose.y + self.translation[0] - pose.x, c * pose.x + d * pose.y + self.translation[1] - pose.y)
+
 
 def take_sighting(
     vine_id: int,
