@@ -14,7 +14,9 @@ vines handled (a gap longer than ``gap_factor`` spacings) or after them (fewer t
 in the vine book and the ledger (:func:`vinum_bt.geometry.row_gaps.suspected_missing`).
 The row is **complete** when no more than ``max_skipped`` vines were skipped,
 ``max_failed`` failed, ``max_missing`` are suspected missing, no confirmed vine on the
-row was left unvisited (near the row line, or past the last vine on the curve through
+row was left unvisited (within ``lateral_tolerance`` of the polyline through the vines
+handled, or of the row line beyond them, and not level with a vine handled -- less than a third
+of a spacing from it along the row, where no other vine can stand -- or past the last vine on the curve through
 the vines handled: a row bending away from a straight line,
 :func:`~vinum_bt.geometry.row_gaps.continuing_the_row`), no line of unvisited confirmed trunks (at least
 ``min_line``, and three quarters as many as the vines handled: a rival row, not three
@@ -39,7 +41,7 @@ from behaviours.base import MissionLeaf
 from vinum_bt.events import RowCompleted, SuspectedMissing
 from vinum_bt.geometry.linefit import perpendicular_distances
 from vinum_bt.geometry.next_vine import same_trunk_ids
-from vinum_bt.geometry.row_gaps import continuing_the_row, row_spacing, spacing_agreement, suspected_missing
+from vinum_bt.geometry.row_gaps import beside_a_vine, continuing_the_row, distance_from_row, row_spacing, spacing_agreement, suspected_missing
 from vinum_bt.geometry.row_ransac import ransac_inliers
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import RowLine, VineStatus, VineTrack
@@ -128,14 +130,14 @@ class RowComplete(MissionLeaf):
         return Status.SUCCESS
 
     def _on_row(self, tracks: list[VineTrack], row: RowLine, found: list[tuple[float, float]]) -> list[int]:
-        """Ids of the unvisited ``tracks`` on the row: near its line, or past its last vine on the curve through the vines ``found``."""
+        """Ids of the unvisited ``tracks`` on the row: near it (the vines ``found``, or its line beyond them), or past its last vine on their curve."""
         if not tracks:
             return []
         tolerance = float(self.get_input("lateral_tolerance"))
-        pts = np.array([[t.x, t.y] for t in tracks])
-        near = perpendicular_distances(pts, np.array(row.point), np.array(row.direction)) <= tolerance
+        points = [(t.x, t.y) for t in tracks]
         spacing = float(self.get_input("spacing")) or row_spacing(found, row) or 1.0
-        bending = set(continuing_the_row(found, [(t.x, t.y) for t in tracks], row, tolerance, 2.5 * spacing))
+        near = (distance_from_row(found, points, row) <= tolerance) & ~beside_a_vine(found, points, row, spacing / 3)
+        bending = set(continuing_the_row(found, points, row, tolerance, 2.5 * spacing))
         return sorted(t.id for k, (t, n) in enumerate(zip(tracks, near, strict=True)) if n or k in bending)
 
     def _line_beside(self, tracks: list[VineTrack], row: RowLine, handled: int) -> list[int]:

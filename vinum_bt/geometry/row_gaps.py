@@ -31,11 +31,11 @@ import numpy as np
 
 from vinum_bt.geometry.approach import approach_pose
 from vinum_bt.geometry.arrival import view_standoff
-from vinum_bt.geometry.linefit import along
+from vinum_bt.geometry.linefit import along, perpendicular_distances
 from vinum_bt.geometry.viewing import staging_pose
 from vinum_bt.types import Pose2D, RowLine, RowSide
 
-__all__ = ["row_spacing", "spacing_agreement", "suspected_missing", "continuing_the_row", "gap_view_pose"]
+__all__ = ["row_spacing", "spacing_agreement", "suspected_missing", "distance_from_row", "beside_a_vine", "continuing_the_row", "gap_view_pose"]
 
 
 def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, spacing: float, tolerance: float = 0.25) -> float:
@@ -48,6 +48,43 @@ def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, sp
     ratio = np.diff(s) / spacing
     whole = np.round(ratio)
     return float(np.mean((whole >= 1) & (np.abs(ratio - whole) <= tolerance)))
+
+
+def distance_from_row(found: Sequence[tuple[float, float]], points: Sequence[tuple[float, float]], row: RowLine) -> np.ndarray:
+    """Each point's distance (m) from the row: from the polyline through the ``found`` vines where it lies along their span, else from ``row``'s line.
+
+    A working line fitted locally (a curved row's tangent at its end) strays from the
+    row's first vines; the vines handled say where the row really ran.
+    """
+    q = np.asarray(points, float).reshape(-1, 2)
+    p0, d = np.array(row.point, float), np.array(row.direction, float)
+    result = perpendicular_distances(q, p0, d) if len(q) else np.zeros(0)
+    if len(found) < 2 or not len(q):
+        return result
+    f = np.asarray(found, float).reshape(-1, 2)
+    f = f[np.argsort(along(f, p0, d), kind="stable")]
+    s_found, s_query = along(f, p0, d), along(q, p0, d)
+    inside = (s_query >= s_found[0]) & (s_query <= s_found[-1])
+    a, b = f[:-1], f[1:]
+    ab = b - a
+    for k in np.flatnonzero(inside):
+        t = np.clip(np.einsum("ij,ij->i", q[k] - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12), 0.0, 1.0)
+        result[k] = float(np.min(np.hypot(*(a + t[:, None] * ab - q[k]).T)))
+    return result
+
+
+def beside_a_vine(found: Sequence[tuple[float, float]], points: Sequence[tuple[float, float]], row: RowLine, reach: float) -> np.ndarray:
+    """Whether each point stands level with one of the ``found`` vines: less than ``reach`` m from it along ``row``.
+
+    Vines stand a spacing apart along the row, so a trunk level with a vine handled
+    (a stake beside it, or the same trunk seen from afar) is not a vine of its own.
+    """
+    q = np.asarray(points, float).reshape(-1, 2)
+    if not len(found) or not len(q):
+        return np.zeros(len(q), dtype=bool)
+    p0, d = np.array(row.point, float), np.array(row.direction, float)
+    s_found = along(np.asarray(found, float).reshape(-1, 2), p0, d)
+    return np.asarray(np.abs(along(q, p0, d)[:, None] - s_found[None, :]).min(axis=1) < reach)
 
 
 def continuing_the_row(found: Sequence[tuple[float, float]], points: Sequence[tuple[float, float]], row: RowLine, tolerance: float, reach: float) -> list[int]:
