@@ -184,13 +184,16 @@ class SightVine(MissionLeaf):
         self.emit(Staged(vine_id=vine_id, goal=staging, standoff_m=standoff, turn_rad=turn))
 
     def _reach_further(self, sighting: Sighting, goal: Pose2D, beyond: list[tuple[float, float]]) -> Sighting:
-        """``sighting`` with the objects ``beyond`` max_range as landmarks too, when none of its own stays in view after the walk.
+        """``sighting`` with the row's trunks ``beyond`` max_range as landmarks too, when none of its own stays in view after the walk.
 
         At 0.8 m spacing the only landmark is often the next trunk, which a walk that
         overshoots its goal turns out of the camera's view; nothing is then measured
         and the map stops following the drift. Farther trunks (noisier depth) are
         better than none.
         """
+        (tx, ty), (ux, uy) = sighting.target, sighting.direction
+        band = float(self.get_input("band"))
+        beyond = [p for p in beyond if abs((p[0] - tx) * uy - (p[1] - ty) * ux) <= band]  # the row's trunks further on, not whatever stands past its end
         if not beyond:
             return sighting
         camera = self._camera(0.0, 0.0)
@@ -246,9 +249,9 @@ class SightVine(MissionLeaf):
             d, side = approach_geometry(approach)
             line = RowLine(point=sighting.target, direction=sighting.direction)
             goal = approach_pose(vine.id, sighting.target, line, (pose.x, pose.y), d, robot.profile.arm_mount, side).goal
+            far = self.get_input("stage") and not landmarks_beyond(sighting, band)  # the farther objects' depth is too noisy to save the staging walk
             sighting = self._reach_further(sighting, goal, beyond)
             self._set_output("sighting", sighting)
-            far = self.get_input("stage") and not landmarks_beyond(sighting, band)
             camera = self._camera(float(self.get_input("view_margin")), float(self.get_input("stage_range")))
             back = view_standoff(goal, sighting.target, camera.xy, camera.yaw, camera.half_fov, camera.min_range) if far else None
             if back is not None and math.hypot(goal.x - pose.x, goal.y - pose.y) > back + float(self.get_input("stage_slack")):
