@@ -8,7 +8,12 @@
   the cost does not depend on the weights beyond how many detections pass the
   threshold), on the CPU, and on CUDA when there is one.
 
+* with ``--trained CKPT --images DIR``: the trained segmenter (what a mission runs,
+  ``MaskRCNNSegmenter.segment``: forward pass, mask cut-out) on real frames, 1 and 2
+  torch threads interleaved three times, median and p90 per thread count.
+
     .venv/bin/python benchmarks/perception_latency.py [--repeats 20] [--skip-maskrcnn]
+    .venv/bin/python benchmarks/perception_latency.py --trained ~/.cache/vinum_bt/detector/sim.pt --images ~/.cache/vinum_bt/datasets/sim/valid
 """
 
 from __future__ import annotations
@@ -110,11 +115,46 @@ def maskrcnn(repeats: int) -> None:
                 print(f"  {variant:16} {label:22} {timed(_forward(model, tensor, device), max(3, repeats // 4)):8.1f}")
 
 
+def trained(checkpoint: str, images: str, count: int = 30) -> None:
+    import statistics
+
+    import torch
+
+    from vinum_bt.perception.config import MaskRCNNConfig
+    from vinum_bt.perception.maskrcnn import MaskRCNNSegmenter
+
+    files = sorted(Path(images).expanduser().rglob("*.png"))
+    frames = [cv2.cvtColor(cv2.imread(str(f)), cv2.COLOR_BGR2RGB) for f in files[: 4 * count]]
+    if not frames:
+        raise SystemExit(f"no PNG images under {images}")
+    shape = max({f.shape for f in frames}, key=lambda s: sum(f.shape == s for f in frames))
+    frames = [f for f in frames if f.shape == shape][:count]
+    segmenter = MaskRCNNSegmenter(MaskRCNNConfig(checkpoint=str(Path(checkpoint).expanduser()), device="cpu", score_threshold=0.5, detections_per_img=20))
+    times: dict[int, list[float]] = {1: [], 2: []}
+    for _ in range(3):  # interleaved, so the machine's load falls on both alike
+        for threads in times:
+            torch.set_num_threads(threads)
+            segmenter.segment(frames[0])
+            for frame in frames:
+                start = time.perf_counter()
+                segmenter.segment(frame)
+                times[threads].append((time.perf_counter() - start) * 1000)
+    print(f"trained Mask R-CNN, {len(frames)} frames {shape[1]}x{shape[0]}, CPU (ms per frame)")
+    for threads, t in times.items():
+        t.sort()
+        print(f"  {threads} thread(s): median {statistics.median(t):6.1f}, p90 {t[int(0.9 * len(t))]:6.1f}  (target <= 150 ms on 2 threads)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--skip-maskrcnn", action="store_true")
+    parser.add_argument("--trained", metavar="CKPT", help="time this trained checkpoint on --images instead")
+    parser.add_argument("--images", metavar="DIR", help="a folder of PNG frames (e.g. an exported dataset's valid/)")
     args = parser.parse_args()
+    if args.trained:
+        trained(args.trained, args.images or ".")
+        return
     colour_path(args.repeats)
     reliable_depth(args.repeats)
     if not args.skip_maskrcnn:
