@@ -194,7 +194,7 @@ def _predict(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``vinum detector train|eval|predict``."""
-    from vinum_bt.perception.config import VARIANTS
+    from vinum_bt.perception.config import NORMALISATIONS, VARIANTS
 
     parser = subparsers.add_parser("detector", help="train, evaluate and try the trunk segmenters", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="detector_command", metavar="SUBCOMMAND", parser_class=type(parser))
@@ -229,7 +229,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--no-flip", action="store_true", help="no random horizontal flips")
     train.add_argument(
         "--normalise",
-        choices=("imagenet", "per_image"),
+        choices=NORMALISATIONS,
         default=None,
         help="input normalisation: imagenet (fixed mean/std) or per_image (each image to zero mean, unit std: dim and foggy frames look like clear ones); default imagenet, preset sim: per_image",
     )

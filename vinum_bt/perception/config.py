@@ -32,12 +32,16 @@ __all__ = [
     "load_perception_config",
     "default_config_path",
     "VARIANTS",
+    "NORMALISATIONS",
     "override",
 ]
 
 VARIANTS = ("mobilenet_v3_lite", "mobilenet_v3", "resnet50_fpn_v2")
 """The Mask R-CNN variants: the CPU-trainable MobileNetV3 one with a slim FPN and heads,
 torchvision's MobileNetV3-Large FPN layout, and torchvision's R50-FPN v2."""
+
+NORMALISATIONS = ("imagenet", "per_image")
+"""How a Mask R-CNN normalises an image before the network (:mod:`vinum_bt.perception.maskrcnn`)."""
 
 
 @dataclass(frozen=True)

@@ -51,12 +51,11 @@ from torchvision.models.detection.transform import GeneralizedRCNNTransform
 from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
 
 from vinum_bt.errors import Position, VinumError
-from vinum_bt.perception.config import VARIANTS, MaskRCNNConfig
+from vinum_bt.perception.config import NORMALISATIONS, VARIANTS, MaskRCNNConfig
 from vinum_bt.perception.segmenter import Instance
 
 __all__ = [
     "CHECKPOINT_FORMAT",
-    "NORMALISATIONS",
     "PerImageTransform",
     "build_model",
     "resolve_device",
@@ -71,8 +70,6 @@ __all__ = [
 
 CHECKPOINT_FORMAT = "vinum_bt.maskrcnn/1"
 _LITE_CHANNELS = 64
-NORMALISATIONS = ("imagenet", "per_image")
-"""How an image is normalised before the network (the module docstring)."""
 
 
 class PerImageTransform(GeneralizedRCNNTransform):

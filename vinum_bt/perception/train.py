@@ -41,7 +41,7 @@ class TrainSettings:
     ``max_iterations`` (0: none) stops the call early, for smoke runs;
     ``budget_s`` (0: none) is the total training wall-clock time; ``schedule`` is
     ``constant`` or ``cosine`` after ``warmup`` iterations; ``normalise`` is the
-    network's input normalisation (:data:`~vinum_bt.perception.maskrcnn.NORMALISATIONS`)
+    network's input normalisation (:data:`~vinum_bt.perception.config.NORMALISATIONS`)
     and ``light_jitter`` draws a camera exposure, gamma and white balance per image
     (:func:`jitter_light`).
     """
