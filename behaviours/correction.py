@@ -52,7 +52,7 @@ from behaviours.base import MissionLeaf
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from vinum_bt.events import Corrected, Residual, Sighted, Staged
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
-from vinum_bt.geometry.arrival import Relocation, Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff
+from vinum_bt.geometry.arrival import Relocation, Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff, with_farther_landmarks
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.viewing import CameraView, PointMerger, approach_geometry, half_fov, staging_pose, view_turn
 from vinum_bt.runner.context import MissionContext
@@ -183,26 +183,6 @@ class SightVine(MissionLeaf):
         self._set_output("stage_first", True)
         self.emit(Staged(vine_id=vine_id, goal=staging, standoff_m=standoff, turn_rad=turn))
 
-    def _reach_further(self, sighting: Sighting, goal: Pose2D, beyond: list[tuple[float, float]]) -> Sighting:
-        """``sighting`` with the row's trunks ``beyond`` max_range as landmarks too, when none of its own stays in view after the walk.
-
-        At 0.8 m spacing the only landmark is often the next trunk, which a walk that
-        overshoots its goal turns out of the camera's view; nothing is then measured
-        and the map stops following the drift. Farther trunks (noisier depth) are
-        better than none.
-        """
-        (tx, ty), (ux, uy) = sighting.target, sighting.direction
-        band = float(self.get_input("band"))
-        beyond = [p for p in beyond if abs((p[0] - tx) * uy - (p[1] - ty) * ux) <= band]  # the row's trunks further on, not whatever stands past its end
-        if not beyond:
-            return sighting
-        camera = self._camera(0.0, 0.0)
-        ahead = float(self.get_input("overshoot"))
-        past = Pose2D(goal.x + ahead * math.cos(goal.yaw), goal.y + ahead * math.sin(goal.yaw), goal.yaw)
-        if any(camera.sees(goal, p) and camera.sees(past, p) for p in sighting.landmarks):
-            return sighting
-        return dataclasses.replace(sighting, landmarks=sighting.landmarks + tuple(beyond))
-
     def update(self) -> Status:
         self._set_output("stage_first", False)
         if not self.get_input("enabled"):
@@ -217,8 +197,10 @@ class SightVine(MissionLeaf):
         if seen is None and self.context.now() - self._started < float(self.get_input("timeout")):
             self.feedback_message = "looking at the vine"
             return Status.RUNNING
-        points = [p for p in seen or [] if math.hypot(p[0] - pose.x, p[1] - pose.y) <= max_range]
-        beyond = [p for p in seen or [] if p not in points]
+        points: list[tuple[float, float]] = []
+        beyond: list[tuple[float, float]] = []
+        for p in seen or []:
+            (points if math.hypot(p[0] - pose.x, p[1] - pose.y) <= max_range else beyond).append(p)
         vine: VineTrack = self.get_input("vine")
         approach: Approach = self.get_input("approach")
         row: RowLine = self.get_input("row")
@@ -250,7 +232,7 @@ class SightVine(MissionLeaf):
             line = RowLine(point=sighting.target, direction=sighting.direction)
             goal = approach_pose(vine.id, sighting.target, line, (pose.x, pose.y), d, robot.profile.arm_mount, side).goal
             far = self.get_input("stage") and not landmarks_beyond(sighting, band)  # the farther objects' depth is too noisy to save the staging walk
-            sighting = self._reach_further(sighting, goal, beyond)
+            sighting = with_farther_landmarks(sighting, beyond, goal, self._camera(0.0, 0.0), float(self.get_input("overshoot")), band)
             self._set_output("sighting", sighting)
             camera = self._camera(float(self.get_input("view_margin")), float(self.get_input("stage_range")))
             back = view_standoff(goal, sighting.target, camera.xy, camera.yaw, camera.half_fov, camera.min_range) if far else None

@@ -257,3 +257,18 @@ def test_stakes_beside_the_row_do_not_tilt_the_approach_heading():
     assert result.exit_code == 0
     stats = score.stats()
     assert stats["mean_m"] < 0.05 and stats["max_m"] < 0.14
+
+
+def test_farther_landmarks_are_added_only_when_the_sightings_own_would_leave_the_view():
+    from vinum_bt.geometry.arrival import with_farther_landmarks
+    from vinum_bt.geometry.viewing import CameraView
+
+    camera = CameraView((0.3, 0.0), 0.0, 0.6, 0.3)  # forward, +-0.6 rad
+    goal = Pose2D(0.0, -0.9, 0.0)  # beside the target at the origin, facing down the row (+x)
+    farther = [(3.2, 0.02), (3.5, 1.5)]  # the row's trunk further on; a stake well off the row
+    lost = Sighting(1, (0.0, 0.0), ((0.8, 0.0),), (1.0, 0.0))  # the next trunk: 48 deg off the axis after the walk
+    widened = with_farther_landmarks(lost, farther, goal, camera, 0.3, 0.3)
+    assert widened.landmarks == ((0.8, 0.0), (3.2, 0.02)) and widened.target == lost.target
+    kept = Sighting(1, (0.0, 0.0), ((2.4, 0.0),), (1.0, 0.0))  # still in view from the goal and 0.3 m past it
+    assert with_farther_landmarks(kept, farther, goal, camera, 0.3, 0.3) is kept
+    assert with_farther_landmarks(lost, [(3.5, 1.5)], goal, camera, 0.3, 0.3) is lost  # past the row's end: nothing of the row

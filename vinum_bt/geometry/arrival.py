@@ -63,6 +63,7 @@ __all__ = [
     "step_goal",
     "Relocation",
     "landmarks_beyond",
+    "with_farther_landmarks",
     "view_standoff",
 ]
 
@@ -289,6 +290,27 @@ def landmarks_beyond(sighting: Sighting, margin: float) -> int:
         return 0
     pts = np.asarray(sighting.landmarks, float).reshape(-1, 2) - np.asarray(sighting.target, float)
     return int(np.sum(pts @ np.asarray(sighting.direction, float) > margin))
+
+
+def with_farther_landmarks(sighting: Sighting, farther: Sequence[tuple[float, float]], goal: Pose2D, camera: CameraView, overshoot: float, band: float) -> Sighting:
+    """``sighting`` with the row's trunks among ``farther`` as landmarks too, when none of its own stays in view after the walk.
+
+    At 0.8 m spacing the only landmark is often the next trunk, which a walk that
+    overshoots its goal turns out of the camera's view; nothing is then measured and
+    the map stops following the drift. A landmark stays in view when ``camera`` sees it
+    from ``goal`` and from ``overshoot`` metres past it. The points of ``farther`` (seen
+    beyond the sighting's range: noisier depth, better than none) count only within
+    ``band`` of the row line through the target: the row's trunks further on, never
+    whatever stands past its end.
+    """
+    past = Pose2D(goal.x + overshoot * math.cos(goal.yaw), goal.y + overshoot * math.sin(goal.yaw), goal.yaw)
+    if not farther or any(camera.sees(goal, p) and camera.sees(past, p) for p in sighting.landmarks):
+        return sighting
+    pts = np.asarray(farther, float).reshape(-1, 2)
+    on_row = perpendicular_distances(pts, np.asarray(sighting.target, float), np.asarray(sighting.direction, float)) <= band
+    if not on_row.any():
+        return sighting
+    return Sighting(sighting.vine_id, sighting.target, sighting.landmarks + tuple((float(x), float(y)) for x, y in pts[on_row]), sighting.direction)
 
 
 def view_standoff(

@@ -101,9 +101,8 @@ def _nearest_line(lines: Sequence[RowLine], robot: Pose2D) -> RowLine:
     )
 
 
-def _local(near: np.ndarray, pts: np.ndarray, previous: RowLine, robot: Pose2D, window: float, need: int) -> np.ndarray:
-    """``near`` narrowed to the trunks within ``window`` m along the row of the robot (at least the ``need`` nearest)."""
-    p0, d0 = np.array(previous.point), np.array(previous.direction)
+def _local(near: np.ndarray, pts: np.ndarray, p0: np.ndarray, d0: np.ndarray, robot: Pose2D, window: float, need: int) -> np.ndarray:
+    """``near`` narrowed to the trunks within ``window`` m along the line (``p0``, ``d0``) of the robot (at least the ``need`` nearest)."""
     gap = np.abs(along(pts, p0, d0) - float(along(np.array([[robot.x, robot.y]]), p0, d0)[0]))
     idx = np.flatnonzero(near)
     keep = idx[gap[idx] <= window]
@@ -120,7 +119,7 @@ def _updated(pts: np.ndarray, ids: Sequence[int], previous: RowLine, robot: Pose
     if int(near.sum()) < max(2, min_points):
         return previous
     if window > 0:
-        near = _local(near, pts, previous, robot, window, max(2, min_points))
+        near = _local(near, pts, p0, d0, robot, window, max(2, min_points))
     centroid, direction, residual = tls_line(pts[near])
     for _ in range(2 if trim is not None else 0):  # robust: drop band trunks off the refitted line (a stake beside the row)
         kept = near & (perpendicular_distances(pts, centroid, direction) <= trim)
