@@ -56,6 +56,7 @@ class NextGap(MissionLeaf):
 
     INPUT_PORTS = {
         "book": PortInformation(VineBook, description="the row's vine book: the vines handled"),
+        "tracks": PortInformation(list[VineTrack], required=False, description="the confirmed vines: a handled vine is where its track is now (the map follows the drift)"),
         "row": PortInformation(RowLine, description="the working row line"),
         "spacing": PortInformation(float, description="the row's vine spacing (m) when known; 0 estimates it from the vines handled", default_value=0.0),
         "gap_factor": PortInformation(float, description="a gap longer than this many spacings between handled vines is looked at again", default_value=1.5),
@@ -93,7 +94,7 @@ class NextGap(MissionLeaf):
             return Status.FAILURE
         book: VineBook = self.get_input("book")
         row: RowLine = self.get_input("row")
-        found = book.found()
+        found = book.found(self.get_input("tracks") if self.blackboard_client.exists("tracks") else ())
         spacing = float(self.get_input("spacing"))
         expected = suspected_missing(found, row, spacing=spacing, factor=float(self.get_input("gap_factor")), expected_vines=int(self.get_input("expected_vines")))
         near = 0.4 * (spacing or 0.8)  # the same gap, seen again after a refit
@@ -149,7 +150,7 @@ class SelectGapVine(MissionLeaf):
         book: VineBook = self.get_input("book")
         handled = book.handled_ids()
         tracks: list[VineTrack] = self.get_input("tracks")
-        seen_twice = tracks_near(tracks, book.found(), float(self.get_input("same_vine_radius")))
+        seen_twice = tracks_near(tracks, book.found(tracks), float(self.get_input("same_vine_radius")))
         candidates = [t for t in tracks if t.id not in handled and t.id not in seen_twice and math.hypot(t.x - x, t.y - y) <= float(self.get_input("radius"))]
         if not candidates:
             self.feedback_message = f"no vine found in the gap at ({x:.2f}, {y:.2f})"

@@ -96,7 +96,7 @@ class RowComplete(MissionLeaf):
         beside: list[int] = []
         missing: list[tuple[float, float]] = []
         if row is not None:
-            found = book.found()
+            found = book.found(tracks)
             on_row = self._on_row([t for t in tracks if t.id in unvisited], row, found)
             handled = len(found)
             beside = self._line_beside([t for t in tracks if t.id in unvisited and t.id not in on_row], row, handled)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from sim_truth import MissionEvents
 
 from vinum_bt.events import GapRelook, SuspectedMissing
 from vinum_bt.geometry.row_gaps import gap_view_pose, suspected_missing
@@ -27,11 +28,11 @@ from vinum_bt.types import RowLine
 ODD_VINE = {"rows": {"vines": 6}, "trunk": {"odd_vines": [3], "odd_colour": [30, 22, 15], "odd_diameter": 0.03}}
 
 
-def _mission(scenario, params: dict | None = None):
+def _mission(scenario, params: dict | None = None, truth: tuple[float, float] | None = None):
     robot = make_sim_robot(scenario, "hyqreal", seed=0)
     context = MissionContext(robot=robot)
-    events: list = []
-    context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+    events = MissionEvents(robot, truth)
+    context.events.subscribe(events)
     result = Runner(build_tree(load_tree("vineyard_row", params=params or {}), context), context, rate_hz=10.0, max_time=400.0).run()
     robot.close()
     return result, robot.score(), events
@@ -66,10 +67,11 @@ def test_a_vine_hard_to_see_from_the_path_is_found_by_the_relook_and_visited(tmp
 @pytest.mark.slow
 def test_a_truly_missing_vine_is_still_suspected_missing_after_the_relook(tmp_path):
     row = write_variant(tmp_path / "gap.yaml", "default_row", {"rows": {"vines": 6, "missing": [3]}})
-    result, score, events = _mission(row)
+    result, score, events = _mission(row, truth=(2.4, 0.0))  # vine 3 of a 0.8 m row
     assert [e for e in events if isinstance(e, GapRelook)], "the gap was looked at again"
     (missing,) = [e for e in events if isinstance(e, SuspectedMissing)]
-    assert math.hypot(missing.x - 2.4, missing.y) < 0.25
+    expected = events.truth_at(missing)  # in the map frame the mission works in then
+    assert math.hypot(missing.x - expected[0], missing.y - expected[1]) < 0.15
     assert result.exit_code == INCOMPLETE_EXIT and score.visited == 5 and not score.false_vines
     (headline,) = result.incomplete
     assert headline.startswith("ROW INCOMPLETE: 1 vine(s) suspected missing (-1 at (2.")

@@ -116,6 +116,17 @@ def test_the_vine_book_only_moves_forward_and_lists_handled_vines():
     assert book.count(VineStatus.PRUNED) == 1 and 3 not in book
 
 
+def test_a_handled_vine_is_found_where_its_track_is_now():
+    """The map follows the measured drift (the tracks move); the book's positions are of the moment each vine was marked."""
+    book = VineBook()
+    book.mark(1, 0.0, 0.0, VineStatus.PRUNED, 1.0)
+    book.mark(2, 0.8, 0.0, VineStatus.SKIPPED, 2.0)
+    book.mark(3, 1.6, 0.0, VineStatus.MISSING, 3.0)
+    moved = [VineTrack(1, 0.3, 0.4, 5, 0.0, True), VineTrack(3, 1.9, 0.4, 5, 0.0, True), VineTrack(9, 5.0, 5.0, 5, 0.0, True)]
+    assert book.found() == [(0.0, 0.0), (0.8, 0.0)]
+    assert book.found(moved) == [(0.3, 0.4), (0.8, 0.0)]  # vine 2 has no track left: where it was marked; 3 is not found
+
+
 @given(
     st.floats(-10, 10),
     st.floats(-10, 10),

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from sim_truth import MissionEvents
 
 from vinum_bt.events import PruneStarted, RowCompleted, RunEnded, SuspectedMissing
 from vinum_bt.mission.ledger import Ledger, RowLedger
@@ -22,14 +23,23 @@ from vinum_bt.types import VineStatus
 pytestmark = pytest.mark.slow  # whole missions
 
 
-def _mission(scenario, params: dict | None = None, ledger: RowLedger | None = None, tree: str = "vineyard_row", seed: int = 0):
+def _mission(
+    scenario,
+    params: dict | None = None,
+    ledger: RowLedger | None = None,
+    tree: str = "vineyard_row",
+    seed: int = 0,
+    truth: tuple[float, float] | None = None,
+    in_map: dict | None = None,
+):
+    """Run ``tree``; with ``truth`` (a world point), ``in_map[id(event)]`` is that point in the map frame of each mission event's moment."""
     robot = make_sim_robot(scenario, "hyqreal", seed=seed)
     context = MissionContext(robot=robot)
     if ledger is not None:
         context.services["ledger"] = ledger
         context.events.subscribe(ledger)
-    events = []
-    context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+    events = MissionEvents(robot, truth)
+    context.events.subscribe(events)
     root = build_tree(load_tree(tree, params=params or {}), context)
     result = Runner(root, context, rate_hz=10.0, max_time=400.0).run()
     robot.close()
@@ -58,18 +68,33 @@ def test_a_trunk_confirmed_twice_is_one_vine_and_the_row_is_complete():
     assert result.reason == "success" and result.exit_code == 0
 
 
+def test_a_stake_beside_the_row_is_not_a_vine_left_unvisited_after_the_map_followed_the_drift():
+    """false_positives, seed 5: every vine pruned, and the run ended 'incomplete' naming a stake.
+
+    The closed loop had moved the tracks ~0.5 m with the drift it measured over the row,
+    while the vines handled were judged where they stood when marked: the stake 0.8 m
+    off the row line (in the tracks' frame) lay near the vines' stale polyline.
+    """
+    result, score, events = _mission("false_positives", seed=5)
+    assert score.pruned == 8 and not score.false_vines
+    (done,) = [e.data for e in events if isinstance(e, RowCompleted)]
+    assert done["unvisited_on_row"] == [] and done["complete"], done["headline"]
+    assert result.reason == "success" and result.exit_code == 0
+
+
 def test_a_missing_vine_is_suspected_where_the_spacing_expects_it_and_the_row_is_incomplete(tmp_path):
     row = write_variant(tmp_path / "gap.yaml", "default_row", {"rows": {"vines": 5, "missing": [2]}})
     ledger = RowLedger(Ledger.open(tmp_path / "row.db", tree="vineyard_row", profile="hyqreal"))
-    result, score, events = _mission(row, ledger=ledger)
+    result, score, events = _mission(row, ledger=ledger, truth=(1.6, 0.0))  # vine 2 of a 0.8 m row
     assert result.reason == "incomplete" and result.exit_code == INCOMPLETE_EXIT == 4
     assert score.visited == 4
     (headline,) = result.incomplete
     assert headline.startswith("ROW INCOMPLETE: 1 vine(s) suspected missing")
-    (missing,) = [e.data for e in events if isinstance(e, SuspectedMissing)]
-    assert math.hypot(missing["x"] - 1.6, missing["y"]) < 0.25  # vine 2 of a 0.8 m row
+    (missing,) = [e for e in events if isinstance(e, SuspectedMissing)]
+    expected = events.truth_at(missing)  # where the dead vine stands, in the map frame the mission works in then
+    assert math.hypot(missing.data["x"] - expected[0], missing.data["y"] - expected[1]) < 0.15
     records = [r for r in ledger.ledger.records() if r.status is VineStatus.MISSING]
-    assert len(records) == 1 and math.hypot(records[0].x - 1.6, records[0].y) < 0.25
+    assert len(records) == 1 and math.hypot(records[0].x - expected[0], records[0].y - expected[1]) < 0.15
     ended = [e for e in events if isinstance(e, RunEnded)][-1]
     assert ended.data["incomplete"] == [headline]
 

@@ -27,7 +27,7 @@ subtrees:
                 children:
                   - NextGap:
                       name: NextGap
-                      ports: {book: "{book}", row: "{row}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", enabled: "${gap_relook}", max_looks: "${relook_max}", offset_d: "${offset_d}", expected: "{gap}", goal: "{gap_goal}"}
+                      ports: {book: "{book}", tracks: "{tracks}", row: "{row}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", enabled: "${gap_relook}", max_looks: "${relook_max}", offset_d: "${offset_d}", expected: "{gap}", goal: "{gap_goal}"}
                   - failure_is_success:
                       name: WalkedOrNot
                       child:

@@ -10,7 +10,9 @@ reached.
 
 from __future__ import annotations
 
-from vinum_bt.types import VineRecord, VineStatus
+from collections.abc import Iterable
+
+from vinum_bt.types import VineRecord, VineStatus, VineTrack
 
 __all__ = ["VineBook"]
 
@@ -57,9 +59,17 @@ class VineBook:
         """Every record, in the order vines were first marked."""
         return list(self._records.values())
 
-    def found(self) -> list[tuple[float, float]]:
-        """Where the vines the mission stood at are (reached, pruned, skipped, failed; not suspected missing)."""
-        return [(r.x, r.y) for r in self._records.values() if r.status in _FOUND]
+    def found(self, tracks: Iterable[VineTrack] = ()) -> list[tuple[float, float]]:
+        """Where the vines the mission stood at are (reached, pruned, skipped, failed; not suspected missing).
+
+        A record keeps where its vine was when it was marked, in the map frame of that
+        moment; the closed loop later moves the map (the tracks) by the drift it
+        measures, a few centimetres a vine and decimetres over a row. So a vine with
+        one of ``tracks`` is where its track is now, in the frame the row line and
+        the other tracks are in; the record's position is for a vine with no track.
+        """
+        now = {t.id: (t.x, t.y) for t in tracks}
+        return [now.get(r.id, (r.x, r.y)) for r in self._records.values() if r.status in _FOUND]
 
     def count(self, status: VineStatus) -> int:
         """How many vines have ``status``."""
