@@ -54,6 +54,7 @@ from vinum_bt.events import Corrected, Residual, Sighted, Staged
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
 from vinum_bt.geometry.arrival import Relocation, Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff, with_farther_landmarks
 from vinum_bt.geometry.clustering import ClusterFilter
+from vinum_bt.geometry.stride import StrideScale
 from vinum_bt.geometry.viewing import CameraView, PointMerger, approach_geometry, half_fov, staging_pose, view_turn
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
@@ -155,6 +156,9 @@ class SightVine(MissionLeaf):
             default_value=0.75,
         ),
         "overshoot": PortInformation(float, description="... the overshoot (metres past the goal along its heading) a landmark must stay in view from", default_value=0.3),
+        "stride": PortInformation(
+            StrideScale, required=False, description="the odometry's stride scale learned so far (CheckArrival): the walks are commanded through it; absent: as the odometry counts"
+        ),
     }
     OUTPUT_PORTS = {
         "sighting": PortInformation(Sighting, description="the target and its landmarks in the current frame (reset when the target is not seen)"),
@@ -177,6 +181,11 @@ class SightVine(MissionLeaf):
         """The profile's camera, its view less ``margin`` (radians), nearer than ``least`` (metres) left out."""
         cam = self.context.robot.profile.camera
         return CameraView((cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], half_fov(cam.cx, cam.width, cam.fx, margin), max(cam.depth_min, least))
+
+    def _command(self, move: tuple[float, float]) -> tuple[float, float]:
+        """The move to command for a true ``move``: through the stride scale learned, when there is one."""
+        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
+        return stride.command(move) if isinstance(stride, StrideScale) else move
 
     def _stage(self, vine_id: int, staging: Pose2D, standoff: float, turn: float | None = None) -> None:
         self._set_output("staging", staging)
@@ -208,7 +217,7 @@ class SightVine(MissionLeaf):
         self._set_output("corrections", Corrections(vine.id))
         tracks = self.get_input("filter").confirmed() if self.blackboard_client.exists("filter") else []
         rivals = [(t.x, t.y) for t in tracks if t.id != vine.id]
-        sighting = take_sighting(vine.id, points, (vine.x, vine.y), row, float(self.get_input("associate_radius")), band, rivals)
+        sighting = take_sighting(vine.id, points, (vine.x, vine.y), row, float(self.get_input("associate_radius")), band, rivals, seen_from=(pose.x, pose.y))
         if sighting is not None and tracks:
             tangent = row_tangent([(t.x, t.y) for t in tracks], sighting.target, row, band, float(self.get_input("tangent_window")))
             if tangent is not None:
@@ -238,13 +247,13 @@ class SightVine(MissionLeaf):
             back = view_standoff(goal, sighting.target, camera.xy, camera.yaw, camera.half_fov, camera.min_range) if far else None
             if back is not None and math.hypot(goal.x - pose.x, goal.y - pose.y) > back + float(self.get_input("stage_slack")):
                 staging = staging_pose(goal, back)
-                self._stage(vine.id, step_goal(pose, (staging.x - pose.x, staging.y - pose.y), _stop_band(self), yaw=staging.yaw), back)
+                self._stage(vine.id, step_goal(pose, self._command((staging.x - pose.x, staging.y - pose.y)), _stop_band(self), yaw=staging.yaw), back)
                 self.feedback_message = f"vine {vine.id}: no landmark beyond it, staging {back:.2f} m short of the goal"
             else:
                 moved = math.hypot(sighting.target[0] - vine.x, sighting.target[1] - vine.y)
                 self.emit(Sighted(vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved))
                 self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)"
-        aimed = step_goal(pose, (goal.x - pose.x, goal.y - pose.y), _stop_band(self), yaw=goal.yaw)
+        aimed = step_goal(pose, self._command((goal.x - pose.x, goal.y - pose.y)), _stop_band(self), yaw=goal.yaw)
         self._set_output("goal", aimed)
         self.context.show("goal", aimed)
         return Status.SUCCESS
@@ -270,11 +279,14 @@ class CheckArrival(MissionLeaf):
         "drift": PortInformation(
             Relocation, required=False, description="the drift measured at the last measured arrival: the filter is moved by it when this arrival cannot be measured"
         ),
+        "stride": PortInformation(StrideScale, required=False, description="the stride scale learned from the walks measured before (absent: none yet)"),
+        "learn_stride": PortInformation(bool, description="learn the odometry's stride scale from each walk's measured drift (learned_stride)", default_value=True),
     }
     OUTPUT_PORTS = {
         "step": PortInformation(Pose2D, description="the corrective step's goal, aimed through the stopping band (written on FAILURE)"),
         "residual": PortInformation(float, description="the accepted arm-base residual (metres; NaN when it could not be measured)"),
         "last_drift": PortInformation(Relocation, description="the drift this arrival measured (written when it is accepted measured; wire to drift's key)"),
+        "learned_stride": PortInformation(StrideScale, description="the stride scale with this walk learned (written at the walk's first measurement; wire to stride's key)"),
     }
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
@@ -294,6 +306,9 @@ class CheckArrival(MissionLeaf):
         size = math.hypot(*residual) if residual is not None else math.nan
         self._set_output("residual", size)
         event = {"vine_id": vine.id, "residual_m": size, "initial_m": record.first_m, "tries": record.steps, "measured": residual is not None, **data}
+        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
+        if isinstance(stride, StrideScale):
+            event["stride_scale"] = stride.scale
         self.context.show("residual", event)
         self.emit(Residual(**event))
         self.feedback_message = f"vine {vine.id}: residual {size * 100:.1f} cm after {record.steps} step(s)" if residual else f"vine {vine.id}: residual not measured"
@@ -311,6 +326,14 @@ class CheckArrival(MissionLeaf):
             self.get_input("filter").transform(((1.0, 0.0), (0.0, 1.0)), shift)
             return self._finish(vine, record, None, reason="no landmark seen again; the map moved by the drift last measured", drift_m=math.hypot(*shift))
         return self._finish(vine, record, None, reason="no landmark seen again")
+
+    def _learn_stride(self, sighting: Sighting, pose: Pose2D, found: Relocation) -> None:
+        """The walk from the sighting to here, against the drift the landmarks measured under the robot: one more walk for the stride scale."""
+        if not self.get_input("learn_stride") or sighting.seen_from is None:
+            return
+        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
+        walk = (pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1])
+        self._set_output("learned_stride", (stride if isinstance(stride, StrideScale) else StrideScale()).learned(walk, found.shift_at(pose)))
 
     def update(self) -> Status:
         if not self.get_input("enabled"):
@@ -334,6 +357,8 @@ class CheckArrival(MissionLeaf):
         found = relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
             return self._unmeasured(vine, record)
+        if math.isnan(record.first_m):
+            self._learn_stride(sighting, pose, found)
         d, _ = approach_geometry(self.get_input("approach"))
         residual = arm_residual(arm_base_of(pose, robot.profile.arm_mount), found.target, found.direction, d)
         size = math.hypot(*residual)

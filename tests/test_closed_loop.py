@@ -272,3 +272,35 @@ def test_farther_landmarks_are_added_only_when_the_sightings_own_would_leave_the
     kept = Sighting(1, (0.0, 0.0), ((2.4, 0.0),), (1.0, 0.0))  # still in view from the goal and 0.3 m past it
     assert with_farther_landmarks(kept, farther, goal, camera, 0.3, 0.3) is kept
     assert with_farther_landmarks(lost, [(3.5, 1.5)], goal, camera, 0.3, 0.3) is lost  # past the row's end: nothing of the row
+
+
+def _learned_stride(seed: int, learn: bool) -> tuple[float, list[Residual], list[float]]:
+    py_trees.blackboard.Blackboard.clear()
+    robot = make_sim_robot("default_row", "hyqreal", seed=seed)
+    try:
+        context = MissionContext(robot=robot)
+        residuals: list[Residual] = []
+        context.events.subscribe(lambda e: residuals.append(e) if isinstance(e, Residual) else None)
+        result = Runner(build_tree(load_tree("vineyard_row", params={"learn_stride": learn}), context), context, rate_hz=10.0, max_time=600.0).run()
+        assert result.exit_code == 0
+        errors = robot.score().errors_m
+        return robot.base.scale, residuals, errors
+    finally:
+        robot.close()
+        py_trees.blackboard.Blackboard.clear()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [3, 5])
+def test_the_stride_bias_is_learned_from_the_measured_walks(seed):
+    # HyQReal draws its stride bias once per run (seed 3: the robot walks 9.8 % farther than
+    # its odometry counts, seed 5: 15.6 % shorter); the closed loop measures each walk's
+    # drift, and by the row's end the scale it commands the walks through is most of the way
+    # from 1 to the truth (the 1 m prior keeps a little of 1)
+    true_scale, residuals, errors = _learned_stride(seed, learn=True)
+    learned = [r.stride_scale for r in residuals if r.stride_scale is not None]
+    assert len(learned) == len(residuals) >= 6
+    assert abs(learned[-1] - true_scale) < 0.4 * abs(1.0 - true_scale)
+    assert max(errors) < 0.12
+    _, unlearned, _ = _learned_stride(seed, learn=False)
+    assert all(r.stride_scale is None for r in unlearned)

@@ -393,6 +393,7 @@ class Residual(MissionEvent):
     landmarks: int | None = optional()
     landmark_rms_m: float | None = optional()
     drift_m: float | None = optional()
+    stride_scale: float | None = optional()  # the odometry's stride scale learned, with this walk (vinum_bt/geometry/stride.py)
 
 
 # --- at a vine --------------------------------------------------------------------

@@ -65,5 +65,5 @@ subtrees:
                                 name: VisitGapVine
                                 memory: true
                                 children:
-                                  - subtree: {id: approach_and_prune, name: VisitGap, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}"}}
+                                  - subtree: {id: approach_and_prune, name: VisitGap, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}", stride: "{stride}"}}
                                   - MarkVine: {name: SkipGapVine, ports: {vine: "{vine}", book: "{book}", status: skipped, reason: unreachable}}

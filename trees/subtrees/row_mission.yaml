@@ -91,7 +91,7 @@ subtrees:
                               name: VisitOrSkip
                               memory: true
                               children:
-                                - subtree: {id: approach_and_prune, name: Visit, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}"}}
+                                - subtree: {id: approach_and_prune, name: Visit, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}", stride: "{stride}"}}
                                 - sequence:
                                     name: LookAgain
                                     memory: true
@@ -99,7 +99,7 @@ subtrees:
                                       - BackStepGoal: {name: BackStepGoal, ports: {vine: "{vine}", row: "{row}", book: "{book}", distance: "${backstep}", goal: "{back_goal}"}}
                                       - NavigateTo: {name: StepBack, ports: {goal: "{back_goal}", timeout: "${nav_timeout}"}}
                                       - subtree: {id: sense_row, name: ReLook, ports: {filter: "{filter}", tracks: "{tracks}", row: "{row}"}}
-                                      - subtree: {id: approach_and_prune, name: VisitAgain, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}"}}
+                                      - subtree: {id: approach_and_prune, name: VisitAgain, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}", stride: "{stride}"}}
                                 - MarkVine: {name: Skip, ports: {vine: "{vine}", book: "{book}", status: skipped, reason: unreachable}}
                           - failure_is_success:
                               name: KeepGoing

@@ -41,6 +41,7 @@ Nothing here imports py_trees, rclpy or pybullet.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -73,13 +74,16 @@ class Sighting:
     """The target trunk and the landmarks seen with it, in one map frame (see the module docstring).
 
     ``target`` is the trunk (map metres); ``landmarks`` every other object seen in the
-    same frames; ``direction`` the local row direction (unit, the way of travel).
+    same frames; ``direction`` the local row direction (unit, the way of travel);
+    ``seen_from`` where the base stood (None: not known), so the walk from there can be
+    compared with the drift measured after it (:mod:`vinum_bt.geometry.stride`).
     """
 
     vine_id: int
     target: tuple[float, float]
     landmarks: tuple[tuple[float, float], ...]
     direction: tuple[float, float]
+    seen_from: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,7 @@ def take_sighting(
     associate_radius: float,
     band: float,
     rivals: Sequence[tuple[float, float]] = (),
+    seen_from: tuple[float, float] | None = None,
 ) -> Sighting | None:
     """The :class:`Sighting` of the point nearest ``guess`` (within ``associate_radius``), or None.
 
@@ -121,7 +126,7 @@ def take_sighting(
     is that vine's trunk, not the target (at 0.5 m spacing, 0.35 m of drift would
     otherwise take the neighbour), so then there is no sighting. The row direction is refitted
     through the target and the points within ``band`` of ``row`` when there are at
-    least two, else ``row``'s.
+    least two, else ``row``'s. ``seen_from`` is where the base stands.
     """
     if not points:
         return None
@@ -138,7 +143,7 @@ def take_sighting(
         _, fitted, _ = tls_line(pts[near])
         direction = orient(fitted, direction)
     others = tuple((float(p[0]), float(p[1])) for i, p in enumerate(pts) if i != k)
-    return Sighting(vine_id, (float(pts[k, 0]), float(pts[k, 1])), others, (float(direction[0]), float(direction[1])))
+    return Sighting(vine_id, (float(pts[k, 0]), float(pts[k, 1])), others, (float(direction[0]), float(direction[1])), seen_from)
 
 
 def row_tangent(
@@ -310,7 +315,7 @@ def with_farther_landmarks(sighting: Sighting, farther: Sequence[tuple[float, fl
     on_row = perpendicular_distances(pts, np.asarray(sighting.target, float), np.asarray(sighting.direction, float)) <= band
     if not on_row.any():
         return sighting
-    return Sighting(sighting.vine_id, sighting.target, sighting.landmarks + tuple((float(x), float(y)) for x, y in pts[on_row]), sighting.direction)
+    return dataclasses.replace(sighting, landmarks=sighting.landmarks + tuple((float(x), float(y)) for x, y in pts[on_row]))
 
 
 def view_standoff(
