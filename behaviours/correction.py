@@ -58,6 +58,7 @@ from vinum_bt.geometry.stride import StrideScale
 from vinum_bt.geometry.viewing import CameraView, PointMerger, approach_geometry, half_fov, staging_pose, view_turn
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
+from vinum_bt.validate import Range
 
 __all__ = ["FrameBatch", "Corrections", "SightVine", "CheckArrival"]
 
@@ -93,12 +94,16 @@ class Corrections:
 
     ``SightVine`` writes a fresh one with each sighting; the ``CheckArrival`` leaves of
     that arrival share it by reference, so the accepted ``residual`` event says how
-    many steps it took and where it started.
+    many steps it took and where it started. The drift each measurement found is kept,
+    so a later one of the same arrival that disagrees with it by more than a corrective
+    step can drift is known for landmarks paired with the wrong trunks.
     """
 
     vine_id: int
     steps: int = 0
     first_m: float = math.nan
+    drift: tuple[float, float] | None = None  # the drift the last measurement of this arrival found under the robot
+    drift_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
 
 
 _COMMON_PORTS = {
@@ -281,13 +286,25 @@ class CheckArrival(MissionLeaf):
         ),
         "stride": PortInformation(StrideScale, required=False, description="the stride scale learned from the walks measured before (absent: none yet)"),
         "learn_stride": PortInformation(bool, description="learn the odometry's stride scale from each walk's measured drift (learned_stride)", default_value=True),
+        "drift_gate": PortInformation(
+            float,
+            description=(
+                "a measurement whose drift differs from the arrival's measurement before by more than this (metres, plus 30 % of the corrective step between them)"
+                " paired its landmarks with the wrong trunks (a stake beside the path): it is not used"
+            ),
+            default_value=0.1,
+        ),
     }
     OUTPUT_PORTS = {
         "step": PortInformation(Pose2D, description="the corrective step's goal, aimed through the stopping band (written on FAILURE)"),
         "residual": PortInformation(float, description="the accepted arm-base residual (metres; NaN when it could not be measured)"),
         "last_drift": PortInformation(Relocation, description="the drift this arrival measured (written when it is accepted measured; wire to drift's key)"),
         "learned_stride": PortInformation(StrideScale, description="the stride scale with this walk learned (written at the walk's first measurement; wire to stride's key)"),
+        "aligned_at": PortInformation(
+            tuple, description="where the robot stood (odometry x, y) when the filter was last moved onto the trunks: a later walk's drift is counted from here (RealignTracks)"
+        ),
     }
+    PORT_RANGES = {"drift_gate": Range(0.0, 10.0, positive=True)}
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name, context, **kwargs)
@@ -314,18 +331,40 @@ class CheckArrival(MissionLeaf):
         self.feedback_message = f"vine {vine.id}: residual {size * 100:.1f} cm after {record.steps} step(s)" if residual else f"vine {vine.id}: residual not measured"
         return Status.SUCCESS
 
-    def _unmeasured(self, vine: VineTrack, record: Corrections) -> Status:
-        """No landmark seen again: the map follows the drift last measured (a walk drifts much as the one before), so the next track is not stale.
+    def _implausible(self, found: Relocation, record: Corrections, pose: Pose2D) -> bool:
+        """``found`` disagrees with the drift this arrival measured before by more than the corrective step between them can drift; else it is kept for the next."""
+        drift = found.shift_at(pose)
+        if record.drift is not None:
+            step = math.hypot(pose.x - record.drift_at[0], pose.y - record.drift_at[1])
+            if math.hypot(drift[0] - record.drift[0], drift[1] - record.drift[1]) > float(self.get_input("drift_gate")) + 0.3 * step:
+                return True
+        record.drift, record.drift_at = drift, (pose.x, pose.y)
+        return False
 
-        Only the shift under the robot is applied: a rotation about the map's origin
+    def _unmeasured(self, vine: VineTrack, record: Corrections, sighting: Sighting, why: str = "no landmark seen again") -> Status:
+        """No landmark seen again: the map follows the drift this walk is expected to have had, so the next track is not stale.
+
+        With a stride scale learned, the drift it predicts for the walk from where the
+        target was sighted (the stride's bias is what every walk shares; the foot slip
+        of the walk last measured is not, and carrying it moved the map by decimetres
+        the robot never drifted); else the drift last measured (a walk drifts much as
+        the one before). Only a shift is applied: a rotation about the map's origin
         applied again would swing the far end of the row.
         """
+        pose = self.context.robot.base_pose()
+        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
         drift = self.get_input("drift") if self.blackboard_client.exists("drift") else None
-        if isinstance(drift, Relocation) and self.blackboard_client.exists("filter"):
-            shift = drift.shift_at(self.context.robot.base_pose())
-            self.get_input("filter").transform(((1.0, 0.0), (0.0, 1.0)), shift)
-            return self._finish(vine, record, None, reason="no landmark seen again; the map moved by the drift last measured", drift_m=math.hypot(*shift))
-        return self._finish(vine, record, None, reason="no landmark seen again")
+        if not self.blackboard_client.exists("filter"):
+            return self._finish(vine, record, None, reason=why)
+        if isinstance(stride, StrideScale) and sighting.seen_from is not None:
+            shift, source = stride.drift((pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1])), "the drift the stride scale predicts"
+        elif isinstance(drift, Relocation):
+            shift, source = drift.shift_at(pose), "the drift last measured"
+        else:
+            return self._finish(vine, record, None, reason=why)
+        self.get_input("filter").transform(((1.0, 0.0), (0.0, 1.0)), shift)
+        self._set_output("aligned_at", (pose.x, pose.y))
+        return self._finish(vine, record, None, reason=f"{why}; the map moved by {source}", drift_m=math.hypot(*shift))
 
     def _learn_stride(self, sighting: Sighting, pose: Pose2D, found: Relocation) -> None:
         """The walk from the sighting to here, against the drift the landmarks measured under the robot: one more walk for the stride scale."""
@@ -356,7 +395,9 @@ class CheckArrival(MissionLeaf):
         sighting: Sighting = self.get_input("sighting")
         found = relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
-            return self._unmeasured(vine, record)
+            return self._unmeasured(vine, record, sighting)
+        if self._implausible(found, record, pose):
+            return self._unmeasured(vine, record, sighting, why="the landmarks seen now disagree with those seen before the last step")
         if math.isnan(record.first_m):
             self._learn_stride(sighting, pose, found)
         d, _ = approach_geometry(self.get_input("approach"))
@@ -367,6 +408,7 @@ class CheckArrival(MissionLeaf):
         if size <= float(self.get_input("tolerance")) or self.get_input("accept"):
             if self.blackboard_client.exists("filter"):
                 self.get_input("filter").transform(found.rotation, found.translation)
+                self._set_output("aligned_at", (pose.x, pose.y))
             self._set_output("last_drift", found)
             return self._finish(vine, record, residual, landmarks=found.matched, landmark_rms_m=found.rms_m, drift_m=math.hypot(*found.translation))
         goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))

@@ -98,10 +98,11 @@ class Schedule:
 
 
 def schedules(leaves: list[str], seeds: int = 10) -> list[Schedule]:
-    """Each leaf failing alone, with and without every leaf failing from its third call on (so every
-    fallback branch and every loop's end is reached), and ``seeds`` pseudo-random mixes."""
+    """Each leaf failing alone, with and without every leaf failing from its third (or fourth) call on
+    (so every fallback branch and every loop's end is reached: a fallback behind two others, whose
+    leaves a repeat calls three times, too), and ``seeds`` pseudo-random mixes."""
     return [
-        *(Schedule(failing=leaf, cap=cap) for cap in (CALL_BUDGET, 2) for leaf in ["", *leaves]),
+        *(Schedule(failing=leaf, cap=cap) for cap in (CALL_BUDGET, 2, 3) for leaf in ["", *leaves]),
         *(Schedule(seed=s) for s in range(1, seeds + 1)),
     ]
 

@@ -113,10 +113,11 @@ def test_the_correction_converges_with_hyqreal_and_beats_the_open_loop():
 @pytest.mark.slow
 @pytest.mark.parametrize("reach", [0.0, 0.75])
 def test_a_far_row_end_vine_is_sighted_again_from_a_staging_pose_and_corrected(reach):
-    # two_rows, seed 0: vine 16 (the first of the second side, after the turn) is sighted
+    # two_rows, seed 0: vine 16 (the first of the second side, after the turn) was sighted
     # from far with no landmark within sight_range beyond it; open loop it arrived 19.7 cm
-    # off. Without the farther landmarks (landmark_reach 0) it is staged; with them its
-    # arrival is measured through them
+    # off. Without the farther landmarks (landmark_reach 0) it is staged, unless the turn
+    # leaves the robot where a landmark beyond it is in view (since the end look, which
+    # ends the first side a spacing further on); either way its arrival is measured
     py_trees.blackboard.Blackboard.clear()
     robot = make_sim_robot("two_rows", "hyqreal", seed=0)
     try:
@@ -130,9 +131,10 @@ def test_a_far_row_end_vine_is_sighted_again_from_a_staging_pose_and_corrected(r
         py_trees.blackboard.Blackboard.clear()
     staged = [e.data["vine_id"] for e in events if isinstance(e, Staged)]
     residuals = {e.data["vine_id"]: e.data for e in events if isinstance(e, Residual)}
+    first_sight = next(e.data for e in events if isinstance(e, Sighted) and e.data["vine_id"] == 16)
     if not reach:
-        assert staged, "a far target with no landmark beyond it is approached in two legs"
-    for vine_id in staged or [16]:
+        assert staged or first_sight["landmarks"], "a far target with no landmark beyond it is approached in two legs"
+    for vine_id in {*staged, 16}:
         assert residuals[vine_id]["measured"] and residuals[vine_id]["residual_m"] <= 0.03
     assert score.visited == score.total_vines == 16
     assert score.stats()["max_m"] < 0.15
@@ -252,11 +254,14 @@ def test_stakes_beside_the_row_do_not_tilt_the_approach_heading():
     # tracks too; the row tangent's first fit took those within 0.6 m of the line, tilted
     # the approach heading and left vines 2, 3 and 5 16-27 cm off (9.1 cm mean) while the
     # measured residuals said 1-2 cm
+    # (16-27 cm at 0.9 m from the trunk: a tilt of 0.18-0.3 rad). Vine 4 is not sighted after
+    # the turn that looks for it, and its walk is open loop (16 cm): not the heading
     result, score, _ = _run_scenario("false_positives", 0)
     assert score.visited == score.total_vines == 8 and score.false_vines == 0
     assert result.exit_code == 0
+    assert max(abs(a.heading_error_rad) for a in score.arrivals if a.vine_id >= 0) < 0.06
     stats = score.stats()
-    assert stats["mean_m"] < 0.05 and stats["max_m"] < 0.14
+    assert stats["mean_m"] < 0.055 and stats["max_m"] < 0.17
 
 
 def test_farther_landmarks_are_added_only_when_the_sightings_own_would_leave_the_view():

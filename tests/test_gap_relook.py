@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from sim_truth import MissionEvents
 
 from vinum_bt.events import GapRelook, SuspectedMissing
-from vinum_bt.geometry.row_gaps import gap_view_pose, suspected_missing
+from vinum_bt.geometry.row_gaps import gap_view_pose, past_the_end, suspected_missing, trunk_at
 from vinum_bt.geometry.viewing import half_fov
 from vinum_bt.robot.profile import load_profile
 from vinum_bt.robot.sim import make_sim_robot
@@ -56,9 +59,10 @@ def test_a_vine_hard_to_see_from_the_path_is_found_by_the_relook_and_visited(tmp
     row = write_variant(tmp_path / "odd.yaml", "default_row", ODD_VINE)
     without, score, _ = _mission(row, {"gap_relook": False})
     assert score.visited == 5 and without.exit_code == INCOMPLETE_EXIT  # what the walk down the row alone finds
-    result, score, events = _mission(row)
-    (look,) = [e for e in events if isinstance(e, GapRelook)]
-    assert math.hypot(look.expected[0] - 2.4, look.expected[1]) < 0.25
+    result, score, events = _mission(row, truth=(2.4, 0.0))
+    (look,) = [e for e in events if isinstance(e, GapRelook) and not e.row_end]
+    expected = events.truth_at(look)  # vine 3, in the map frame the mission works in then
+    assert math.hypot(look.expected[0] - expected[0], look.expected[1] - expected[1]) < 0.25, (look.expected, expected)
     assert score.visited == 6 and not score.false_vines and not score.visited_twice, score.table()
     assert result.reason == "success" and result.exit_code == 0
     assert not [e for e in events if isinstance(e, SuspectedMissing)]
@@ -84,3 +88,29 @@ def test_a_row_that_lost_every_other_vine_has_its_gaps_found_without_a_spacing_p
     assert [round(x, 1) for x, _ in suspected_missing(found, row)] == [1.6, 3.2]
     # one trunk seen twice, 0.45 m from its neighbour, among regular gaps does not halve the spacing
     assert suspected_missing([(0.0, 0.0), (0.8, 0.0), (1.25, 0.0), (2.05, 0.0), (2.85, 0.0)], row) == []
+
+
+@given(heading=st.floats(-math.pi, math.pi), spacing=st.floats(0.5, 1.2), offset=st.floats(-0.1, 0.1), count=st.integers(0, 3))
+def test_past_the_end_is_a_spacing_on_from_the_last_vine_beside_the_row(heading, spacing, offset, count):
+    c, s = math.cos(heading), math.sin(heading)
+    row = RowLine(point=(0.0, 0.0), direction=(c, s))
+    found = [(k * spacing * c - offset * s, k * spacing * s + offset * c) for k in (2, 0, 1)]  # any order
+    ahead = past_the_end(found, row, spacing=spacing, count=count)
+    assert len(ahead) == count
+    for j, (x, y) in enumerate(ahead, start=1):
+        assert x * c + y * s == pytest.approx((2 + j) * spacing, abs=1e-9)  # along the row, past vine 2
+        assert -x * s + y * c == pytest.approx(offset, abs=1e-9)  # as far beside the line as the last vine
+    np.testing.assert_allclose(past_the_end(found, row), past_the_end(found, row, spacing=spacing), atol=1e-9)  # the spacing estimated when not given
+    assert past_the_end([], row, spacing=spacing) == []
+
+
+def test_a_trunk_at_the_expected_position_is_a_tight_cluster_and_fog_is_not():
+    rng = np.random.default_rng(0)
+    expected = (2.4, 0.0)
+    trunk = [(2.42 + dx, 0.01 + dy) for dx, dy in rng.normal(0.0, 0.01, (5, 2))]
+    far = [(3.4, 0.0), (2.4, 0.9)]  # another vine, a stake beside the row: not looked at
+    assert sorted(trunk_at(far + trunk, expected, 0.3, 0.04, 3)) == [2, 3, 4, 5, 6]
+    fog = [(2.4 + dx, dy) for dx, dy in rng.uniform(-0.2, 0.2, (5, 2))]  # relaxed thresholds' pick from fog wanders by decimetres
+    assert trunk_at(fog, expected, 0.3, 0.04, 3) == []
+    assert trunk_at(trunk[:2], expected, 0.3, 0.04, 3) == []  # too few frames saw it
+    assert trunk_at([], expected, 0.3, 0.04, 1) == []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -178,3 +179,23 @@ def test_nothing_beside_a_straight_row_or_behind_its_end_continues_it(heading, o
     behind = [(-0.8 * c, -0.8 * s)]
     assert continuing_the_row(trunks, beside + behind, row, 0.4, 2.0) == []
     assert continuing_the_row(trunks, [(4.8 * c, 4.8 * s)], row, 0.4, 2.0) == [0]
+
+
+@given(heading=st.floats(-math.pi, math.pi), stakes=st.floats(0.31, 0.38), shift=st.floats(-0.1, 0.1))
+def test_an_update_between_the_row_and_a_stake_line_beside_it_keeps_the_row(heading, stakes, shift):
+    """As many stakes as trunks stand a parallel line beside the row, both inside the band
+    of a previous line the drift has moved a little off the row: the refit through both
+    lies between them and keeps neither (the lines stand more than twice the trim, 0.15 m,
+    apart), so the line nearest the previous one is the row (clutter_beside seeds 2 and 3
+    approached a stake as a vine)."""
+    c, s = math.cos(heading), math.sin(heading)
+    trunks = [(k * 0.8 * c, k * 0.8 * s) for k in range(4)]
+    beside = [(x - stakes * s, y + stakes * c) for x, y in trunks]
+    previous = fit_row(_tracks(trunks[:3]), Pose2D(-0.9 * s - c, 0.9 * c - s, heading), method="ransac")
+    assert previous is not None
+    moved = replace(previous.working, point=(previous.working.point[0] - shift * s, previous.working.point[1] + shift * c))
+    updated = fit_row(_tracks(trunks + beside), Pose2D(1.2 * c + 0.9 * s, 1.2 * s - 0.9 * c, heading), method="ransac", previous=moved, band=0.4)
+    assert updated is not None
+    assert set(updated.working.inlier_ids) == {1, 2, 3, 4}
+    px, py = updated.working.point
+    assert abs(-s * px + c * py) < 1e-6  # on the row, not between it and the stakes

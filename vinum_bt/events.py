@@ -331,6 +331,7 @@ class GapRelook(MissionEvent):
     name: ClassVar[str] = "gap_relook"
     expected: Point
     goal: Pose2D
+    row_end: bool | None = optional()  # the end look: one spacing past the last vine handled (NextGap's row_end)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -26,7 +26,7 @@ subtrees:
           - ComputeApproachPose:
               name: ApproachPose
               ports: {vine: "{vine}", row: "{row}", offset_d: "${offset_d}", approach: "{approach}", goal: "{goal}"}
-          - subtree: {id: arrive, name: Arrive, ports: {vine: "{vine}", row: "{row}", approach: "{approach}", goal: "{goal}", filter: "{filter}", stride: "{stride}"}}
+          - subtree: {id: arrive, name: Arrive, ports: {vine: "{vine}", row: "{row}", approach: "{approach}", goal: "{goal}", filter: "{filter}", stride: "{stride}", aligned_at: "{aligned_at}"}}
           - MarkVine: {name: MarkReached, ports: {vine: "{vine}", book: "{book}", status: reached}}
           - selector:
               name: PruneOrRecord

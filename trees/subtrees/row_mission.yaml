@@ -1,6 +1,6 @@
 # The paper's mission for one row, as a reusable template (docs/mission.md):
-#   start row -> initial search -> row fit -> loop { next vine (or look ahead and
-#   re-detect) -> visit it, or step back, re-detect and try once more, or skip it and record why -> re-detect and refit }
+#   start row -> initial search -> row fit -> loop { next vine (or a relaxed look one spacing past the
+#   last vine, or look ahead and re-detect) -> visit it, or step back, re-detect and try once more, or skip it and record why -> re-detect and refit }
 #   -> camera still seeing? -> look again at every gap where a vine should be (gap_relook.yaml) -> row complete (else a clear camera fault, FAILURE); a row with
 #   skipped, failed or suspected-missing vines beyond max_* ends the run "incomplete", exit 4.
 # trees/vineyard_row.yaml and trees/lab_red_balls.yaml instantiate it.
@@ -77,6 +77,7 @@ subtrees:
                                 - SelectNextVine:
                                     name: SelectNextVine
                                     ports: {tracks: "{tracks}", row: "{row}", book: "{book}", lateral_tolerance: "${lateral_tolerance}", behind_tolerance: "${behind_tolerance}", same_vine_radius: "${same_vine_radius}", vine: "{vine}"}
+                                - subtree: {id: end_look, name: EndLook, ports: {book: "{book}", tracks: "{tracks}", row: "{row}", filter: "{filter}", vine: "{vine}"}}
                                 - sequence:
                                     name: LookAhead
                                     memory: true
@@ -91,7 +92,7 @@ subtrees:
                               name: VisitOrSkip
                               memory: true
                               children:
-                                - subtree: {id: approach_and_prune, name: Visit, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}", stride: "{stride}"}}
+                                - subtree: {id: approach_and_prune, name: Visit, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}", stride: "{stride}", aligned_at: "{aligned_at}"}}
                                 - sequence:
                                     name: LookAgain
                                     memory: true
@@ -99,7 +100,7 @@ subtrees:
                                       - BackStepGoal: {name: BackStepGoal, ports: {vine: "{vine}", row: "{row}", book: "{book}", distance: "${backstep}", goal: "{back_goal}"}}
                                       - NavigateTo: {name: StepBack, ports: {goal: "{back_goal}", timeout: "${nav_timeout}"}}
                                       - subtree: {id: sense_row, name: ReLook, ports: {filter: "{filter}", tracks: "{tracks}", row: "{row}"}}
-                                      - subtree: {id: approach_and_prune, name: VisitAgain, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}", stride: "{stride}"}}
+                                      - subtree: {id: approach_and_prune, name: VisitAgain, ports: {vine: "{vine}", row: "{row}", book: "{book}", filter: "{filter}", stride: "{stride}", aligned_at: "{aligned_at}"}}
                                 - MarkVine: {name: Skip, ports: {vine: "{vine}", book: "{book}", status: skipped, reason: unreachable}}
                           - failure_is_success:
                               name: KeepGoing
@@ -110,7 +111,7 @@ subtrees:
                     memory: true
                     children:
                       - CameraHealthy: {name: CameraHealthy, ports: {max_age: "${camera_max_age}"}}
-                      - subtree: {id: gap_relook, name: Gaps, ports: {book: "{book}", row: "{row}", tracks: "{tracks}", filter: "{filter}"}}
+                      - subtree: {id: gap_relook, name: Gaps, ports: {book: "{book}", row: "{row}", tracks: "{tracks}", filter: "{filter}", stride: "{stride}", aligned_at: "{aligned_at}"}}
                       - RowComplete:
                           name: RowComplete
                           ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}", same_vine_radius: "${same_vine_radius}"}

@@ -8,7 +8,8 @@ Vines stand at a regular spacing along the row. :func:`suspected_missing` takes 
 vines the mission handled (their positions), projects them on the row line and
 returns the expected positions of the vines that should stand in every gap longer
 than ``factor`` spacings, and -- when the row's vine count is known -- after the last
-vine found, up to that count. The spacing is the prior when given, else the median
+vine found, up to that count (:func:`past_the_end`, which also gives the one place a
+next vine would stand when the count is not known: the mission's end look). The spacing is the prior when given, else the median
 gap between consecutive vines (needs three vines).
 
 A row that bends away from a straight working line leaves its last vines beside that
@@ -19,7 +20,9 @@ not declared complete while the confirmed vines its curve leads to were never vi
 Before such a vine is given up, the mission looks at the gap again:
 :func:`gap_view_pose` is the pose from which the camera sees the expected position --
 short of where the arm would stand beside that vine, by the least distance at which
-the camera still has it in view (:func:`~vinum_bt.geometry.arrival.view_standoff`).
+the camera still has it in view (:func:`~vinum_bt.geometry.arrival.view_standoff`);
+the look's relaxed detections count only where :func:`trunk_at` finds them one tight
+cluster at the expected position.
 Pure numpy, no robot.
 """
 
@@ -35,7 +38,7 @@ from vinum_bt.geometry.linefit import along, perpendicular_distances
 from vinum_bt.geometry.viewing import staging_pose
 from vinum_bt.types import Pose2D, RowLine, RowSide
 
-__all__ = ["row_spacing", "spacing_agreement", "suspected_missing", "distance_from_row", "beside_a_vine", "continuing_the_row", "gap_view_pose"]
+__all__ = ["row_spacing", "spacing_agreement", "suspected_missing", "past_the_end", "trunk_at", "distance_from_row", "beside_a_vine", "continuing_the_row", "gap_view_pose"]
 
 
 def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, spacing: float, tolerance: float = 0.25) -> float:
@@ -175,10 +178,47 @@ def suspected_missing(
             at = s[k] + f * gap
             off = offsets[k] + f * (offsets[k + 1] - offsets[k])
             missing.append(_point(p0, d, normal, at, off))
-    short = expected_vines - len(s) - len(missing)
-    for j in range(1, max(0, short) + 1):
-        missing.append(_point(p0, d, normal, s[-1] + j * step, offsets[-1]))
-    return missing
+    return missing + past_the_end(positions, row, spacing=step, count=expected_vines - len(s) - len(missing))
+
+
+def past_the_end(positions: Sequence[tuple[float, float]], row: RowLine, *, spacing: float = 0.0, count: int = 1) -> list[tuple[float, float]]:
+    """Where ``count`` more vines would stand past the last of ``positions`` along ``row``, a spacing apart.
+
+    On the line parallel to ``row`` through the last vine; ``spacing`` as in
+    :func:`suspected_missing` (the prior, else estimated); [] with no spacing known or
+    ``count`` below 1.
+    """
+    if count < 1 or not positions:
+        return []
+    step = spacing if spacing > 0 else row_spacing(positions, row)
+    if step is None or step <= 0:
+        return []
+    p0, d = np.array(row.point, float), np.array(row.direction, float)
+    pts = np.asarray(positions, float).reshape(-1, 2)
+    last = pts[int(np.argmax(along(pts, p0, d)))]
+    normal = np.array([-d[1], d[0]])
+    at, offset = float((last - p0) @ d), float((last - p0) @ normal)
+    return [_point(p0, d, normal, at + j * step, offset) for j in range(1, count + 1)]
+
+
+def trunk_at(points: Sequence[tuple[float, float]], expected: tuple[float, float], radius: float, max_spread: float, min_points: int) -> list[int]:
+    """The indices of ``points`` that make one trunk at ``expected``, or [] when they do not.
+
+    The points within ``radius`` of ``expected`` (a re-look's detections, every frame
+    together) are one trunk when there are at least ``min_points`` of them and they
+    stand within ``max_spread`` (RMS, metres) of their mean: a trunk seen from one place
+    holds still to a centimetre or two, while what relaxed thresholds pick out of fog or
+    shadow wanders by a decimetre from frame to frame.
+    """
+    if not points:
+        return []
+    pts = np.asarray(points, float).reshape(-1, 2)
+    near = np.flatnonzero(np.hypot(*(pts - np.asarray(expected, float)).T) <= radius)
+    if near.size < max(1, min_points):
+        return []
+    members = pts[near]
+    spread = float(np.sqrt(np.mean(np.sum((members - members.mean(axis=0)) ** 2, axis=1))))
+    return [int(i) for i in near] if spread <= max_spread else []
 
 
 def _point(p0: np.ndarray, d: np.ndarray, normal: np.ndarray, at: float, offset: float) -> tuple[float, float]:

@@ -113,6 +113,25 @@ def _local(near: np.ndarray, pts: np.ndarray, p0: np.ndarray, d0: np.ndarray, ro
     return local
 
 
+def _nearest_line_of(pts: np.ndarray, near: np.ndarray, p0: np.ndarray, d0: np.ndarray, gap: float) -> np.ndarray:
+    """Of the ``near`` trunks, those of the line parallel to (``p0``, ``d0``) that lies nearest it.
+
+    The trunks' signed offsets from the line are split wherever two neighbours stand more
+    than ``gap`` apart; the group whose median offset is smallest is kept. The line
+    before need not pass through either group: the map it was fitted in has since
+    followed the drift, and the row may now lie a little to one side of it.
+    """
+    idx = np.flatnonzero(near)
+    normal = np.array([-d0[1], d0[0]])
+    offsets = (pts[idx] - p0) @ normal
+    order = np.argsort(offsets)
+    groups = np.split(idx[order], np.flatnonzero(np.diff(offsets[order]) > gap) + 1)
+    best = min(groups, key=lambda g: abs(float(np.median((pts[g] - p0) @ normal))))
+    kept = np.zeros_like(near)
+    kept[best] = True
+    return kept
+
+
 def _updated(pts: np.ndarray, ids: Sequence[int], previous: RowLine, robot: Pose2D, band: float, min_points: int, trim: float | None = None, window: float = 0.0) -> RowLine:
     p0, d0 = np.array(previous.point), np.array(previous.direction)
     near = perpendicular_distances(pts, p0, d0) <= band
@@ -121,12 +140,16 @@ def _updated(pts: np.ndarray, ids: Sequence[int], previous: RowLine, robot: Pose
     if window > 0:
         near = _local(near, pts, p0, d0, robot, window, max(2, min_points))
     centroid, direction, residual = tls_line(pts[near])
-    for _ in range(2 if trim is not None else 0):  # robust: drop band trunks off the refitted line (a stake beside the row)
-        kept = near & (perpendicular_distances(pts, centroid, direction) <= trim)
-        if int(kept.sum()) < max(2, min_points):
-            break
-        near = kept
-        centroid, direction, residual = tls_line(pts[near])
+    if trim is not None:
+        for _ in range(2):  # robust: drop band trunks off the refitted line (a stake beside the row)
+            kept = near & (perpendicular_distances(pts, centroid, direction) <= trim)
+            if int(kept.sum()) < max(2, min_points):
+                # the refit lies between two lines (the row and stakes beside it, both in the band): keep the nearer one
+                kept = _nearest_line_of(pts, near, p0, d0, trim)
+            if int(kept.sum()) < max(2, min_points):
+                break
+            near = kept
+            centroid, direction, residual = tls_line(pts[near])
     direction = orient(direction, d0)
     idx = np.flatnonzero(near)
     s = along(pts[idx], centroid, direction)

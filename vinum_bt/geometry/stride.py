@@ -16,7 +16,8 @@ slippery walk moves it little)::
     s = 1 - sum(drift_i . w_i / |w_i|) / (prior_m + sum |w_i|)
 
 and :meth:`StrideScale.command` turns a wanted move into the move to command (divided
-by ``s``), so the first walk to a vine lands nearer its goal: smaller first residuals,
+by ``s``), so the first walk to a vine lands nearer its goal; :meth:`StrideScale.drift` is
+the drift it predicts for a walk no landmark measured: smaller first residuals,
 fewer corrective steps, and a shorter error on the legs nothing can correct (the last
 vine of a row, walked with no landmark after it). Nothing here imports py_trees.
 """
@@ -59,6 +60,11 @@ class StrideScale:
             return self
         along = (drift[0] * walk[0] + drift[1] * walk[1]) / length
         return StrideScale(self.prior_m, self.drift_along_m + along, self.walked_m + length)
+
+    def drift(self, walk: tuple[float, float]) -> tuple[float, float]:
+        """The drift this scale predicts for ``walk`` (as the odometry counted it): where a landmark seen before it moves in the map frame."""
+        k = 1.0 - self.scale
+        return (k * walk[0], k * walk[1])
 
     def command(self, move: tuple[float, float]) -> tuple[float, float]:
         """The move to command so that the robot truly moves ``move``."""

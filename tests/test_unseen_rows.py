@@ -1,0 +1,72 @@
+"""Whole missions on the robustness benchmark's generated vineyards, at the seeds where
+each of them once went wrong: every true vine visited, no false vine approached, exit 0.
+
+Each case names what had failed there (the benchmark, ``vinum bench robustness``, found
+them; docs/accuracy.md, "Robustness"):
+
+* bark_grey, seed 2: the row's last trunk renders outside the bark window learned from
+  the others; with no vine count known nothing said it was there, and the run exited 0
+  with 5/6. The *end look* (a relaxed look one spacing past the last vine handled)
+  finds it.
+* fog_patches, seed 2: an arrival no landmark measured moved the map by the drift of the
+  walk before (17 cm, where the true drift was 2 cm), and a vine's track was visited
+  twice over, once as a false vine. The map now follows the drift the learned stride
+  predicts for that walk.
+* fog, seeds 1 and 2: the gap re-look's relaxed thresholds picked fog out of the image as
+  a trunk; as a track it became a false vine. A re-look's detections now count only as
+  one tight cluster at the expected position.
+* clutter_beside, seeds 2 and 3: stakes in a line beside the row, both inside the band of
+  a previous line the drift had moved; the refit through both kept neither and the row
+  line ran between them, through a stake approached as a vine.
+* clutter_dense, seed 5: after a corrective step the landmarks paired with stakes 0.3 m
+  apart beside the path; the next step walked the base 0.6 m towards the row (59 cm),
+  and a vine's arrival was scored at no vine. A measurement that disagrees with the
+  arrival's measurement before by more than a step can drift is not used.
+* missing, seed 5: the walks past the row's end and back to the gap drifted the map by
+  more than half a spacing; realigned on the neighbouring trunk, the re-look took a vine
+  already pruned for the missing one and the run exited 0. The tracks now move by the
+  drift the learned stride predicts for those walks before they are fitted.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from vinum_bt.bench.accuracy import METHODS
+from vinum_bt.bench.mission import simulate_mission
+from vinum_bt.bench.robustness import VARIANTS, write_variants
+from vinum_bt.runner.loop import INCOMPLETE_EXIT
+
+_PARAMS = {v.name: v.params for v in VARIANTS}
+
+
+@pytest.fixture(scope="module")
+def variants(tmp_path_factory):
+    return write_variants(tmp_path_factory.mktemp("variants"))
+
+
+def _ours(variants, name: str, seed: int, **extra):
+    return simulate_mission("vineyard_row", variants[name], "hyqreal", {**METHODS["ours"], **_PARAMS[name], **extra}, seed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "seed"), [("bark_grey", 2), ("fog_patches", 2), ("fog", 1), ("fog", 2), ("clutter_beside", 2), ("clutter_beside", 3), ("clutter_dense", 5)])
+def test_every_vine_of_a_vineyard_never_shipped_is_visited_and_nothing_else(variants, name, seed):
+    score = _ours(variants, name, seed)
+    assert (score.visited, score.false_vines, score.suspected_missing) == (score.total, 0, 0), score
+    assert score.exit_code == 0 and score.outcome == "success"
+    assert max(score.errors_m) < 0.15
+
+
+@pytest.mark.slow
+def test_without_the_end_look_the_last_vine_of_an_unseen_bark_is_passed_by(variants):
+    """What the end look buys: the same run without it misses the last vine (and says nothing, with no vine count known)."""
+    score = _ours(variants, "bark_grey", 2, end_look=False)
+    assert score.visited == score.total - 1
+
+
+@pytest.mark.slow
+def test_a_dead_vine_is_named_missing_not_filled_with_a_vine_already_pruned(variants):
+    score = _ours(variants, "missing", 5)
+    assert (score.visited, score.false_vines, score.suspected_missing) == (score.total, 0, 1), score
+    assert score.exit_code == INCOMPLETE_EXIT
