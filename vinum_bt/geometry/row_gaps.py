@@ -155,17 +155,10 @@ def suspected_missing(
     """
     if factor <= 1.0:
         raise ValueError("the gap factor must be above 1")
-    if not positions:
+    frame = _along_the_row(positions, row, spacing)
+    if frame is None:
         return []
-    step = spacing if spacing > 0 else row_spacing(positions, row)
-    if step is None or step <= 0:
-        return []
-    p0, d = np.array(row.point, float), np.array(row.direction, float)
-    pts = np.asarray(positions, float).reshape(-1, 2)
-    s = along(pts, p0, d)
-    order = np.argsort(s)
-    pts, s = pts[order], s[order]
-    normal = np.array([-d[1], d[0]])
+    step, p0, d, normal, pts, s = frame
     offsets = (pts - p0) @ normal  # keep each gap's missing vines on the line through its neighbours
     missing: list[tuple[float, float]] = []
     for k in range(len(s) - 1):
@@ -188,16 +181,11 @@ def past_the_end(positions: Sequence[tuple[float, float]], row: RowLine, *, spac
     :func:`suspected_missing` (the prior, else estimated); [] with no spacing known or
     ``count`` below 1.
     """
-    if count < 1 or not positions:
+    frame = _along_the_row(positions, row, spacing) if count >= 1 else None
+    if frame is None:
         return []
-    step = spacing if spacing > 0 else row_spacing(positions, row)
-    if step is None or step <= 0:
-        return []
-    p0, d = np.array(row.point, float), np.array(row.direction, float)
-    pts = np.asarray(positions, float).reshape(-1, 2)
-    last = pts[int(np.argmax(along(pts, p0, d)))]
-    normal = np.array([-d[1], d[0]])
-    at, offset = float((last - p0) @ d), float((last - p0) @ normal)
+    step, p0, d, normal, pts, s = frame
+    at, offset = float(s[-1]), float((pts[-1] - p0) @ normal)
     return [_point(p0, d, normal, at + j * step, offset) for j in range(1, count + 1)]
 
 
@@ -219,6 +207,20 @@ def trunk_at(points: Sequence[tuple[float, float]], expected: tuple[float, float
     members = pts[near]
     spread = float(np.sqrt(np.mean(np.sum((members - members.mean(axis=0)) ** 2, axis=1))))
     return [int(i) for i in near] if spread <= max_spread else []
+
+
+def _along_the_row(positions: Sequence[tuple[float, float]], row: RowLine, spacing: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The spacing (``spacing`` when positive, else estimated), the row's point, direction and normal, and ``positions`` sorted along it with how far along each stands; None with no positions or no spacing known."""
+    if not positions:
+        return None
+    step = spacing if spacing > 0 else row_spacing(positions, row)
+    if step is None or step <= 0:
+        return None
+    p0, d = np.array(row.point, float), np.array(row.direction, float)
+    pts = np.asarray(positions, float).reshape(-1, 2)
+    s = along(pts, p0, d)
+    order = np.argsort(s)
+    return step, p0, d, np.array([-d[1], d[0]]), pts[order], s[order]
 
 
 def _point(p0: np.ndarray, d: np.ndarray, normal: np.ndarray, at: float, offset: float) -> tuple[float, float]:
