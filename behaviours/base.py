@@ -39,6 +39,10 @@ class MissionLeaf(BehaviourWithPorts):
         super().__init__(name=name, **kwargs)
         self.context = context
 
+    def optional_input(self, port: str, default: Any = None) -> Any:
+        """The value of the input ``port``, or ``default`` while its key is unset (a ``required=False`` port nothing has written yet)."""
+        return self.get_input(port) if self.blackboard_client.exists(port) else default
+
     def emit(self, event: MissionEvent) -> None:
         """Publish a mission event from this leaf."""
         self.context.emit(event, source=self.name)

@@ -189,7 +189,7 @@ class SightVine(MissionLeaf):
 
     def _command(self, move: tuple[float, float]) -> tuple[float, float]:
         """The move to command for a true ``move``: through the stride scale learned, when there is one."""
-        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
+        stride = self.optional_input("stride")
         return stride.command(move) if isinstance(stride, StrideScale) else move
 
     def _stage(self, vine_id: int, staging: Pose2D, standoff: float, turn: float | None = None) -> None:
@@ -316,14 +316,14 @@ class CheckArrival(MissionLeaf):
         self._since = self.context.now()
 
     def _corrections(self, vine: VineTrack) -> Corrections:
-        record = self.get_input("corrections") if self.blackboard_client.exists("corrections") else None
+        record = self.optional_input("corrections")
         return record if isinstance(record, Corrections) and record.vine_id == vine.id else Corrections(vine.id)
 
     def _finish(self, vine: VineTrack, record: Corrections, residual: tuple[float, float] | None, **data: Any) -> Status:
         size = math.hypot(*residual) if residual is not None else math.nan
         self._set_output("residual", size)
         event = {"vine_id": vine.id, "residual_m": size, "initial_m": record.first_m, "tries": record.steps, "measured": residual is not None, **data}
-        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
+        stride = self.optional_input("stride")
         if isinstance(stride, StrideScale):
             event["stride_scale"] = stride.scale
         self.context.show("residual", event)
@@ -352,8 +352,8 @@ class CheckArrival(MissionLeaf):
         applied again would swing the far end of the row.
         """
         pose = self.context.robot.base_pose()
-        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
-        drift = self.get_input("drift") if self.blackboard_client.exists("drift") else None
+        stride = self.optional_input("stride")
+        drift = self.optional_input("drift")
         if not self.blackboard_client.exists("filter"):
             return self._finish(vine, record, None, reason=why)
         if isinstance(stride, StrideScale) and sighting.seen_from is not None:
@@ -370,7 +370,7 @@ class CheckArrival(MissionLeaf):
         """The walk from the sighting to here, against the drift the landmarks measured under the robot: one more walk for the stride scale."""
         if not self.get_input("learn_stride") or sighting.seen_from is None:
             return
-        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
+        stride = self.optional_input("stride")
         walk = (pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1])
         self._set_output("learned_stride", (stride if isinstance(stride, StrideScale) else StrideScale()).learned(walk, found.shift_at(pose)))
 

@@ -109,7 +109,7 @@ class NextGap(MissionLeaf):
             return Status.FAILURE
         book: VineBook = self.get_input("book")
         row: RowLine = self.get_input("row")
-        found = book.found(self.get_input("tracks") if self.blackboard_client.exists("tracks") else ())
+        found = book.found(self.optional_input("tracks", ()))
         spacing = float(self.get_input("spacing"))
         row_end = bool(self.get_input("row_end"))
         if row_end:
@@ -280,7 +280,7 @@ class RealignTracks(MissionLeaf):
 
     def _predicted(self, pose: Pose2D) -> np.ndarray:
         """The drift the stride predicts for the walks since the filter was aligned (zero without either)."""
-        stride = self.get_input("stride") if self.blackboard_client.exists("stride") else None
+        stride = self.optional_input("stride")
         if not isinstance(stride, StrideScale) or not self.blackboard_client.exists("aligned_at"):
             return np.zeros(2)
         x, y = self.get_input("aligned_at")

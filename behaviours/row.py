@@ -90,7 +90,7 @@ class FitRow(MissionLeaf):
         side = str(self.get_input("side"))
         if side == "arm":
             side = self.context.robot.profile.arm_side
-        previous = self.get_input("previous") if self.blackboard_client.exists("previous") else None
+        previous = self.optional_input("previous")
         tracks = self.get_input("tracks")
         pose = self.context.robot.base_pose()
         heading = pose.yaw + (0.0 if previous is not None else float(self.get_input("row_heading")))

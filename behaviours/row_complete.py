@@ -89,7 +89,7 @@ class RowComplete(MissionLeaf):
     def update(self) -> Status:
         book: VineBook = self.get_input("book")
         tracks: list[VineTrack] = self.get_input("tracks")
-        row: RowLine | None = self.get_input("row") if self.blackboard_client.exists("row") else None
+        row: RowLine | None = self.optional_input("row")
         seen_twice = same_trunk_ids(tracks, book.handled_ids(), float(self.get_input("same_vine_radius")))
         unvisited = sorted(t.id for t in tracks if t.id not in book and t.id not in seen_twice)
         on_row: list[int] = []
