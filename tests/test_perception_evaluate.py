@@ -28,7 +28,7 @@ def _box_mask(x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
 GROUND_TRUTH = {1: [(10, 5, 16, 50), (40, 5, 46, 50)], 2: [(20, 10, 28, 55)]}
 
 
-def _write(folder: Path, truth=GROUND_TRUTH) -> Path:
+def _write(folder: Path, truth=GROUND_TRUTH, ignored: frozenset = frozenset()) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     images, annotations = [], []
     for image_id, boxes in truth.items():
@@ -47,7 +47,7 @@ def _write(folder: Path, truth=GROUND_TRUTH) -> Path:
                     "segmentation": rle,
                     "bbox": [x0, y0, x1 - x0, y1 - y0],
                     "area": (x1 - x0) * (y1 - y0),
-                    "iscrowd": 0,
+                    "iscrowd": int((image_id, box) in ignored),
                 }
             )
     (folder / "annotations.json").write_text(json.dumps({"images": images, "annotations": annotations, "categories": [{"id": 1, "name": "trunk"}]}))
@@ -91,6 +91,18 @@ def test_a_half_overlapping_mask_counts_at_iou_050_only(tmp_path):
     # above 0.50 (nine thresholds) the ranking is FP, TP, TP: precision 2/3 up to recall 2/3 (67 points)
     above = 67 * (2.0 / 3.0) / 101
     assert scores["segm"]["AP"] == pytest.approx((1.0 + 9 * above) / 10, abs=1e-6)
+
+
+def test_an_ignore_region_neither_counts_found_nor_missed(tmp_path):
+    # the export marks trunks the fog hides as iscrowd: image 1's second trunk here
+    dataset = CocoInstances(_write(tmp_path / "d", ignored=frozenset({(1, (40, 5, 46, 50))})))
+    found_too = FixedSegmenter({1: [((10, 5, 16, 50), 0.9), ((40, 5, 46, 50), 0.95)], 2: [((20, 10, 28, 55), 0.7)]})
+    not_found = FixedSegmenter({1: [((10, 5, 16, 50), 0.9)], 2: [((20, 10, 28, 55), 0.7)]})
+    for segmenter in (found_too, not_found):
+        assert score_segmenter(segmenter, dataset, progress=False)["segm"]["AP50"] == pytest.approx(1.0)
+    # without the mark, the same answers score a miss (recall 2/3)
+    plain = CocoInstances(_write(tmp_path / "p"))
+    assert score_segmenter(not_found, plain, progress=False)["segm"]["AP50"] == pytest.approx(67 / 101, abs=1e-6)
 
 
 def test_nothing_found_scores_zero(tmp_path):

@@ -11,8 +11,9 @@ import numpy as np
 from pycocotools.coco import COCO
 
 from vinum_bt.cli import main
+from vinum_bt.perception.coco import CocoInstances
 from vinum_bt.robot.sim import make_sim_robot
-from vinum_bt.robot.sim.dataset import export_dataset
+from vinum_bt.robot.sim.dataset import MIN_CONTRAST, export_dataset
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -113,3 +114,27 @@ def test_export_merges_several_scenarios_and_profiles(tmp_path: Path) -> None:
 def test_valid_and_held_out_need_randomise(tmp_path: Path, capsys) -> None:
     assert main(["sim", "export-dataset", "--images", "2", "--held-out", "2", str(tmp_path / "x")]) == 2
     assert "--valid and --held-out need --randomise" in capsys.readouterr().err
+
+
+def test_trunks_the_fog_hides_are_ignore_regions_not_trunks_to_find(tmp_path: Path) -> None:
+    # the shipped fog scenario at 0.6 /m: a trunk beyond ~3.8 m keeps under a tenth of its contrast
+    thick = tmp_path / "thick_fog.yaml"
+    thick.write_text((REPO / "config/scenarios/fog.yaml").read_text().replace("density: 0.25", "density: 0.6"))
+    with make_sim_robot(thick, REPO / "config/robots/hyqreal.yaml", seed=2) as robot:
+        assert robot.scenario.fog.density == 0.6
+        export_dataset(robot, tmp_path / "fog", 6, seed=2, progress=False)
+    with make_sim_robot(REPO / "config/scenarios/default_row.yaml", REPO / "config/robots/hyqreal.yaml", seed=2) as robot:
+        export_dataset(robot, tmp_path / "clear", 6, seed=2, progress=False)
+    with contextlib.redirect_stdout(io.StringIO()):
+        fog, clear = COCO(str(tmp_path / "fog" / "annotations.json")), COCO(str(tmp_path / "clear" / "annotations.json"))
+    hidden = fog.loadAnns(fog.getAnnIds(iscrowd=True))
+    seen = fog.loadAnns(fog.getAnnIds(iscrowd=False))
+    assert hidden and seen
+    assert all(a["contrast"] < MIN_CONTRAST for a in hidden) and all(a["contrast"] >= MIN_CONTRAST for a in seen)
+    # hidden trunks are the far ones: smaller in the image, and beyond ln(10) / 0.6 = 3.8 m by their contrast
+    assert np.median([a["area"] for a in hidden]) < np.median([a["area"] for a in seen])
+    assert all(-np.log(max(a["contrast"], 1e-9)) / 0.6 > 3.8 for a in hidden)
+    assert not clear.getAnnIds(iscrowd=True) and all(a["contrast"] == 1.0 for a in clear.loadAnns(clear.getAnnIds()))
+    # training leaves the ignore regions out
+    dataset = CocoInstances(tmp_path / "fog")
+    assert sum(len(dataset[i].boxes) for i in range(len(dataset))) == len(seen)

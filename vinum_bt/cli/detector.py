@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import signal
 import sys
 from pathlib import Path
@@ -34,18 +35,32 @@ def _add_network_options(parser: argparse.ArgumentParser) -> None:
 SIM_SCENARIOS = ("default_row", "curved_row", "false_positives", "missing_vines", "two_rows")
 """The shipped trunk scenarios the ``sim`` preset's randomised data is built around
 (``fog`` is left out: fog is a held-out condition)."""
+SIM_TRAIN_IMAGES = 3000
+"""Training images of the ``sim`` dataset: the 60-minute budget sees each about three
+times (800 images were seen 12 times each)."""
 
 
 def _sim_dataset(quiet: bool) -> Path:
     """The ``sim`` preset's randomised dataset in the cache, exported on first use."""
     from vinum_bt.perception.maskrcnn import cache_dir
-    from vinum_bt.robot.sim.dataset import randomised_splits
+    from vinum_bt.robot.sim.dataset import DATASET_VERSION, randomised_splits
 
     folder = cache_dir() / "datasets" / "sim"
-    if not (folder / "train" / "annotations.json").is_file():
-        print(f"exporting the randomised simulator dataset to {folder} (once)")
-        randomised_splits(folder, SIM_SCENARIOS, ("hyqreal", "aliengo"), 800, valid=60, held_out=40, seed=0, progress=not quiet)
+    annotations = folder / "train" / "annotations.json"
+    if not annotations.is_file() or _dataset_version(annotations) != DATASET_VERSION:
+        print(f"exporting the randomised simulator dataset to {folder} (once per dataset version)")
+        if folder.is_dir():
+            shutil.rmtree(folder)
+        randomised_splits(folder, SIM_SCENARIOS, ("hyqreal", "aliengo"), SIM_TRAIN_IMAGES, valid=60, held_out=40, seed=0, progress=not quiet)
     return folder
+
+
+def _dataset_version(annotations: Path) -> str:
+    """The ``info.version`` of an exported dataset ("" when unreadable)."""
+    try:
+        return str(json.loads(annotations.read_text()).get("info", {}).get("version", ""))
+    except (OSError, ValueError):
+        return ""
 
 
 def _train(args: argparse.Namespace) -> int:

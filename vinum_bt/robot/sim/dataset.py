@@ -17,7 +17,12 @@ from pybullet's segmentation buffer as compressed RLE, its box and area; categor
     condition. Each COCO image records what was drawn for it under ``vinum``.
 
 Objects covering fewer than ``min_area`` pixels are left out (a detector cannot be
-asked to find them). A progress bar shows the rendering.
+asked to find them). A trunk or ball the fog has faded to under ``MIN_CONTRAST`` of
+its contrast (``exp(-density * z)`` at its median depth, the camera's fog model) is
+kept as an ignore region (``iscrowd: 1``, COCO's "don't care"): the segmentation
+buffer still holds it, but no camera sees it, so finding it is neither credited nor
+penalised in evaluation and training leaves it out. Each annotation records that
+``contrast``. A progress bar shows the rendering.
 """
 
 from __future__ import annotations
@@ -40,10 +45,14 @@ from vinum_bt.robot.sim.layout import row_point
 from vinum_bt.robot.sim.scenario import Scenario
 from vinum_bt.types import Pose2D, RowSide
 
-__all__ = ["export_dataset", "export_randomised", "randomised_splits", "CocoWriter", "CATEGORIES"]
+__all__ = ["export_dataset", "export_randomised", "randomised_splits", "CocoWriter", "CATEGORIES", "MIN_CONTRAST", "DATASET_VERSION"]
 
 CATEGORIES = ({"id": 1, "name": "trunk", "supercategory": "vine"}, {"id": 2, "name": "ball", "supercategory": "target"})
 _CATEGORY_OF_KIND = {"vine": 1, "ball": 2}
+MIN_CONTRAST = 0.1
+"""The share of an object's contrast the fog must leave for it to count as visible."""
+DATASET_VERSION = "2"
+"""Written to ``info.version``; 2: fog-hidden objects are ignore regions."""
 
 
 def _random_pose(robot: Any, rng: np.random.Generator) -> Pose2D:
@@ -65,10 +74,13 @@ class CocoWriter:
         self.out = Path(out)
         (self.out / "images").mkdir(parents=True, exist_ok=True)
         self.min_area = min_area
-        self.coco: dict[str, Any] = {"info": {"description": description, "version": "1"}, "images": [], "annotations": [], "categories": list(CATEGORIES)}
+        self.coco: dict[str, Any] = {"info": {"description": description, "version": DATASET_VERSION}, "images": [], "annotations": [], "categories": list(CATEGORIES)}
 
     def add(self, frame: RGBDFrame, **info: Any) -> None:
-        """Write ``frame``'s image and annotate its trunks and balls; ``info`` goes to ``images[].vinum``."""
+        """Write ``frame``'s image and annotate its trunks and balls; ``info`` goes to ``images[].vinum``.
+
+        ``info["fog_density"]`` (per metre, 0 when absent) is the fog the frame was drawn in.
+        """
         image_id = len(self.coco["images"])
         name = f"images/{image_id:06d}.png"
         cv2.imwrite(str(self.out / name), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR))
@@ -80,6 +92,7 @@ class CocoWriter:
         if frame.segmentation is None:
             raise RuntimeError("the simulated camera returned a frame without its segmentation")
         kinds, ids = decode(frame.segmentation)
+        fog = float(info.get("fog_density", 0.0))
         for kind, category in _CATEGORY_OF_KIND.items():
             of_kind = kinds == KINDS.index(kind)
             for obj_id in np.unique(ids[of_kind]):
@@ -87,6 +100,7 @@ class CocoWriter:
                 area = int(mask.sum())
                 if area < self.min_area:
                     continue
+                contrast = _contrast(frame.depth[mask], fog)
                 rle = mask_utils.encode(np.asfortranarray(mask.astype(np.uint8)))
                 rle["counts"] = rle["counts"].decode("ascii")
                 x, y, bw, bh = (float(v) for v in mask_utils.toBbox(rle))
@@ -98,8 +112,9 @@ class CocoWriter:
                         "segmentation": rle,
                         "area": area,
                         "bbox": [x, y, bw, bh],
-                        "iscrowd": 0,
+                        "iscrowd": int(contrast < MIN_CONTRAST),
                         "object_id": int(obj_id),
+                        "contrast": round(contrast, 4),
                     }
                 )
 
@@ -108,6 +123,17 @@ class CocoWriter:
         path = self.out / "annotations.json"
         path.write_text(json.dumps(self.coco))
         return path
+
+
+def _contrast(depths: np.ndarray, fog_density: float) -> float:
+    """The share of an object's contrast left by fog of ``fog_density`` at the median of its valid ``depths``.
+
+    With no valid depth in fog (beyond the camera's range, or every pixel dropped) it counts as hidden.
+    """
+    if fog_density <= 0:
+        return 1.0
+    valid = depths[np.isfinite(depths)]
+    return math.exp(-fog_density * float(np.median(valid))) if valid.size else 0.0
 
 
 def _take(robot: Any, pose: Pose2D) -> RGBDFrame:
@@ -132,7 +158,7 @@ def export_dataset(robots: Any, out: str | Path, images: int, *, seed: int = 0, 
     writer = CocoWriter(out, f"vinum_bt simulator: {names}", min_area)
     for i in tqdm(range(images), desc="rendering", disable=not progress, unit="img"):
         robot = robots[i % len(robots)]
-        writer.add(_take(robot, _random_pose(robot, rng)), scenario=robot.scenario.name, profile=robot.profile.name)
+        writer.add(_take(robot, _random_pose(robot, rng)), scenario=robot.scenario.name, profile=robot.profile.name, fog_density=robot.scenario.fog.density)
     return writer.write()
 
 
