@@ -32,6 +32,9 @@ class StartRow(MissionLeaf):
         "min_views": PortInformation(int, description="distinct robot positions a vine must be seen from before it is confirmed (1: any)", default_value=1),
         "view_separation": PortInformation(float, description="two viewpoints count as distinct this far apart (metres)", default_value=0.3),
         "stale_after": PortInformation(float, description="an unconfirmed track not seen for this long (mission seconds) is dropped; 0 never", default_value=0.0),
+        "range_weighting": PortInformation(
+            bool, description="weigh each detection by 1/range^4 (depth noise grows as range^2) in the rolling average; false: the paper's equal weights", default_value=False
+        ),
     }
     OUTPUT_PORTS = {
         "filter": PortInformation(ClusterFilter, description="the row's clustering filter (shared with InitialSearch and FilterDetections)"),
@@ -49,6 +52,7 @@ class StartRow(MissionLeaf):
                 view_separation=float(self.get_input("view_separation")),
                 stale_after=float(self.get_input("stale_after")),
                 first_id=1 + max((f.last_id for f in earlier), default=0),
+                range_weighting=bool(self.get_input("range_weighting")),
             )
         except ValueError as exc:
             raise VinumError(f"{self.name}: {exc}", hint="set the tree params cluster_radius, min_hits, min_views, view_separation, stale_after") from None

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -54,3 +55,18 @@ def test_sphere_point_finds_a_ball_cut_by_the_image_edge():
     assert any(cut for _, cut in sphere)
     assert all(error < 0.006 for error, _ in sphere)
     assert max(error for error, cut in centre if cut) > 0.02  # the paper's point on the same ball
+
+
+@pytest.mark.slow
+def test_near_views_decide_the_tracks_and_so_the_approach_direction_in_the_lab():
+    # lab_red_balls, Aliengo, seed 4: the local line through the balls in view was 20-35 mrad
+    # off the row (3 cm jitter), so the arm stood 2-5 cm off (mean 2.6) with every relocation
+    # within 0.6 cm. Tracks weighted by range (a ball's view from 1 m decides it) give the row's
+    # tangent instead: 1.3, 0.0, 0.8, 0.3, 0.4 cm.
+    from vinum_bt.bench.mission import simulate_mission
+
+    shipped = simulate_mission("lab_red_balls", "lab_red_balls", "aliengo", {}, 4)
+    local_line = simulate_mission("lab_red_balls", "lab_red_balls", "aliengo", {"range_weighting": False, "tangent_window": 0.0}, 4)
+    for score in (shipped, local_line):
+        assert score.visited == score.total == 5 and score.false_vines == 0 and score.exit_code == 0
+    assert float(np.mean(shipped.errors_m)) < 0.012 < 0.02 < float(np.mean(local_line.errors_m))

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.paper_clustering import PaperClusterFilter
+from vinum_bt.types import TrunkDetection
 
 coord = st.floats(-50.0, 50.0, allow_nan=False)
 offset = st.floats(-0.1, 0.1, allow_nan=False)
@@ -148,3 +149,38 @@ def test_more_views_needed_never_confirms_more_vines(points, views):
     assert {t.id for t in strict.confirmed()} <= {t.id for t in plain.confirmed()}
     with pytest.raises(ValueError):
         ClusterFilter(0.3, 1, min_views=0)
+
+
+ranged = st.tuples(offset, offset, st.floats(0.3, 8.0, allow_nan=False))
+
+
+@given(centre=st.tuples(coord, coord), detections=st.lists(ranged, min_size=1, max_size=20))
+def test_range_weighting_is_the_inverse_depth_variance_weighted_mean(centre, detections):
+    cluster = ClusterFilter(radius=0.5, min_hits=0, range_weighting=True)
+    cluster.update_many([TrunkDetection(0.0, centre[0] + dx, centre[1] + dy, range_m=z) for dx, dy, z in detections])
+    (track,) = cluster.tracks()
+    w = np.array([1.0 / max(z, 1.0) ** 4 for _, _, z in detections])
+    q = np.array([(centre[0] + dx, centre[1] + dy) for dx, dy, _ in detections])
+    mean = (w[:, None] * q).sum(axis=0) / w.sum()
+    assert track.x == pytest.approx(mean[0], abs=1e-9) and track.y == pytest.approx(mean[1], abs=1e-9)
+    spread = math.sqrt((w * ((q - mean) ** 2).sum(axis=1)).sum() / w.sum())
+    assert track.spread == pytest.approx(spread, abs=1e-9)
+    assert track.hits == len(detections)
+
+
+@given(detections=st.lists(ranged, min_size=1, max_size=20))
+def test_without_range_weighting_the_range_changes_nothing(detections):
+    weighted_off, no_range = ClusterFilter(0.5, 0), ClusterFilter(0.5, 0)
+    weighted_off.update_many([TrunkDetection(0.0, dx, dy, range_m=z) for dx, dy, z in detections])
+    for dx, dy, _ in detections:
+        no_range.update(dx, dy)
+    assert weighted_off.tracks() == no_range.tracks()
+
+
+def test_a_near_view_outweighs_many_far_ones():
+    # a trunk seen 10 times from 3 m (2 cm off, as far depth is) and twice from 1 m (exact)
+    cluster = ClusterFilter(0.3, 2, range_weighting=True)
+    cluster.update_many([TrunkDetection(0.0, 2.02, 0.0, range_m=3.0)] * 10 + [TrunkDetection(0.0, 2.0, 0.0, range_m=1.0)] * 2)
+    assert cluster.confirmed()[0].x == pytest.approx(2.0 + 0.02 * 10 / 81 / (10 / 81 + 2), abs=1e-12)  # within 1.1 mm
+    with pytest.raises(ValueError, match="weight"):
+        cluster.update(0.0, 0.0, weight=0.0)

@@ -18,6 +18,5 @@ params:
   cluster_radius: 0.25     # balls are smaller and closer to the camera than trunks
   row_method: determinant
   look_ahead: 1.5
-  tangent_window: 0.0      # the approach heading from the balls in view: the row's tangent made the lab worse (1.7 +- 1.3 cm against 1.5 +- 0.7, docs/accuracy.md)
 tree:
   subtree: {id: row_mission, name: LabRedBalls}

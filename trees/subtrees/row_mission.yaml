@@ -14,6 +14,7 @@ params:
   min_views: 1             # and once seen from this many robot positions (1: the paper; see docs/accuracy.md)
   view_separation: 0.3     # viewpoints this far apart (m) are distinct
   stale_after: 20.0        # unconfirmed tracks unseen for this long (mission s) are dropped; 0 never
+  range_weighting: true    # weigh detections by 1/range^4 in the rolling average (near views win, docs/accuracy.md); false: the paper's eq. 1
   min_vines: 3             # confirmed vines the initial search needs
   search_timeout: 30.0     # mission seconds for the initial search
   search_step: 0.0         # metres the initial search walks (a second viewpoint, for min_views 2; -0.4 steps back); 0 stands still
@@ -38,7 +39,7 @@ subtrees:
         children:
           - StartRow:
               name: StartRow
-              ports: {radius: "${cluster_radius}", min_hits: "${min_hits}", min_views: "${min_views}", view_separation: "${view_separation}", stale_after: "${stale_after}", filter: "{filter}", book: "{book}"}
+              ports: {radius: "${cluster_radius}", min_hits: "${min_hits}", min_views: "${min_views}", view_separation: "${view_separation}", stale_after: "${stale_after}", range_weighting: "${range_weighting}", filter: "{filter}", book: "{book}"}
           - InitialSearch:
               name: InitialSearch
               ports: {segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", min_vines: "${min_vines}", timeout: "${search_timeout}", step: "${search_step}", tracks: "{tracks}"}

@@ -48,6 +48,14 @@ Robustness to fog and clutter (ours, not the paper's; both off by default):
    still unconfirmed and were last seen more than ``stale_after`` seconds ago, so
    one-off false positives do not pile up as the row goes by.
 
+9. **Near detections weigh more.** With ``range_weighting`` the rolling average is
+   weighted: a detection seen from range ``z`` (its ``range_m``) weighs
+   ``1 / max(z, 1)^4``, the inverse of a stereo or structured-light camera's depth
+   variance (its noise grows as ``z^2``), so the view from 1 m of a trunk first seen
+   at 3 m counts 81 times as much; eq. 1 becomes ``p = (p W + w q) / (W + w)``,
+   ``W = W + w``. Off, every weight is 1: eq. 1 exactly. ``hits`` still counts
+   detections; the spread is the weighted one (West's update).
+
 Spatial hashing: tracks live in a dict keyed by the integer grid cell
 ``(floor(x / r), floor(y / r))``. Every track within ``r`` of a point lies in the 3 x 3
 cells around the point's cell, so one update inspects a bounded number of tracks
@@ -76,7 +84,8 @@ class _Track:
     x: float
     y: float
     hits: int
-    m2: float  # sum of squared distances from the mean (Welford), for the spread
+    weight: float  # the detections' summed weights (hits, without range weighting)
+    m2: float  # weighted sum of squared distances from the mean (Welford / West), for the spread
     first_seen: float
     last_seen: float
     cell: tuple[int, int]
@@ -98,10 +107,21 @@ class ClusterFilter:
     ``radius`` is the paper's window ``r`` in metres; ``min_hits`` the count a track must
     exceed to be confirmed; ``min_views`` the distinct viewpoints (``view_separation``
     metres apart) it needs; ``stale_after`` the seconds after which an unconfirmed
-    track expires (0: never). See the module docstring for every interpretation choice.
+    track expires (0: never); ``range_weighting`` weighs near detections more. See the
+    module docstring for every interpretation choice.
     """
 
-    def __init__(self, radius: float, min_hits: int = 2, *, min_views: int = 1, view_separation: float = 0.3, stale_after: float = 0.0, first_id: int = 1) -> None:
+    def __init__(
+        self,
+        radius: float,
+        min_hits: int = 2,
+        *,
+        min_views: int = 1,
+        view_separation: float = 0.3,
+        stale_after: float = 0.0,
+        first_id: int = 1,
+        range_weighting: bool = False,
+    ) -> None:
         if not (isinstance(radius, (int, float)) and math.isfinite(radius) and radius > 0):
             raise ValueError(f"radius must be a positive number of metres, got {radius!r}")
         if int(min_hits) != min_hits or min_hits < 0:
@@ -115,6 +135,7 @@ class ClusterFilter:
         self.min_views = int(min_views)
         self.view_separation = float(view_separation)
         self.stale_after = float(stale_after)
+        self.range_weighting = bool(range_weighting)
         self._r2 = self.radius * self.radius
         self._tracks: dict[int, _Track] = {}
         self._grid: dict[tuple[int, int], list[_Track]] = {}
@@ -151,14 +172,22 @@ class ClusterFilter:
         if all(math.hypot(viewpoint[0] - vx, viewpoint[1] - vy) >= self.view_separation for vx, vy in track.views):
             track.views.append((float(viewpoint[0]), float(viewpoint[1])))
 
-    def update(self, x: float, y: float, stamp: float = 0.0, viewpoint: tuple[float, float] | None = None) -> FilterUpdate:
-        """Feed one detection at world ``(x, y)`` seen from ``viewpoint``; returns which track it joined."""
+    def weight_of(self, range_m: float) -> float:
+        """A detection's weight in the rolling average: 1, or ``1 / max(range_m, 1)^4`` with range weighting (1 when the range is unknown)."""
+        if not self.range_weighting or not math.isfinite(range_m):
+            return 1.0
+        return 1.0 / max(range_m, 1.0) ** 4
+
+    def update(self, x: float, y: float, stamp: float = 0.0, viewpoint: tuple[float, float] | None = None, weight: float = 1.0) -> FilterUpdate:
+        """Feed one detection at world ``(x, y)`` seen from ``viewpoint`` with ``weight``; returns which track it joined."""
         if not (math.isfinite(x) and math.isfinite(y)):
             raise ValueError(f"detection position must be finite, got ({x!r}, {y!r})")
+        if not (math.isfinite(weight) and weight > 0):
+            raise ValueError(f"detection weight must be positive, got {weight!r}")
         track = self._nearest(x, y)
         if track is None:
             cell = self._cell(x, y)
-            track = _Track(self._next_key, 0, float(x), float(y), 1, 0.0, stamp, stamp, cell, [])
+            track = _Track(self._next_key, 0, float(x), float(y), 1, float(weight), 0.0, stamp, stamp, cell, [])
             self._add_view(track, viewpoint)
             self._next_key += 1
             self._tracks[track.key] = track
@@ -169,12 +198,13 @@ class ClusterFilter:
             return FilterUpdate(track.key, created=True, confirmed_now=confirmed)
         was_confirmed = self._is_confirmed(track)
         self._add_view(track, viewpoint)
-        a = track.hits
         old_x, old_y = track.x, track.y
-        track.x = (track.x * a + x) / (a + 1)  # eq. 1
-        track.y = (track.y * a + y) / (a + 1)
-        track.m2 += (x - old_x) * (x - track.x) + (y - old_y) * (y - track.y)
-        track.hits = a + 1
+        total = track.weight + weight
+        track.x += (x - old_x) * weight / total  # eq. 1 (weights 1: p = (p a + q) / (a + 1))
+        track.y += (y - old_y) * weight / total
+        track.m2 += weight * ((x - old_x) * (x - track.x) + (y - old_y) * (y - track.y))
+        track.weight = total
+        track.hits += 1
         track.last_seen = max(track.last_seen, stamp)
         cell = self._cell(track.x, track.y)
         if cell != track.cell:
@@ -223,7 +253,7 @@ class ClusterFilter:
         """
         self._unnumbered = []
         try:
-            updates = [self.update(d.x, d.y, d.stamp, viewpoint) for d in detections]
+            updates = [self.update(d.x, d.y, d.stamp, viewpoint, self.weight_of(d.range_m)) for d in detections]
         finally:
             confirmed, self._unnumbered = self._unnumbered, None
             if viewpoint is not None:
@@ -249,7 +279,7 @@ class ClusterFilter:
         return track.hits > self.min_hits and (self.min_views <= 1 or len(track.views) >= self.min_views)
 
     def _view(self, track: _Track) -> VineTrack:
-        spread = math.sqrt(max(track.m2, 0.0) / track.hits)
+        spread = math.sqrt(max(track.m2, 0.0) / track.weight)
         return VineTrack(track.id, track.x, track.y, track.hits, spread, self._is_confirmed(track), track.first_seen, track.last_seen)
 
     def track(self, track_id: int) -> VineTrack:
