@@ -48,6 +48,8 @@ Robustness to fog and clutter (ours, not the paper's; both off by default):
    still unconfirmed and were last seen more than ``stale_after`` seconds ago, so
    one-off false positives do not pile up as the row goes by.
 
+Accuracy (ours, off here and on in the shipped trees, ``range_weighting``):
+
 9. **Near detections weigh more.** With ``range_weighting`` the rolling average is
    weighted: a detection seen from range ``z`` (its ``range_m``) weighs
    ``1 / max(z, 1)^4``, the inverse of a stereo or structured-light camera's depth
