@@ -309,3 +309,15 @@ def test_the_stride_bias_is_learned_from_the_measured_walks(seed):
     assert max(errors) < 0.12
     _, unlearned, _ = _learned_stride(seed, learn=False)
     assert all(r.stride_scale is None for r in unlearned)
+
+
+@pytest.mark.slow
+def test_the_aliengo_relocates_through_the_trunk_behind_its_neighbour_within_a_centimetre_or_two():
+    # default_row, Aliengo, seed 0: after each walk only the trunk two ahead is in view again, and
+    # in the sighting it had touched the next trunk in the image: one colour blob, its lower band
+    # 3 cm beside the far trunk, so vines 2 and 3 were relocated 3-4 cm off (4.1, 4.5 cm; mean 2.1)
+    from vinum_bt.bench.mission import simulate_mission
+
+    score = simulate_mission("vineyard_row", "default_row", "aliengo", {}, 0)
+    assert score.visited == score.total == 8 and score.false_vines == 0 and score.exit_code == 0
+    assert max(score.errors_m[1:3]) < 0.02 and float(np.mean(score.errors_m)) < 0.015

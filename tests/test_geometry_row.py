@@ -7,12 +7,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from behaviours.row import RowMethod, RowSideChoice
 from vinum_bt.geometry.row_determinant import determinant_row
-from vinum_bt.geometry.row_ransac import ransac_rows
+from vinum_bt.geometry.row_ransac import ransac_rows, regularity
 from vinum_bt.geometry.rowfit import ROW_METHODS, ROW_SIDES, fit_row
 from vinum_bt.types import Pose2D, VineTrack
 
@@ -199,3 +199,28 @@ def test_an_update_between_the_row_and_a_stake_line_beside_it_keeps_the_row(head
     assert set(updated.working.inlier_ids) == {1, 2, 3, 4}
     px, py = updated.working.point
     assert abs(-s * px + c * py) < 1e-6  # on the row, not between it and the stakes
+
+
+@given(
+    spacing=st.floats(0.5, 1.5),
+    slots=st.lists(st.booleans(), min_size=2, max_size=10),
+    jitter=st.lists(st.floats(-0.03, 0.03), min_size=12, max_size=12),
+)
+def test_a_row_with_missing_vines_and_jitter_is_regular(spacing, slots, jitter):
+    # vines a spacing apart, two neighbours seen, up to two missing in a row (a gap of 2-3 spacings), +-3 % along the row
+    present = [True, True, *slots]
+    assume("FFF" not in "".join("T" if here else "F" for here in present))
+    positions = [k * spacing + jitter[k] * spacing for k, here in enumerate(present) if here]
+    assert regularity(np.array(positions)) == 1.0
+
+
+def test_two_vines_and_a_line_of_stakes_do_not_outweigh_the_row():
+    # false_positives seed 9's initial search: vines 1-3 on the row (y = 0), stakes 0.5-1.1 m off it that
+    # line up with vines 1 and 2 at -0.21 rad; by count alone that line (5 trunks) beat the row (3)
+    vines = [(0.01, 0.0), (0.79, -0.011), (1.589, -0.006)]
+    stakes = [(1.996, -0.50), (4.097, -0.724), (5.094, -1.07)]
+    pts = np.array(vines + stakes)
+    assert regularity(np.array([0.0, 0.78, 2.04, 4.19, 5.23])) == 0.5  # gaps of 1, 1.62, 2.76, 1.33 of the smallest
+    lines = ransac_rows(pts, [1, 2, 3, 4, 5, 6], Pose2D(-1.2, -0.9, 0.0), 0.15, 200, 3, seed=0)
+    assert sorted(lines[0].inlier_ids) == [1, 2, 3]
+    assert abs(lines[0].heading) < 0.02

@@ -143,3 +143,24 @@ def test_default_trunk_point_is_the_measured_winner():
     assert make_detector("bark").trunk_point.method == "center"
     assert make_detector("bark", "").trunk_point.method == "center"  # what a port with no value passes
     assert make_detector("bark", "bottom_center").trunk_point.method == "bottom_center"
+
+
+@pytest.mark.parametrize("method", ["lower_band", "bottom_center"])
+def test_a_blob_merging_a_trunk_with_one_behind_keeps_the_near_trunks_pixels(method):
+    # seen down a row, a trunk 2.2 m away and the next one 0.8 m behind it touch in the image and
+    # the colour segmenter returns one blob; the lower band held both (Aliengo, default_row seed 0:
+    # the landmark 3 cm off sideways, so the relocation and the arm 3-4 cm off)
+    from vinum_bt.perception.depth import ReliableDepth
+    from vinum_bt.perception.trunk_point import trunk_pixel
+
+    depth = np.full((120, 60), np.nan, np.float32)
+    mask = np.zeros((120, 60), bool)
+    mask[40:101, 10:20], depth[40:101, 10:20] = True, 2.2  # the near trunk, its foot lowest
+    mask[20:91, 20:28], depth[20:91, 20:28] = True, 3.0  # the one behind, its foot higher
+    point = trunk_pixel(method, mask, depth, ReliableDepth(depth))
+    assert point.u == pytest.approx(14.5) and point.depth == pytest.approx(2.2) and point.width_px == 10
+    alone = trunk_pixel(method, mask & (depth < 2.5), depth, ReliableDepth(depth))
+    assert (alone.u, alone.depth, alone.width_px) == (point.u, point.depth, point.width_px)
+    depth[80:101, 10:14] = np.nan  # no depth on the near trunk's left: no sign of another trunk, its width stays
+    holed = trunk_pixel(method, mask, depth, ReliableDepth(depth))
+    assert holed.u == pytest.approx(14.5) and holed.width_px == 10

@@ -3,7 +3,10 @@
 The determinant rule trusts every confirmed trunk; a false positive that survived the
 filter can capture the initial line. RANSAC (random sample consensus) instead draws
 pairs of trunks, counts how many trunks lie within ``threshold`` metres of the line
-through each pair, keeps the pair with the most (ties: the smallest summed distance),
+through each pair, keeps the pair with the most *regularly spaced* support (the count
+times the share of the inliers' gaps along the line that are a whole number of their
+smallest gap, within a quarter: a row's vines stand a spacing apart, a line of clutter
+that happens to pass two vines does not; ties: the smallest summed distance),
 and refits that consensus set by total least squares, twice, re-selecting the inliers
 of the refined line in between. Outliers far from the row cannot move the result.
 
@@ -35,7 +38,7 @@ import numpy as np
 from vinum_bt.geometry.linefit import along, orient, perpendicular_distances, side_of, tls_line
 from vinum_bt.types import Pose2D, RowLine, RowSide
 
-__all__ = ["ransac_inliers", "ransac_rows", "is_other_side", "centre_line"]
+__all__ = ["ransac_inliers", "ransac_rows", "is_other_side", "centre_line", "regularity", "REGULARITY_TOLERANCE"]
 
 
 def ransac_inliers(
@@ -74,7 +77,9 @@ def ransac_inliers(
     inside = dist <= threshold
     counts = inside.sum(axis=1)
     cost = np.where(inside, dist, threshold).sum(axis=1)
-    best = int(np.lexsort((cost, -counts))[0])
+    along_line = pts @ v.T  # (points, hypotheses): each point's position along each hypothesis
+    support = np.array([counts[h] * regularity(along_line[inside[h], h]) if counts[h] >= max(2, min_points) else 0.0 for h in range(len(i))])
+    best = int(np.lexsort((cost, -support))[0])
     mask = inside[best]
     for _ in range(2):  # refine: TLS on the consensus set, re-select inliers
         if mask.sum() < 2:
@@ -86,6 +91,24 @@ def ransac_inliers(
     if mask.sum() < max(2, min_points):
         return None
     return mask
+
+
+REGULARITY_TOLERANCE = 0.25
+"""A gap agrees when it is within this many units of a whole number of the smallest gap."""
+
+
+def regularity(positions: np.ndarray, tolerance: float = REGULARITY_TOLERANCE) -> float:
+    """Share (0-1) of the gaps between ``positions`` (along a line) that are a whole number of the smallest gap.
+
+    Vines stand a spacing apart (a missing one leaves twice the gap), so a row scores 1;
+    two vines and a few stakes that happen to line up score low. Fewer than two gaps score 1.
+    """
+    gaps = np.diff(np.sort(np.asarray(positions, float)))
+    gaps = gaps[gaps > 1e-6]
+    if len(gaps) < 2:
+        return 1.0
+    ratio = gaps / gaps.min()
+    return float(np.mean(np.abs(ratio - np.round(ratio)) <= tolerance))
 
 
 def _line(pts: np.ndarray, ids: Sequence[int], mask: np.ndarray, robot: Pose2D) -> RowLine:

@@ -54,6 +54,10 @@ BOTTOM_ROWS = 4
 SPHERE_MAX_S = 0.8
 """``sphere`` takes the depths of pixels within this fraction of the silhouette's angle (the rim is steep)."""
 
+DEPTH_GATE_M = 0.2
+DEPTH_GATE_FRACTION = 0.1
+"""A band's pixels farther than ``max(DEPTH_GATE_M, DEPTH_GATE_FRACTION * z)`` from its depth ``z`` belong to another trunk."""
+
 MIN_OUTLINE_PX = 8
 """``sphere`` falls back to ``center`` with fewer outline pixels than this (a speck)."""
 
@@ -81,8 +85,17 @@ def _band_point(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, rows_fro
     u = float(cols.mean())
     v = float(bottom) if v_at_bottom else float(rows.mean())
     values = depth[rows, cols]
-    values = values[np.isfinite(values)]
-    z = float(np.percentile(values, 25)) if values.size else reliable(int(round(u)), int(round(v)))
+    valid = np.isfinite(values)
+    if not valid.any():
+        return TrunkPixel(u, v, reliable(int(round(u)), int(round(v))), _median_width(rows))
+    z = float(np.percentile(values[valid], 25))
+    # a blob that merged this trunk with one behind it (or beside it, farther): keep the band's pixels at this trunk's depth
+    # (a pixel without depth is no sign of another trunk: it stays)
+    near = ~valid | (np.abs(values - z) <= max(DEPTH_GATE_M, DEPTH_GATE_FRACTION * z))
+    if not near.all():
+        rows, cols = rows[near], cols[near]
+        u = float(cols.mean())
+        v = float(bottom) if v_at_bottom else float(rows.mean())
     return TrunkPixel(u, v, z, _median_width(rows))
 
 
