@@ -38,7 +38,18 @@ from vinum_bt.geometry.linefit import along, perpendicular_distances
 from vinum_bt.geometry.viewing import staging_pose
 from vinum_bt.types import Pose2D, RowLine, RowSide
 
-__all__ = ["row_spacing", "spacing_agreement", "suspected_missing", "past_the_end", "trunk_at", "distance_from_row", "beside_a_vine", "continuing_the_row", "gap_view_pose"]
+__all__ = [
+    "row_spacing",
+    "spacing_agreement",
+    "gap_agreement",
+    "suspected_missing",
+    "past_the_end",
+    "trunk_at",
+    "distance_from_row",
+    "beside_a_vine",
+    "continuing_the_row",
+    "gap_view_pose",
+]
 
 
 def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, spacing: float, tolerance: float = 0.25) -> float:
@@ -48,7 +59,12 @@ def spacing_agreement(positions: Sequence[tuple[float, float]], row: RowLine, sp
     if len(positions) < 2:
         return 1.0
     s = np.sort(along(np.asarray(positions, float).reshape(-1, 2), np.array(row.point), np.array(row.direction)))
-    ratio = np.diff(s) / spacing
+    return gap_agreement(np.diff(s), spacing, tolerance)
+
+
+def gap_agreement(gaps: np.ndarray, spacing: float, tolerance: float = 0.25) -> float:
+    """Share (0-1) of ``gaps`` (metres, at least one) within ``tolerance`` spacings of a whole, non-zero number of ``spacing``."""
+    ratio = np.asarray(gaps, float) / spacing
     whole = np.round(ratio)
     return float(np.mean((whole >= 1) & (np.abs(ratio - whole) <= tolerance)))
 

@@ -36,6 +36,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from vinum_bt.geometry.linefit import along, orient, perpendicular_distances, side_of, tls_line
+from vinum_bt.geometry.row_gaps import gap_agreement
 from vinum_bt.types import Pose2D, RowLine, RowSide
 
 __all__ = ["ransac_inliers", "ransac_rows", "is_other_side", "centre_line", "regularity", "REGULARITY_TOLERANCE"]
@@ -107,8 +108,7 @@ def regularity(positions: np.ndarray, tolerance: float = REGULARITY_TOLERANCE) -
     gaps = gaps[gaps > 1e-6]
     if len(gaps) < 2:
         return 1.0
-    ratio = gaps / gaps.min()
-    return float(np.mean(np.abs(ratio - np.round(ratio)) <= tolerance))
+    return gap_agreement(gaps, float(gaps.min()), tolerance)
 
 
 def _line(pts: np.ndarray, ids: Sequence[int], mask: np.ndarray, robot: Pose2D) -> RowLine:

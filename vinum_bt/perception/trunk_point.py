@@ -43,7 +43,7 @@ import numpy as np
 
 from vinum_bt.perception.depth import ReliableDepth
 
-__all__ = ["TrunkPixel", "METHODS", "trunk_pixel", "fit_cone", "BOTTOM_ROWS", "SPHERE_MAX_S", "MIN_OUTLINE_PX"]
+__all__ = ["TrunkPixel", "METHODS", "trunk_pixel", "fit_cone", "BOTTOM_ROWS", "SPHERE_MAX_S", "DEPTH_GATE_M", "DEPTH_GATE_FRACTION", "MIN_OUTLINE_PX"]
 
 DepthAt = Callable[[int, int], float]
 """The reliable depth at column ``u``, row ``v`` of the (cropped) image a method sees."""
@@ -82,20 +82,19 @@ def _band_point(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, rows_fro
     bottom = int(rows.max())
     keep = rows > bottom - rows_from_bottom
     rows, cols = rows[keep], cols[keep]
-    u = float(cols.mean())
-    v = float(bottom) if v_at_bottom else float(rows.mean())
     values = depth[rows, cols]
     valid = np.isfinite(values)
-    if not valid.any():
-        return TrunkPixel(u, v, reliable(int(round(u)), int(round(v))), _median_width(rows))
-    z = float(np.percentile(values[valid], 25))
-    # a blob that merged this trunk with one behind it (or beside it, farther): keep the band's pixels at this trunk's depth
-    # (a pixel without depth is no sign of another trunk: it stays)
-    near = ~valid | (np.abs(values - z) <= max(DEPTH_GATE_M, DEPTH_GATE_FRACTION * z))
-    if not near.all():
+    z = math.nan
+    if valid.any():
+        z = float(np.percentile(values[valid], 25))
+        # a blob that merged this trunk with one behind it (or beside it, farther): keep the band's pixels at this trunk's depth
+        # (a pixel without depth is no sign of another trunk: it stays)
+        near = ~valid | (np.abs(values - z) <= max(DEPTH_GATE_M, DEPTH_GATE_FRACTION * z))
         rows, cols = rows[near], cols[near]
-        u = float(cols.mean())
-        v = float(bottom) if v_at_bottom else float(rows.mean())
+    u = float(cols.mean())
+    v = float(bottom) if v_at_bottom else float(rows.mean())
+    if math.isnan(z):
+        z = reliable(int(round(u)), int(round(v)))
     return TrunkPixel(u, v, z, _median_width(rows))
 
 
