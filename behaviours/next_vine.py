@@ -1,7 +1,10 @@
 """Choosing where to go next: the next vine ahead, or a look-ahead when none is left.
 
 ``SelectNextVine`` wraps :func:`vinum_bt.geometry.next_vine.select_next_vine`: the
-nearest unhandled confirmed vine ahead of the arm base along the row. When there is
+nearest unhandled confirmed vine ahead of the arm base along the row, none of them
+within ``same_vine_radius`` of a vine handled, nor in line with one and within
+``same_vine_fraction`` of the row's spacing along it once the spacing is known (a row
+post; ``SAME_VINE_PORTS``, shared with ``RowComplete``). When there is
 none it clears its ``vine`` output and fails, which the tree reads as "look ahead":
 ``LookAhead`` gives a goal ``distance`` metres further down the row, where the robot
 detects again before the row is declared complete. ``TurnAround`` gives the goal
@@ -15,11 +18,29 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from vinum_bt.geometry.approach import arm_base_of
-from vinum_bt.geometry.next_vine import look_ahead_pose, select_next_vine, turn_around_pose
+from vinum_bt.geometry.next_vine import look_ahead_pose, post_reach, select_next_vine, turn_around_pose
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import Pose2D, RowLine, VineTrack
+from vinum_bt.validate import Range
 
-__all__ = ["SelectNextVine", "LookAhead", "TurnAround"]
+__all__ = ["SAME_VINE_PORTS", "SAME_VINE_RANGES", "in_line_reach", "SelectNextVine", "LookAhead", "TurnAround"]
+
+SAME_VINE_PORTS = {
+    "same_vine_radius": PortInformation(float, description="a vine this close (metres) to a handled one is the same trunk seen twice", default_value=0.4),
+    "same_vine_fraction": PortInformation(
+        float,
+        description="a track in line with a handled vine and this close along the row (in spacings, once the spacing is known) is a row post between two vines: half a spacing from each (0: never)",
+        default_value=0.65,
+    ),
+    "spacing": PortInformation(float, description="the row's vine spacing (m) when known; 0 estimates it from the vines handled", default_value=0.0),
+}
+"""The ports of a leaf that tells a handled vine seen twice (or a post beside it) from a vine of its own."""
+SAME_VINE_RANGES = {"same_vine_radius": Range(0.0, 5.0), "same_vine_fraction": Range(0.0, 0.95), "spacing": Range(0.0, 20.0)}
+
+
+def in_line_reach(leaf: MissionLeaf, book: VineBook, tracks: list[VineTrack], row: RowLine) -> float:
+    """How far (m) along ``row`` from a handled vine a track in line with it is a post, by ``leaf``'s ``SAME_VINE_PORTS`` (0 while the spacing is unknown)."""
+    return post_reach(book.found(tracks), row, float(leaf.get_input("spacing")), float(leaf.get_input("same_vine_fraction")))
 
 
 class SelectNextVine(MissionLeaf):
@@ -31,23 +52,27 @@ class SelectNextVine(MissionLeaf):
         "book": PortInformation(VineBook, description="the row's vine book: handled vines are never chosen"),
         "lateral_tolerance": PortInformation(float, description="vines further than this from the row line (metres) belong to another row", default_value=0.4),
         "behind_tolerance": PortInformation(float, description="a vine up to this far (metres) behind the arm base still counts as ahead", default_value=0.25),
-        "same_vine_radius": PortInformation(float, description="a vine this close (metres) to a handled one is the same trunk seen twice", default_value=0.4),
+        **SAME_VINE_PORTS,
     }
     OUTPUT_PORTS = {
         "vine": PortInformation(VineTrack, description="the vine to visit next"),
     }
+    PORT_RANGES = SAME_VINE_RANGES
 
     def update(self) -> Status:
         robot = self.context.robot
         book: VineBook = self.get_input("book")
+        tracks: list[VineTrack] = self.get_input("tracks")
+        row: RowLine = self.get_input("row")
         vine = select_next_vine(
-            self.get_input("tracks"),
-            self.get_input("row"),
+            tracks,
+            row,
             arm_base_of(robot.base_pose(), robot.profile.arm_mount),
             book.handled_ids(),
             float(self.get_input("lateral_tolerance")),
             float(self.get_input("behind_tolerance")),
             float(self.get_input("same_vine_radius")),
+            in_line_reach(self, book, tracks, row),
         )
         if vine is None:
             self.reset_port("vine")

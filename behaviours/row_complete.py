@@ -5,8 +5,9 @@ vines were pruned, reached, skipped, failed or suspected missing, the confirmed 
 never visited) and succeeds. The tree reaches it only after ``SelectNextVine`` has
 found nothing, the robot has walked the look-ahead and detected again, and still nothing.
 
-Confirmed vines within ``same_vine_radius`` of a handled one are that vine seen twice
-(as ``SelectNextVine`` takes them), not vines left unvisited.
+Confirmed vines within ``same_vine_radius`` of a handled one, or in line with one and
+within ``same_vine_fraction`` of the row's spacing along it, are that vine seen twice or
+the row post beside it (as ``SelectNextVine`` takes them), not vines left unvisited.
 
 It also judges the row. Where the row's spacing says a vine should stand between the
 vines handled (a gap longer than ``gap_factor`` spacings) or after them (fewer than
@@ -38,6 +39,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from behaviours.next_vine import SAME_VINE_PORTS, SAME_VINE_RANGES, in_line_reach
 from vinum_bt.events import RowCompleted, SuspectedMissing
 from vinum_bt.geometry.linefit import perpendicular_distances
 from vinum_bt.geometry.next_vine import same_trunk_ids
@@ -58,16 +60,13 @@ class RowComplete(MissionLeaf):
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines", default_value=[]),
         "row": PortInformation(RowLine, required=False, description="the working row line (for gaps and unvisited vines on it)"),
         "lateral_tolerance": PortInformation(float, description="confirmed vines within this distance (m) of the row line belong to it", default_value=0.4),
-        "spacing": PortInformation(float, description="the row's vine spacing (m) when known; 0 estimates it from the vines handled", default_value=0.0),
         "gap_factor": PortInformation(float, description="a gap longer than this many spacings between handled vines holds a suspected-missing vine", default_value=1.5),
         "expected_vines": PortInformation(int, description="vines the row holds when known (0: unknown); fewer found counts as missing", default_value=0),
         "beside": PortInformation(
             float, description="a line of unvisited confirmed trunks parallel to the row within this distance (m) makes the row suspect; 0 never", default_value=1.0
         ),
         "min_line": PortInformation(int, description="unvisited trunks such a line must hold", default_value=3),
-        "same_vine_radius": PortInformation(
-            float, description="an unvisited vine this close (metres) to a handled one is the same trunk seen twice, not a vine left", default_value=0.4
-        ),
+        **SAME_VINE_PORTS,
         "max_skipped": PortInformation(int, description="skipped vines a complete row may have", default_value=0),
         "max_failed": PortInformation(int, description="vines whose pruning failed that a complete row may have", default_value=0),
         "max_missing": PortInformation(int, description="suspected-missing vines a complete row may have (a row with known dead plants)", default_value=0),
@@ -75,22 +74,22 @@ class RowComplete(MissionLeaf):
     OUTPUT_PORTS: dict[str, PortInformation] = {}
     PORT_RANGES = {
         "lateral_tolerance": Range(0.0, 10.0, positive=True),
-        "spacing": Range(0.0, 20.0),
         "gap_factor": Range(1.01, 10.0),
         "expected_vines": Range(0, 100_000, integer=True),
         "beside": Range(0.0, 10.0),
         "min_line": Range(2, 100_000, integer=True),
-        "same_vine_radius": Range(0.0, 5.0),
         "max_skipped": Range(0, 100_000, integer=True),
         "max_failed": Range(0, 100_000, integer=True),
         "max_missing": Range(0, 100_000, integer=True),
+        **SAME_VINE_RANGES,
     }
 
     def update(self) -> Status:
         book: VineBook = self.get_input("book")
         tracks: list[VineTrack] = self.get_input("tracks")
         row: RowLine | None = self.optional_input("row")
-        seen_twice = same_trunk_ids(tracks, book.handled_ids(), float(self.get_input("same_vine_radius")))
+        in_line = in_line_reach(self, book, tracks, row) if row is not None else 0.0
+        seen_twice = same_trunk_ids(tracks, book.handled_ids(), float(self.get_input("same_vine_radius")), row, in_line)
         unvisited = sorted(t.id for t in tracks if t.id not in book and t.id not in seen_twice)
         on_row: list[int] = []
         beside: list[int] = []

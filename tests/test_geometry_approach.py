@@ -10,7 +10,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
-from vinum_bt.geometry.next_vine import look_ahead_pose, same_trunk_ids, select_next_vine
+from vinum_bt.geometry.next_vine import look_ahead_pose, post_reach, same_trunk_ids, select_next_vine
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import Pose2D, RowLine, VineStatus, VineTrack, wrap_angle
 
@@ -140,3 +140,35 @@ def test_a_track_within_the_radius_of_a_handled_vine_is_that_vine_seen_twice(x, 
     other = VineTrack(2, x + distance * math.cos(bearing), y + distance * math.sin(bearing), 3, 0.0, True)
     assert same_trunk_ids([handled, other], {1}, radius) == ({2} if distance < radius else set())
     assert same_trunk_ids([handled, other], set(), radius) == set()  # nothing handled: nothing seen twice
+
+
+@given(
+    theta=heading,
+    spacing=st.floats(0.5, 1.5),
+    handled=st.integers(3, 8),
+    post=st.floats(0.4, 0.6),
+    beside=st.floats(0.3, 0.8),
+    jitter=st.lists(st.floats(-0.05, 0.05), min_size=9, max_size=9),
+)
+def test_a_post_half_a_spacing_past_the_vines_handled_is_never_the_next_vine_but_a_stake_beside_them_counts(theta, spacing, handled, post, beside, jitter):
+    """Once three vines are handled the spacing is known: a track in line with the last, half a spacing (0.4-0.6) on, is a row post; clutter beside the row is not."""
+    line = _line(theta)
+    u, n = np.array(line.direction), np.array([-line.direction[1], line.direction[0]])
+
+    def at(s: float, off: float = 0.0) -> tuple[float, float]:
+        return (float(s * u[0] + off * n[0]), float(s * u[1] + off * n[1]))
+
+    scale = spacing / 0.8
+    vines = [VineTrack(k, *at(k * spacing + jitter[k] * scale, 0.5 * jitter[-1 - k] * scale), 5, 0.01, True) for k in range(handled + 1)]
+    last = (handled - 1) * spacing + jitter[handled - 1] * scale
+    done = {v.id for v in vines[:handled]}
+    found = [(v.x, v.y) for v in vines[:handled]]
+    reach = post_reach(found, line, fraction=0.65)
+    assert 0.65 * spacing * 0.85 < reach < 0.65 * spacing * 1.15  # the spacing the vines show, give or take their jitter
+    the_post = VineTrack(99, *at(last + post * spacing), 5, 0.01, True)
+    choice = select_next_vine([*vines, the_post], line, at(last), done, 0.4, 0.25, 0.3, reach)
+    assert choice is not None and choice.id == handled  # the vine a spacing on, not the post before it
+    a_stake = VineTrack(98, *at(last + post * spacing, beside), 5, 0.01, True)
+    assert same_trunk_ids([*vines, a_stake], done, 0.3, line, reach) == set()  # beside the row, however near: not a post
+    assert post_reach(found[:2], line, fraction=0.65) == 0.0  # two vines show no spacing: no post is known
+    assert post_reach(found[:2], line, spacing=spacing, fraction=0.65) == 0.65 * spacing  # ... unless the spacing is known

@@ -26,6 +26,11 @@ them; docs/accuracy.md, "Robustness"):
   more than half a spacing; realigned on the neighbouring trunk, the re-look took a vine
   already pruned for the missing one and the run exited 0. The tracks now move by the
   drift the learned stride predicts for those walks before they are fitted.
+* posts_wooden, seeds 0 and 2: bark-brown row posts half a spacing from the vines beside
+  them are trunks to the segmenter; the next-vine choice took a post for the next vine
+  (seed 2: a false vine, exit 0) or the gaps it left for missing vines (seed 0: exit 4,
+  four suspected missing, a 42 cm arrival). Once the spacing is known, a track within
+  0.65 spacings of a vine handled is no vine of its own.
 """
 
 from __future__ import annotations
@@ -50,7 +55,10 @@ def _ours(variants, name: str, seed: int, **extra):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "seed"), [("bark_grey", 2), ("fog_patches", 2), ("fog", 1), ("fog", 2), ("clutter_beside", 2), ("clutter_beside", 3), ("clutter_dense", 5)])
+@pytest.mark.parametrize(
+    ("name", "seed"),
+    [("bark_grey", 2), ("fog_patches", 2), ("fog", 1), ("fog", 2), ("clutter_beside", 2), ("clutter_beside", 3), ("clutter_dense", 5), ("posts_wooden", 0), ("posts_wooden", 2)],
+)
 def test_every_vine_of_a_vineyard_never_shipped_is_visited_and_nothing_else(variants, name, seed):
     score = _ours(variants, name, seed)
     assert (score.visited, score.false_vines, score.suspected_missing) == (score.total, 0, 0), score

@@ -21,6 +21,7 @@ params:
   lateral_tolerance: 0.4   # vines further than this (m) from the row line are another row's
   behind_tolerance: 0.25   # a vine this far (m) behind the arm base still counts as ahead
   same_vine_radius: 0.4    # a vine this close (m) to a handled one is the same trunk seen twice
+  same_vine_fraction: 0.65 # ... or this close in spacings once the spacing is known: a row post stands half a spacing from two vines; 0 off
   look_ahead: 2.0          # metres walked down the row before concluding it is done
   backstep: 0.6           # before a vine is skipped, step back this far (m) up the row, re-detect and try once more; 0 disables
   camera_max_age: 5.0      # the row is declared done only with a frame this fresh (s) and depth
@@ -77,7 +78,7 @@ subtrees:
                               children:
                                 - SelectNextVine:
                                     name: SelectNextVine
-                                    ports: {tracks: "{tracks}", row: "{row}", book: "{book}", lateral_tolerance: "${lateral_tolerance}", behind_tolerance: "${behind_tolerance}", same_vine_radius: "${same_vine_radius}", vine: "{vine}"}
+                                    ports: {tracks: "{tracks}", row: "{row}", book: "{book}", lateral_tolerance: "${lateral_tolerance}", behind_tolerance: "${behind_tolerance}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}", spacing: "${row_spacing}", vine: "{vine}"}
                                 - subtree: {id: end_look, name: EndLook, ports: {book: "{book}", tracks: "{tracks}", row: "{row}", filter: "{filter}", vine: "{vine}"}}
                                 - sequence:
                                     name: LookAhead
@@ -88,7 +89,7 @@ subtrees:
                                       - subtree: {id: sense_row, name: SenseAhead, ports: {filter: "{filter}", tracks: "{tracks}", row: "{row}"}}
                                       - SelectNextVine:
                                           name: SelectAfterLookAhead
-                                          ports: {tracks: "{tracks}", row: "{row}", book: "{book}", lateral_tolerance: "${lateral_tolerance}", behind_tolerance: "${behind_tolerance}", same_vine_radius: "${same_vine_radius}", vine: "{vine}"}
+                                          ports: {tracks: "{tracks}", row: "{row}", book: "{book}", lateral_tolerance: "${lateral_tolerance}", behind_tolerance: "${behind_tolerance}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}", spacing: "${row_spacing}", vine: "{vine}"}
                           - selector:
                               name: VisitOrSkip
                               memory: true
@@ -115,4 +116,4 @@ subtrees:
                       - subtree: {id: gap_relook, name: Gaps, ports: {book: "{book}", row: "{row}", tracks: "{tracks}", filter: "{filter}", stride: "{stride}", aligned_at: "{aligned_at}"}}
                       - RowComplete:
                           name: RowComplete
-                          ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}", same_vine_radius: "${same_vine_radius}"}
+                          ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}"}

@@ -3,7 +3,8 @@
 :data:`VARIANTS` derives generated vineyards from ``default_row`` (a 6-vine row, so a
 run stays short): spacing from 0.5 to 1.2 m, bark shades from light brown through dark
 to grey-brown and weathered grey, dense clutter, a line of stakes across the row and one
-beside it, 6 cm lateral jitter, uniform fog and fog patches (the simulator's ``fog``
+beside it, wooden posts the colour of bark (half a spacing from the vines beside them: a
+trunk to any detector), 6 cm lateral jitter, uniform fog and fog patches (the simulator's ``fog``
 faults: thick fog while the robot stands in a region), low light and missing vines. :func:`write_variants` writes them as scenario files
 (:func:`vinum_bt.robot.sim.variants.write_variant`, validated like any scenario), and
 the benchmark is a sweep (:mod:`vinum_bt.sweep`) over variant x method x seed with the
@@ -63,6 +64,7 @@ VARIANTS: tuple[Variant, ...] = (
     Variant(
         "clutter_beside", {"rows": _ROW, "clutter": {"at": [[-0.8 + 1.1 * k, -0.5] for k in range(6)]}}, {"row_spacing": 0.8}, "a stake line 0.5 m beside the row (spacing known)"
     ),
+    Variant("posts_wooden", {"rows": _ROW, "posts": {"every": 3, "colour": [105, 78, 45]}}, {}, "bark-brown wooden posts half a spacing from vines, mid-row and at both ends"),
     Variant("jitter_6cm", {"rows": {**_ROW, "jitter": 0.06}}, {}, "6 cm lateral jitter"),
     Variant("fog", {"rows": _ROW, "weather": {"fog": {"density": 0.25, "dropout": 0.8}, "light": 0.8}}, {}, "uniform fog"),
     Variant(
