@@ -48,10 +48,11 @@ from behaviours.base import MissionLeaf
 from behaviours.correction import FrameBatch
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from behaviours.filtering import feed_filter
+from behaviours.next_vine import SAME_VINE_PORTS, SAME_VINE_RANGES, in_line_reach
 from vinum_bt.events import GapRelook, Realigned
 from vinum_bt.geometry.arrival import fit_matched
 from vinum_bt.geometry.clustering import ClusterFilter
-from vinum_bt.geometry.next_vine import tracks_near
+from vinum_bt.geometry.next_vine import same_trunk_ids, tracks_near
 from vinum_bt.geometry.row_gaps import gap_view_pose, past_the_end, suspected_missing, trunk_at
 from vinum_bt.geometry.stride import StrideScale
 from vinum_bt.geometry.viewing import half_fov
@@ -215,20 +216,25 @@ class SelectGapVine(MissionLeaf):
         "expected": PortInformation(tuple, description="where the row's spacing expects the vine (NextGap)"),
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines"),
         "book": PortInformation(VineBook, description="the row's vine book: handled vines are never chosen"),
+        "row": PortInformation(
+            RowLine, required=False, description="the working row line: a row post in line with a handled vine is no vine (absent: only same_vine_radius counts)"
+        ),
         "radius": PortInformation(float, description="a vine this close (metres) to the expected position fills the gap", default_value=0.3),
-        "same_vine_radius": PortInformation(float, description="a vine this close (metres) to a handled one is the same trunk seen twice", default_value=0.4),
+        **SAME_VINE_PORTS,
     }
     OUTPUT_PORTS = {
         "vine": PortInformation(VineTrack, description="the vine found in the gap"),
     }
-    PORT_RANGES = {"radius": Range(0.0, 10.0, positive=True), "same_vine_radius": Range(0.0, 10.0)}
+    PORT_RANGES = {"radius": Range(0.0, 10.0, positive=True), **SAME_VINE_RANGES}
 
     def update(self) -> Status:
         x, y = self.get_input("expected")
         book: VineBook = self.get_input("book")
         handled = book.handled_ids()
         tracks: list[VineTrack] = self.get_input("tracks")
-        seen_twice = tracks_near(tracks, book.found(tracks), float(self.get_input("same_vine_radius")))
+        row: RowLine | None = self.optional_input("row")
+        in_line = in_line_reach(self, book, tracks, row) if row is not None else 0.0
+        seen_twice = tracks_near(tracks, book.found(tracks), float(self.get_input("same_vine_radius"))) | same_trunk_ids(tracks, handled, 0.0, row, in_line)
         candidates = [t for t in tracks if t.id not in handled and t.id not in seen_twice and math.hypot(t.x - x, t.y - y) <= float(self.get_input("radius"))]
         if not candidates:
             self.feedback_message = f"no vine found in the gap at ({x:.2f}, {y:.2f})"

@@ -32,7 +32,7 @@ subtrees:
               child:
                 NavigateTo: {name: WalkToEnd, ports: {goal: "{gap_goal}", timeout: "${nav_timeout}"}}
           - RelaxedLook: {name: LookPastTheEnd, ports: {segmenter: "${segmenter}", trunk_point: "${trunk_point}", expected: "{gap}", filter: "{filter}", frames: "${relook_frames}", radius: "${relook_radius}", max_spread: "${relook_spread}", tracks: "{tracks}"}}
-          - SelectGapVine: {name: SelectEndVine, ports: {expected: "{gap}", tracks: "{tracks}", book: "{book}", radius: "${relook_radius}", same_vine_radius: "${same_vine_radius}", vine: "{vine}"}}
+          - SelectGapVine: {name: SelectEndVine, ports: {expected: "{gap}", tracks: "{tracks}", book: "{book}", row: "{row}", radius: "${relook_radius}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}", spacing: "${row_spacing}", vine: "{vine}"}}
   gap_relook:
     tree:
       failure_is_success:
@@ -65,7 +65,7 @@ subtrees:
                           name: FoundInGap
                           memory: true
                           children:
-                            - SelectGapVine: {name: SelectGapVine, ports: {expected: "{gap}", tracks: "{tracks}", book: "{book}", radius: "${relook_radius}", same_vine_radius: "${same_vine_radius}", vine: "{vine}"}}
+                            - SelectGapVine: {name: SelectGapVine, ports: {expected: "{gap}", tracks: "{tracks}", book: "{book}", row: "{row}", radius: "${relook_radius}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}", spacing: "${row_spacing}", vine: "{vine}"}}
                             - selector:
                                 name: VisitGapVine
                                 memory: true
