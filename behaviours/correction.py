@@ -256,6 +256,8 @@ class SightVine(MissionLeaf):
                 self.feedback_message = f"vine {vine.id}: no landmark beyond it, staging {back:.2f} m short of the goal"
             else:
                 moved = math.hypot(sighting.target[0] - vine.x, sighting.target[1] - vine.y)
+                if self.blackboard_client.exists("filter"):
+                    self.get_input("filter").place(vine.id, *sighting.target)
                 self.emit(Sighted(vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved))
                 self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)"
         aimed = step_goal(pose, self._command((goal.x - pose.x, goal.y - pose.y)), _stop_band(self), yaw=goal.yaw)

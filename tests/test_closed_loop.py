@@ -44,6 +44,34 @@ def test_relocate_carries_the_target_through_the_landmarks():
     assert relocate(sighting, [(9.0, 9.0)], match_radius=0.3) is None
 
 
+@given(
+    theta=st.floats(-math.pi, math.pi),
+    drift=st.floats(0.21, 0.29),
+    sign=st.sampled_from([-1.0, 1.0]),
+    noise=st.lists(st.floats(-0.01, 0.01), min_size=6, max_size=6),
+)
+def test_a_walk_that_drifted_half_the_gap_to_a_post_is_measured_through_the_landmarks_that_agree(theta, drift, sign, noise):
+    """A vine and the post 0.4 m past it seen before the walk; after it the row appears ``drift`` (0.21-0.29 m) further on.
+
+    Closest first pairs the post with where the vine is seen now, 0.4 - drift away, and
+    measures the drift the wrong way; under the one drift both landmarks agree on, it
+    is measured right.
+    """
+    u = np.array([math.cos(theta), math.sin(theta)])
+    n = np.array([-u[1], u[0]])
+
+    def at(s: float, off: float = 0.0) -> tuple[float, float]:
+        p = s * u + off * n
+        return (float(p[0]), float(p[1]))
+
+    sighting = Sighting(1, at(0.8), (at(1.6, 0.02), at(2.0)), (float(u[0]), float(u[1])))
+    shift = sign * drift
+    seen_now = [at(s + shift + e, e2) for s, e, e2 in ((1.6, noise[0], 0.02 + noise[1]), (2.0, noise[2], noise[3]), (2.4 if sign > 0 else 1.2, noise[4], noise[5]))]
+    found = relocate(sighting, seen_now, match_radius=0.3)
+    assert found is not None and found.matched == 2
+    assert np.hypot(*(np.array(found.target) - np.array(at(0.8 + shift)))) < 0.08  # 1 cm of noise, levered 1 m back to the target; the wrong pairing is 0.4 m off
+
+
 def test_the_residual_is_zero_at_the_ideal_arm_base_and_points_away_from_it():
     assert arm_residual((2.0, -0.9), (2.0, 0.0), (1.0, 0.0), 0.9) == pytest.approx((0.0, 0.0))
     assert arm_residual((2.05, -0.85), (2.0, 0.0), (1.0, 0.0), 0.9) == pytest.approx((0.05, 0.05))

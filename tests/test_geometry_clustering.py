@@ -184,3 +184,17 @@ def test_a_near_view_outweighs_many_far_ones():
     assert cluster.confirmed()[0].x == pytest.approx(2.0 + 0.02 * 10 / 81 / (10 / 81 + 2), abs=1e-12)  # within 1.1 mm
     with pytest.raises(ValueError, match="weight"):
         cluster.update(0.0, 0.0, weight=0.0)
+
+
+def test_a_vine_placed_where_a_close_sighting_saw_it_keeps_its_number_and_takes_the_detections_there():
+    f = ClusterFilter(radius=0.3, min_hits=2)
+    for _ in range(3):
+        f.update(2.0, 0.0)
+    (vine,) = f.confirmed()
+    f.place(vine.id, 1.7, 0.05)
+    (moved,) = f.confirmed()
+    assert (moved.id, moved.hits, moved.x, moved.y) == (vine.id, vine.hits, 1.7, 0.05)
+    assert f.update(1.68, 0.05).created is False  # a detection at the trunk joins it
+    assert f.update(2.0, 0.0).created is True  # where the track stood before is another object now
+    with pytest.raises(KeyError):
+        f.place(99, 0.0, 0.0)

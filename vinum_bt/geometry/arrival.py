@@ -52,7 +52,11 @@ from vinum_bt.geometry.linefit import orient, perpendicular_distances, tls_line
 from vinum_bt.geometry.viewing import CameraView
 from vinum_bt.types import Pose2D, RowLine
 
+MATCH_AGREE = 0.1
+"""How far apart (m) two landmark pairings' shifts may be and still be the one drift of a walk (a turn of 0.02 rad moves a landmark 3 m ahead by 6 cm)."""
+
 __all__ = [
+    "MATCH_AGREE",
     "Sighting",
     "take_sighting",
     "row_tangent",
@@ -210,19 +214,39 @@ def rigid_fit(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.nd
     return rot, cd - rot @ cs
 
 
-def match_points(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, float]], match_radius: float) -> list[tuple[int, int]]:
-    """Pairs ``(i, j)`` of ``old[i]`` with ``new[j]`` within ``match_radius``: closest pairs first, each point used once."""
+def match_points(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, float]], match_radius: float, agree: float | None = None) -> list[tuple[int, int]]:
+    """Pairs ``(i, j)`` of ``old[i]`` with ``new[j]`` within ``match_radius``: closest pairs first, each point used once.
+
+    With ``agree`` (metres), only the pairs of the one frame shift most of them agree
+    on: every pair within ``match_radius`` proposes its shift ``new[j] - old[i]``; a
+    pair supports a shift within ``agree`` of its own; the shift the most pairs
+    support wins (ties: the smaller), and only its pairs are kept. Closest-first alone
+    fails where the scene repeats at twice the drift: with posts half a spacing from
+    the vines (0.4 m) and a walk that drifted 0.2 m, a landmark's nearest point is the
+    post on the wrong side, and the map would move 0.4 m the wrong way.
+    """
     if not len(old) or not len(new):
         return []
     a = np.asarray(old, float).reshape(-1, 2)
     b = np.asarray(new, float).reshape(-1, 2)
-    dist = np.hypot(a[:, None, 0] - b[None, :, 0], a[:, None, 1] - b[None, :, 1])
+    shifts = b[None, :, :] - a[:, None, :]
+    dist = np.hypot(shifts[..., 0], shifts[..., 1])
+    allowed = dist <= match_radius
+    if agree is not None and allowed.any():
+        best: tuple[int, float, np.ndarray] | None = None
+        for i, j in zip(*np.nonzero(allowed)):
+            support = allowed & (np.hypot(*(shifts - shifts[i, j]).transpose(2, 0, 1)) <= agree)
+            count = min(int(support.any(axis=1).sum()), int(support.any(axis=0).sum()))
+            if best is None or (count, -dist[i, j]) > (best[0], -best[1]):
+                best = (count, float(dist[i, j]), support)
+        assert best is not None
+        allowed = best[2]
     pairs: list[tuple[int, int]] = []
     used_old: set[int] = set()
     used_new: set[int] = set()
-    for flat in np.argsort(dist, axis=None):
+    for flat in np.argsort(np.where(allowed, dist, np.inf), axis=None):
         i, j = divmod(int(flat), dist.shape[1])
-        if dist[i, j] > match_radius:
+        if not allowed[i, j]:
             break
         if i not in used_old and j not in used_new:
             pairs.append((i, j))
@@ -231,13 +255,15 @@ def match_points(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, 
     return pairs
 
 
-def fit_matched(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, float]], match_radius: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """Pair ``old`` with ``new`` points (:func:`match_points`) and fit the rigid motion between the pairs.
+def fit_matched(
+    old: Sequence[tuple[float, float]], new: Sequence[tuple[float, float]], match_radius: float, agree: float | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Pair ``old`` with ``new`` points (:func:`match_points`, ``agree`` as there) and fit the rigid motion between the pairs.
 
     Returns ``(src, dst, rotation, shift)``: the paired old and new points, and the
     :func:`rigid_fit` carrying ``src`` onto ``dst``; None when no point pairs up.
     """
-    pairs = match_points(old, new, match_radius)
+    pairs = match_points(old, new, match_radius, agree)
     if not pairs:
         return None
     src = np.asarray(old, float).reshape(-1, 2)[[i for i, _ in pairs]]
@@ -246,13 +272,14 @@ def fit_matched(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, f
     return src, dst, rot, shift
 
 
-def relocate(sighting: Sighting, points: Sequence[tuple[float, float]], match_radius: float) -> Relocation | None:
+def relocate(sighting: Sighting, points: Sequence[tuple[float, float]], match_radius: float, agree: float = MATCH_AGREE) -> Relocation | None:
     """Carry the sighted target into the frame of ``points`` (seen now) through the landmarks.
 
-    Each landmark is paired with the nearest point seen now within ``match_radius``
-    (each point used once, closest pairs first); None when no landmark is found.
+    Each landmark is paired with a point seen now within ``match_radius``, under the
+    one shift most pairs agree on within ``agree`` (:func:`match_points`); None when no
+    landmark is found.
     """
-    fit = fit_matched(sighting.landmarks, points, match_radius)
+    fit = fit_matched(sighting.landmarks, points, match_radius, agree)
     if fit is None:
         return None
     src, dst, rot, shift = fit

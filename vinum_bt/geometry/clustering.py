@@ -210,16 +210,19 @@ class ClusterFilter:
         track.last_seen = max(track.last_seen, stamp)
         cell = self._cell(track.x, track.y)
         if cell != track.cell:
-            bucket = self._grid[track.cell]
-            bucket.remove(track)
-            if not bucket:
-                del self._grid[track.cell]
-            self._grid.setdefault(cell, []).append(track)
-            track.cell = cell
+            self._move_cell(track, cell)
         confirmed_now = not was_confirmed and self._is_confirmed(track)
         if confirmed_now:
             self._confirm(track)
         return FilterUpdate(track.key, created=False, confirmed_now=confirmed_now)
+
+    def _move_cell(self, track: _Track, cell: tuple[int, int]) -> None:
+        bucket = self._grid[track.cell]
+        bucket.remove(track)
+        if not bucket:
+            del self._grid[track.cell]
+        self._grid.setdefault(cell, []).append(track)
+        track.cell = cell
 
     def _confirm(self, track: _Track) -> None:
         """Give a newly confirmed track its vine number (at the end of the batch, in one)."""
@@ -246,6 +249,23 @@ class ClusterFilter:
         for track in self._tracks.values():
             track.cell = self._cell(track.x, track.y)
             self._grid.setdefault(track.cell, []).append(track)
+
+    def place(self, vine_id: int, x: float, y: float) -> None:
+        """Put confirmed vine ``vine_id`` at ``(x, y)``: where a close look at its trunk, just before the walk to it, sees it.
+
+        A track averages every detection since the trunk was first seen, some from far
+        off or through fog, where the depth is a decimetre or more off; the sighting is
+        a few frames at close range. The vine handled is then where the arm worked, so
+        the next vine, the row's posts and its gaps are judged from there. Hits, spread
+        and weight are kept (KeyError for an unknown vine).
+        """
+        track = next((t for t in self._tracks.values() if t.id == vine_id and vine_id), None)
+        if track is None:
+            raise KeyError(f"no confirmed vine {vine_id}")
+        track.x, track.y = float(x), float(y)
+        cell = self._cell(track.x, track.y)
+        if cell != track.cell:
+            self._move_cell(track, cell)
 
     def update_many(self, detections: Iterable[TrunkDetection], viewpoint: tuple[float, float] | None = None) -> list[FilterUpdate]:
         """Feed detections (all seen from ``viewpoint``) in order; one :class:`FilterUpdate` each.
