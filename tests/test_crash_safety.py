@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import random
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -32,13 +33,35 @@ def _vinum(tmp_path: Path, ledger: Path, resume: bool) -> subprocess.Popen:
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(ROOT)})
 
 
+def _runs_journalled(ledger: Path) -> int:
+    """How many runs have written to the ledger's journal so far (read-only, beside the writer)."""
+    if not ledger.exists():
+        return 0
+    db = sqlite3.connect(f"file:{ledger}?mode=ro", uri=True, timeout=5.0)
+    try:
+        return len(db.execute("SELECT DISTINCT run FROM history").fetchall())
+    except sqlite3.OperationalError:  # the writer has not made the table yet
+        return 0
+    finally:
+        db.close()
+
+
+def _wait_for_run(proc: subprocess.Popen, ledger: Path, before: int, timeout: float = 60.0) -> None:
+    """Until the mission has journalled its first entry (imports take a second idle, many on a loaded machine), or it has ended."""
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None and _runs_journalled(ledger) <= before and time.monotonic() < deadline:
+        time.sleep(0.05)
+
+
 def test_killed_at_random_and_resumed_every_vine_is_pruned_exactly_once(tmp_path):
     ledger = tmp_path / "row.sqlite"
     rng = random.Random(8)
     kills = 0
     for _ in range(5):
+        before = _runs_journalled(ledger)
         proc = _vinum(tmp_path, ledger, resume=ledger.exists())
-        time.sleep(rng.uniform(1.0, 3.0))  # imports take about a second; then the mission runs
+        _wait_for_run(proc, ledger, before)
+        time.sleep(rng.uniform(0.0, 2.0))  # then killed at a random moment of the mission
         if proc.poll() is not None:
             break
         proc.send_signal(signal.SIGKILL)
