@@ -119,7 +119,17 @@ def test_the_tree_view_keeps_the_running_leaf_in_view_through_a_whole_mission(br
                 seen.append(tip["name"])
         assert len(set(seen)) >= 3, seen  # several different leaves, each in view when it ran
         # the running leaf's details: its ports with the values on the blackboard now
-        page.locator("#tree g.node.tip").first.dispatch_event("click")  # the running leaf moves every tick: never "stable" for a pointer click
+        # the running leaf moves every tick: never "stable" for a pointer click, and on a
+        # loaded machine the node clicked may be redrawn before its click is handled
+        from playwright.sync_api import TimeoutError as PageTimeout
+
+        for _ in range(9):
+            page.locator("#tree g.node.tip").first.dispatch_event("click")
+            try:
+                page.wait_for_selector("#details-body td.value", timeout=3000)
+                break
+            except PageTimeout:
+                continue
         page.wait_for_selector("#details-body td.value")
         values = page.locator("#details-body td.value").all_inner_texts()
         assert any(v not in ("–", "(not set)") for v in values), values
