@@ -233,14 +233,15 @@ def match_points(old: Sequence[tuple[float, float]], new: Sequence[tuple[float, 
     dist = np.hypot(shifts[..., 0], shifts[..., 1])
     allowed = dist <= match_radius
     if agree is not None and allowed.any():
-        best: tuple[int, float, np.ndarray] | None = None
-        for i, j in zip(*np.nonzero(allowed)):
-            support = allowed & (np.hypot(*(shifts - shifts[i, j]).transpose(2, 0, 1)) <= agree)
-            count = min(int(support.any(axis=1).sum()), int(support.any(axis=0).sum()))
-            if best is None or (count, -dist[i, j]) > (best[0], -best[1]):
-                best = (count, float(dist[i, j]), support)
-        assert best is not None
-        allowed = best[2]
+
+        def supporting(pair: tuple[int, int]) -> np.ndarray:
+            return allowed & (np.hypot(*(shifts - shifts[pair]).transpose(2, 0, 1)) <= agree)
+
+        def rank(pair: tuple[int, int]) -> tuple[int, float]:
+            support = supporting(pair)
+            return (min(int(support.any(axis=1).sum()), int(support.any(axis=0).sum())), -float(dist[pair]))
+
+        allowed = supporting(max(((int(i), int(j)) for i, j in zip(*np.nonzero(allowed))), key=rank))
     pairs: list[tuple[int, int]] = []
     used_old: set[int] = set()
     used_new: set[int] = set()
