@@ -233,7 +233,7 @@ class SelectGapVine(MissionLeaf):
         handled = book.handled_ids()
         tracks: list[VineTrack] = self.get_input("tracks")
         row: RowLine | None = self.optional_input("row")
-        in_line = in_line_reach(self, book, tracks, row) if row is not None else 0.0
+        in_line = in_line_reach(self, book, tracks, row)
         seen_twice = tracks_near(tracks, book.found(tracks), float(self.get_input("same_vine_radius"))) | same_trunk_ids(tracks, handled, 0.0, row, in_line)
         candidates = [t for t in tracks if t.id not in handled and t.id not in seen_twice and math.hypot(t.x - x, t.y - y) <= float(self.get_input("radius"))]
         if not candidates:

@@ -38,8 +38,10 @@ SAME_VINE_PORTS = {
 SAME_VINE_RANGES = {"same_vine_radius": Range(0.0, 5.0), "same_vine_fraction": Range(0.0, 0.95), "spacing": Range(0.0, 20.0)}
 
 
-def in_line_reach(leaf: MissionLeaf, book: VineBook, tracks: list[VineTrack], row: RowLine) -> float:
-    """How far (m) along ``row`` from a handled vine a track in line with it is a post, by ``leaf``'s ``SAME_VINE_PORTS`` (0 while the spacing is unknown)."""
+def in_line_reach(leaf: MissionLeaf, book: VineBook, tracks: list[VineTrack], row: RowLine | None) -> float:
+    """How far (m) along ``row`` from a handled vine a track in line with it is a post, by ``leaf``'s ``SAME_VINE_PORTS`` (0 while the spacing is unknown, or with no row)."""
+    if row is None:
+        return 0.0
     return post_reach(book.found(tracks), row, float(leaf.get_input("spacing")), float(leaf.get_input("same_vine_fraction")))
 
 

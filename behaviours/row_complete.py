@@ -88,7 +88,7 @@ class RowComplete(MissionLeaf):
         book: VineBook = self.get_input("book")
         tracks: list[VineTrack] = self.get_input("tracks")
         row: RowLine | None = self.optional_input("row")
-        in_line = in_line_reach(self, book, tracks, row) if row is not None else 0.0
+        in_line = in_line_reach(self, book, tracks, row)
         seen_twice = same_trunk_ids(tracks, book.handled_ids(), float(self.get_input("same_vine_radius")), row, in_line)
         unvisited = sorted(t.id for t in tracks if t.id not in book and t.id not in seen_twice)
         on_row: list[int] = []
