@@ -29,11 +29,17 @@ corrective steps under the tree's ``selector``/``retry`` decorators).
   ideal point (``d`` beside the trunk): SUCCESS when it is within ``tolerance`` (or
   cannot be measured, or ``accept``), FAILURE with a corrective ``step`` goal
   otherwise. The steps taken for one sighting are counted in its
-  :class:`Corrections` record (written by ``SightVine``).
+  :class:`Corrections` record (written by ``SightVine``). When no landmark is seen
+  again (the last vine of a row: nothing beyond it), it *looks* (``look``): its step
+  is a turn on the spot that brings the target itself into view; the check after it
+  measures the target there (the target is its own landmark), and its step turns the
+  base back (:func:`~vinum_bt.geometry.arrival.turn_goal`); the checks after that
+  correct from the target the look measured. A look takes two of the arrival's
+  ``tries`` and starts only when both fit, so the base is never left turned.
 
 Both take ``enabled``: false makes them succeed at once and touch nothing, so the
 paper's open loop is one param away (``closed_loop`` in the trees). Events:
-``sighted``, ``staged``, ``corrected`` (each corrective step asked for) and
+``sighted``, ``staged``, ``looked``, ``corrected`` (each corrective step asked for) and
 ``residual`` (the accepted one, which the report reads); viewers see ``residual``
 through ``context.show``.
 """
@@ -50,14 +56,26 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
-from vinum_bt.events import Corrected, Residual, Sighted, Staged
+from vinum_bt.events import Corrected, Looked, Residual, Sighted, Staged
 from vinum_bt.geometry.approach import approach_pose, arm_base_of
-from vinum_bt.geometry.arrival import Relocation, Sighting, arm_residual, landmarks_beyond, relocate, row_tangent, step_goal, take_sighting, view_standoff, with_farther_landmarks
+from vinum_bt.geometry.arrival import (
+    Relocation,
+    Sighting,
+    arm_residual,
+    landmarks_beyond,
+    relocate,
+    row_tangent,
+    step_goal,
+    take_sighting,
+    turn_goal,
+    view_standoff,
+    with_farther_landmarks,
+)
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.stride import StrideScale
 from vinum_bt.geometry.viewing import CameraView, PointMerger, approach_geometry, half_fov, staging_pose, view_turn
 from vinum_bt.runner.context import MissionContext
-from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack
+from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack, wrap_angle
 from vinum_bt.validate import Range
 
 __all__ = ["FrameBatch", "Corrections", "SightVine", "CheckArrival"]
@@ -104,6 +122,9 @@ class Corrections:
     first_m: float = math.nan
     drift: tuple[float, float] | None = None  # the drift the last measurement of this arrival found under the robot
     drift_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
+    looked: bool = False  # a look at the target was taken (one per arrival at most)
+    look_yaw: float | None = None  # while turned to look: the heading to turn back to
+    seen: Relocation | None = None  # the target as the look measured it, in the frame the robot believes now
 
 
 _COMMON_PORTS = {
@@ -121,6 +142,12 @@ _COMMON_PORTS = {
 def _stop_band(leaf: MissionLeaf) -> float:
     band = float(leaf.get_input("stop_band"))
     return leaf.context.robot.profile.motion.goal_tolerance if band < 0 else band
+
+
+def _camera(leaf: MissionLeaf, margin: float, least: float) -> CameraView:
+    """The robot profile's camera, its view less ``margin`` (radians), nearer than ``least`` (metres) left out."""
+    cam = leaf.context.robot.profile.camera
+    return CameraView((cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], half_fov(cam.cx, cam.width, cam.fx, margin), max(cam.depth_min, least))
 
 
 class SightVine(MissionLeaf):
@@ -182,11 +209,6 @@ class SightVine(MissionLeaf):
         self._batch = None
         self._started = self.context.now()
 
-    def _camera(self, margin: float, least: float) -> CameraView:
-        """The profile's camera, its view less ``margin`` (radians), nearer than ``least`` (metres) left out."""
-        cam = self.context.robot.profile.camera
-        return CameraView((cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], half_fov(cam.cx, cam.width, cam.fx, margin), max(cam.depth_min, least))
-
     def _command(self, move: tuple[float, float]) -> tuple[float, float]:
         """The move to command for a true ``move``: through the stride scale learned, when there is one."""
         stride = self.optional_input("stride")
@@ -229,7 +251,7 @@ class SightVine(MissionLeaf):
                 sighting = dataclasses.replace(sighting, direction=tangent)
         goal = approach.goal
         turn = (
-            view_turn(pose, (vine.x, vine.y), self._camera(float(self.get_input("turn_margin")), float(self.get_input("turn_range"))))
+            view_turn(pose, (vine.x, vine.y), _camera(self, float(self.get_input("turn_margin")), float(self.get_input("turn_range"))))
             if sighting is None and self.get_input("stage")
             else None
         )
@@ -246,9 +268,9 @@ class SightVine(MissionLeaf):
             line = RowLine(point=sighting.target, direction=sighting.direction)
             goal = approach_pose(vine.id, sighting.target, line, (pose.x, pose.y), d, robot.profile.arm_mount, side).goal
             far = self.get_input("stage") and not landmarks_beyond(sighting, band)  # the farther objects' depth is too noisy to save the staging walk
-            sighting = with_farther_landmarks(sighting, beyond, goal, self._camera(0.0, 0.0), float(self.get_input("overshoot")), band)
+            sighting = with_farther_landmarks(sighting, beyond, goal, _camera(self, 0.0, 0.0), float(self.get_input("overshoot")), band)
             self._set_output("sighting", sighting)
-            camera = self._camera(float(self.get_input("view_margin")), float(self.get_input("stage_range")))
+            camera = _camera(self, float(self.get_input("view_margin")), float(self.get_input("stage_range")))
             back = view_standoff(goal, sighting.target, camera.xy, camera.yaw, camera.half_fov, camera.min_range) if far else None
             if back is not None and math.hypot(goal.x - pose.x, goal.y - pose.y) > back + float(self.get_input("stage_slack")):
                 staging = staging_pose(goal, back)
@@ -288,6 +310,19 @@ class CheckArrival(MissionLeaf):
         ),
         "stride": PortInformation(StrideScale, required=False, description="the stride scale learned from the walks measured before (absent: none yet)"),
         "learn_stride": PortInformation(bool, description="learn the odometry's stride scale from each walk's measured drift (learned_stride)", default_value=True),
+        "look": PortInformation(
+            bool,
+            description="no landmark seen after the walk: turn on the spot to see the target itself, measure it, turn back and correct from that (takes 2 of the tries)",
+            default_value=True,
+        ),
+        "tries": PortInformation(int, description="the corrective steps this arrival may take (the tree's retry): a look starts only when its two turns fit", default_value=3),
+        "look_margin": PortInformation(float, description="a look turns until the target is this far (radians) inside the camera's horizontal field of view", default_value=0.35),
+        "look_range": PortInformation(
+            float, description="... and at least this far (metres) from the camera (turning on the spot swings the camera towards a target beside the base)", default_value=0.35
+        ),
+        "look_clearance": PortInformation(
+            float, description="a look turns only when the body's corners, swept round the base, stay this far (metres) from the target", default_value=0.1
+        ),
         "drift_gate": PortInformation(
             float,
             description=(
@@ -306,7 +341,7 @@ class CheckArrival(MissionLeaf):
             tuple, description="where the robot stood (odometry x, y) when the filter was last moved onto the trunks: a later walk's drift is counted from here (RealignTracks)"
         ),
     }
-    PORT_RANGES = {"drift_gate": Range(0.0, 10.0, positive=True)}
+    PORT_RANGES = {"drift_gate": Range(0.0, 10.0, positive=True), "tries": Range(0, 100, integer=True)}
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name, context, **kwargs)
@@ -376,6 +411,43 @@ class CheckArrival(MissionLeaf):
         walk = (pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1])
         self._set_output("learned_stride", (stride if isinstance(stride, StrideScale) else StrideScale()).learned(walk, found.shift_at(pose)))
 
+    def _look(self, vine: VineTrack, record: Corrections, sighting: Sighting, pose: Pose2D) -> Status | None:
+        """Start a look: FAILURE with a ``step`` that turns the base on the spot until the target is in view; None when no look is due."""
+        if not self.get_input("look") or record.looked or record.steps + 2 > int(self.get_input("tries")):
+            return None
+        tolerance = self.context.robot.profile.motion.yaw_tolerance
+        target = sighting.target
+        stride = self.optional_input("stride")
+        if isinstance(stride, StrideScale) and sighting.seen_from is not None:  # where the walk's expected drift has carried the target in the frame believed now
+            shift = stride.drift((pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1]))
+            target = (target[0] + shift[0], target[1] + shift[1])
+        length, width, _ = self.context.robot.profile.body.size
+        if math.hypot(target[0] - pose.x, target[1] - pose.y) - 0.5 * math.hypot(length, width) < float(self.get_input("look_clearance")):
+            return None  # the body's corners would sweep too near the trunk
+        turn = view_turn(pose, target, _camera(self, float(self.get_input("look_margin")), float(self.get_input("look_range"))))
+        if turn is None or abs(turn) <= tolerance:
+            return None
+        record.looked, record.look_yaw = True, pose.yaw
+        record.steps += 1
+        self._set_output("step", turn_goal(pose, pose.yaw + turn, tolerance))
+        self.feedback_message = f"vine {vine.id}: no landmark, turning {turn:+.2f} rad to look at the vine itself"
+        return Status.FAILURE
+
+    def _turn_back(self, vine: VineTrack, record: Corrections, sighting: Sighting, points: list[tuple[float, float]], pose: Pose2D) -> Status:
+        """Turned to look: measure the target (its own landmark), then FAILURE with the ``step`` that turns the base back."""
+        assert record.look_yaw is not None
+        own = dataclasses.replace(sighting, landmarks=(sighting.target, *sighting.landmarks))
+        found = relocate(own, points, float(self.get_input("match_radius")))
+        record.seen = found
+        turned = float(wrap_angle(pose.yaw - record.look_yaw))
+        shift = math.hypot(found.target[0] - sighting.target[0], found.target[1] - sighting.target[1]) if found is not None else None
+        self.emit(Looked(vine_id=vine.id, turn_rad=turned, seen=found is not None, shift_m=shift))
+        self._set_output("step", turn_goal(pose, record.look_yaw, self.context.robot.profile.motion.yaw_tolerance))
+        record.look_yaw = None
+        record.steps += 1
+        self.feedback_message = f"vine {vine.id}: " + (f"seen {shift * 100:.0f} cm from its sighting" if shift is not None else "not seen") + ", turning back"
+        return Status.FAILURE
+
     def update(self) -> Status:
         if not self.get_input("enabled"):
             self.feedback_message = "open loop"
@@ -395,13 +467,16 @@ class CheckArrival(MissionLeaf):
             self.feedback_message = "measuring the arrival"
             return Status.RUNNING
         sighting: Sighting = self.get_input("sighting")
-        found = relocate(sighting, points, float(self.get_input("match_radius")))
+        if record.look_yaw is not None:
+            return self._turn_back(vine, record, sighting, points, pose)
+        found = record.seen or relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
-            return self._unmeasured(vine, record, sighting)
-        if self._implausible(found, record, pose):
-            return self._unmeasured(vine, record, sighting, why="the landmarks seen now disagree with those seen before the last step")
-        if math.isnan(record.first_m):
-            self._learn_stride(sighting, pose, found)
+            return self._look(vine, record, sighting, pose) or self._unmeasured(vine, record, sighting)
+        if record.seen is None:
+            if self._implausible(found, record, pose):
+                return self._unmeasured(vine, record, sighting, why="the landmarks seen now disagree with those seen before the last step")
+            if math.isnan(record.first_m):
+                self._learn_stride(sighting, pose, found)
         d, _ = approach_geometry(self.get_input("approach"))
         residual = arm_residual(arm_base_of(pose, robot.profile.arm_mount), found.target, found.direction, d)
         size = math.hypot(*residual)
@@ -412,7 +487,8 @@ class CheckArrival(MissionLeaf):
                 self.get_input("filter").transform(found.rotation, found.translation)
                 self._set_output("aligned_at", (pose.x, pose.y))
             self._set_output("last_drift", found)
-            return self._finish(vine, record, residual, landmarks=found.matched, landmark_rms_m=found.rms_m, drift_m=math.hypot(*found.translation))
+            looked = {"looked": True} if record.seen is not None else {}
+            return self._finish(vine, record, residual, landmarks=found.matched, landmark_rms_m=found.rms_m, drift_m=math.hypot(*found.translation), **looked)
         goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))
         self._set_output("step", goal)
         record.steps += 1

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from vinum_bt.events import Corrected, Residual, Sighted, Staged
-from vinum_bt.geometry.arrival import Sighting, arm_residual, relocate, rigid_fit, step_goal
+from vinum_bt.events import Corrected, Looked, Residual, Sighted, Staged
+from vinum_bt.geometry.arrival import Sighting, arm_residual, relocate, rigid_fit, step_goal, turn_goal
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.robot.profile import ErrorSpec, MotionSpec
 from vinum_bt.robot.sim import make_sim_robot
@@ -19,7 +19,7 @@ from vinum_bt.robot.sim.base import KinematicBase
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.runner.loop import Runner
 from vinum_bt.tree import build_tree, load_tree
-from vinum_bt.types import Pose2D
+from vinum_bt.types import Pose2D, wrap_angle
 
 coord = st.floats(-5.0, 5.0, allow_nan=False)
 
@@ -94,6 +94,22 @@ def test_a_step_shorter_than_the_stopping_band_is_taken_when_aimed_through_it(mo
     assert math.hypot(plain.x, plain.y) < 1e-9 or math.hypot(*move) > band, "a plain goal inside the band is never walked"
     aimed = _follow(step_goal(Pose2D(0.0, 0.0, 0.0), move, band), band)
     assert math.hypot(aimed.x - move[0], aimed.y - move[1]) < 0.015
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(-2.5, 2.5))
+def test_a_turn_aimed_through_the_yaw_band_stops_at_the_heading_wanted(start, turn):
+    motion = MotionSpec(max_speed=0.5, max_lateral_speed=0.25, max_turn_rate=0.5, goal_tolerance=0.15, yaw_tolerance=0.08, gain=1.2)
+    base = KinematicBase(Pose2D(1.0, -2.0, start), motion, ErrorSpec(), np.random.default_rng(0), noise=False)
+    wanted = wrap_angle(start + turn)
+    base.set_goal(turn_goal(base.believed, wanted, motion.yaw_tolerance))
+    for _ in range(2000):
+        if base.step(0.05):
+            break
+    if abs(turn) <= motion.yaw_tolerance:
+        assert base.believed.yaw == pytest.approx(start)  # a turn within the band is not taken
+    else:
+        assert abs(wrap_angle(base.believed.yaw - wanted)) < 0.012  # a plain goal of heading `wanted` stops up to the 0.08 rad band short of it
+    assert (base.believed.x, base.believed.y) == pytest.approx((1.0, -2.0))
 
 
 def test_moving_the_filter_keeps_new_detections_on_their_track():
@@ -249,6 +265,25 @@ def _run_scenario(scenario: str, seed: int, params: dict | None = None):
         robot.close()
         py_trees.blackboard.Blackboard.clear()
     return result, score, events
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("seed", "open_loop_m"), [(3, 0.088), (5, 0.060)])
+def test_the_row_end_vine_is_measured_by_a_look_at_it_and_the_base_turns_back(seed, open_loop_m):
+    # default_row: nothing stands beyond the last vine, so no landmark measures its
+    # arrival; its last leg was open loop (8.8 and 6.0 cm at these seeds). The base now
+    # turns to see the trunk itself, turns back and corrects from what it saw.
+    result, score, events = _run_scenario("default_row", seed)
+    assert result.exit_code == 0 and score.visited == score.total_vines == 8 and score.false_vines == 0
+    looks = [e.data for e in events if isinstance(e, Looked)]
+    assert looks and looks[-1]["vine_id"] == 8 and looks[-1]["seen"]
+    last = [e.data for e in events if isinstance(e, Residual)][-1]
+    assert last["vine_id"] == 8 and last["measured"] and last.get("looked")
+    assert score.arrivals[-1].error_m < 0.05 < open_loop_m
+    _, without, _ = _run_scenario("default_row", seed, {"look_at_target": False})
+    assert without.arrivals[-1].error_m == pytest.approx(open_loop_m, abs=0.005)
+    # turned back: the base stands along the row as it did without the look (the odometry's heading bias aside)
+    assert abs(score.arrivals[-1].heading_error_rad - without.arrivals[-1].heading_error_rad) < 0.02
 
 
 @pytest.mark.slow

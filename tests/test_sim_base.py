@@ -80,6 +80,32 @@ def test_estimate_drifts_from_truth_as_the_random_walk_predicts() -> None:
     assert abs(np.mean(lateral)) < 3 * expected / math.sqrt(200)
 
 
+def test_turning_on_the_spot_slips_as_the_random_walk_predicts() -> None:
+    """Turn 1 rad on the spot, many times: the position slips turn_slip * sqrt(angle) per axis, the estimate stays put."""
+    slip, angle = 0.03, 1.0
+    errors = ErrorSpec(turn_slip_per_radian=slip, turn_heading_noise_per_radian=0.02)
+    xs, yaws = [], []
+    for seed in range(200):
+        base = KinematicBase(Pose2D(0, 0, 0), MOTION, errors, np.random.default_rng(seed))
+        _walk(base, Pose2D(0.0, 0.0, angle + MOTION.yaw_tolerance), dt=0.1)
+        assert (base.believed.x, base.believed.y) == (0.0, 0.0)
+        xs.append(base.true.x)
+        yaws.append(base.true.yaw - base.believed.yaw)
+    assert np.std(xs) == pytest.approx(slip * math.sqrt(angle), rel=0.25)
+    assert np.std(yaws) == pytest.approx(0.02 * math.sqrt(angle), rel=0.25)
+
+
+def test_turn_slip_leaves_the_walking_draws_as_they_were() -> None:
+    """The turn slip draws from its own stream: the walking errors of a seed do not depend on it."""
+    paths = []
+    for turn_noise in (0.0, 1e-12):
+        base = KinematicBase(Pose2D(0, 0, 0), MOTION, ErrorSpec(drift_per_metre=0.03, turn_heading_noise_per_radian=turn_noise), np.random.default_rng(7))
+        _walk(base, Pose2D(1.0, 1.0, 1.2), dt=0.1)
+        _walk(base, Pose2D(3.0, 1.0, 0.0), dt=0.1)
+        paths.append(base.true)
+    assert (paths[1].x, paths[1].y, paths[1].yaw) == pytest.approx((paths[0].x, paths[0].y, paths[0].yaw), abs=1e-9)
+
+
 def test_scale_bias_makes_the_error_grow_with_distance() -> None:
     errors = ErrorSpec(scale_sigma=0.05)
     short, long = [], []

@@ -369,6 +369,17 @@ class Staged(MissionEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class Looked(MissionEvent):
+    """No landmark seen after the walk: the robot turned ``turn_rad`` on the spot to see the target itself (``seen``: it did, ``shift_m`` from where it was sighted)."""
+
+    name: ClassVar[str] = "looked"
+    vine_id: int
+    turn_rad: float
+    seen: bool
+    shift_m: float | None = optional()
+
+
+@dataclass(frozen=True, kw_only=True)
 class Corrected(MissionEvent):
     """A corrective step toward the re-sighted trunk."""
 
@@ -395,6 +406,7 @@ class Residual(MissionEvent):
     landmark_rms_m: float | None = optional()
     drift_m: float | None = optional()
     stride_scale: float | None = optional()  # the odometry's stride scale learned, with this walk (vinum_bt/geometry/stride.py)
+    looked: bool | None = optional()  # measured on a look at the target itself (no landmark after the walk)
 
 
 # --- at a vine --------------------------------------------------------------------

@@ -39,6 +39,9 @@ errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simul
   heading_bias_per_metre: 0.003  # yaw bias (rad per metre walked), drawn once per run
   drift_per_metre: 0.01          # position random walk (m per sqrt(m) walked)
   heading_noise_per_metre: 0.003 # yaw random walk (rad per sqrt(m) walked)
+  # turning on the spot: an assumption, not calibrated, a third of the walking slip
+  turn_slip_per_radian: 0.0035   # position random walk (m per sqrt(rad) turned)
+  turn_heading_noise_per_radian: 0.003  # yaw random walk (rad per sqrt(rad) turned)
 pruning:
   duration: 2.0            # a dwell: Aliengo has no arm
   failure_probability: 0.0

@@ -42,6 +42,10 @@ errors:                    # calibrated: benchmarks/sim_calibrate.py, docs/simul
   heading_bias_per_metre: 0.015  # yaw bias (rad per metre walked), drawn once per run
   drift_per_metre: 0.06        # position random walk (m per sqrt(m) walked): foot slip of 140 kg on soil
   heading_noise_per_metre: 0.01  # yaw random walk (rad per sqrt(m) walked)
+  # turning on the spot slips too; an assumption, not calibrated (the paper reports no
+  # turning error): a third of the walking slip per sqrt(rad) turned
+  turn_slip_per_radian: 0.02     # position random walk (m per sqrt(rad) turned)
+  turn_heading_noise_per_radian: 0.01  # yaw random walk (rad per sqrt(rad) turned)
 pruning:
   duration: 6.0
   failure_probability: 0.0

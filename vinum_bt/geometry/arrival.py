@@ -35,6 +35,9 @@ whatever the odometry believes. Closing the loop uses that:
    approach is then split: first to a pose on the approach line, ``s`` metres short
    of the goal, from which the camera still sees the target well inside its field of
    view; the target is sighted again there, and only the short last leg is open loop.
+6. **Look** (:func:`turn_goal`): when no landmark is seen after that last leg, the
+   base turns on the spot until the camera sees the target itself, measures it (the
+   target is then its own landmark), turns back and corrects from that measurement.
 
 Nothing here imports py_trees, rclpy or pybullet.
 """
@@ -50,7 +53,7 @@ import numpy as np
 
 from vinum_bt.geometry.linefit import orient, perpendicular_distances, tls_line
 from vinum_bt.geometry.viewing import CameraView
-from vinum_bt.types import Pose2D, RowLine
+from vinum_bt.types import Pose2D, RowLine, wrap_angle
 
 MATCH_AGREE = 0.1
 """How far apart (m) two landmark pairings' shifts may be and still be the one drift of a walk (a turn of 0.02 rad moves a landmark 3 m ahead by 6 cm)."""
@@ -66,6 +69,7 @@ __all__ = [
     "relocate",
     "arm_residual",
     "step_goal",
+    "turn_goal",
     "Relocation",
     "landmarks_beyond",
     "with_farther_landmarks",
@@ -315,6 +319,19 @@ def step_goal(pose: Pose2D, move: tuple[float, float], stop_band: float, yaw: fl
     length = math.hypot(move[0], move[1])
     scale = (length + stop_band) / length if length > 1e-9 else 0.0
     return Pose2D(pose.x + move[0] * scale, pose.y + move[1] * scale, pose.yaw if yaw is None else yaw)
+
+
+def turn_goal(pose: Pose2D, yaw: float, yaw_band: float) -> Pose2D:
+    """A goal that makes a controller with yaw band ``yaw_band`` turn the base on the spot to ``yaw``.
+
+    The controller stops turning as soon as its heading is within ``yaw_band`` of the
+    goal's, so the goal's heading lies ``yaw_band`` past ``yaw`` along the turn and
+    the base stops at ``yaw``, not a band short of it (as :func:`step_goal` does for a
+    position). A turn within the band is not taken: the goal is ``yaw`` itself.
+    """
+    turn = wrap_angle(yaw - pose.yaw)
+    aimed = yaw + math.copysign(yaw_band, turn) if abs(turn) > yaw_band else yaw
+    return Pose2D(pose.x, pose.y, wrap_angle(aimed))
 
 
 def landmarks_beyond(sighting: Sighting, margin: float) -> int:

@@ -108,14 +108,18 @@ class ErrorSpec:
     Odometry: each run draws a scale bias ``~N(0, scale_sigma)`` and a heading bias
     ``~N(0, heading_bias_per_metre)`` rad per metre walked; on top, the true pose
     takes a random walk of ``drift_per_metre`` metres and ``heading_noise_per_metre``
-    radians per square-root metre walked. The robot's own estimate follows the
-    commanded motion exactly, so it drifts away from the truth as it walks.
+    radians per square-root metre walked. Turning on the spot slips too:
+    ``turn_slip_per_radian`` metres and ``turn_heading_noise_per_radian`` radians per
+    square-root radian turned. The robot's own estimate follows the commanded motion
+    exactly, so it drifts away from the truth as it walks and turns.
     """
 
     scale_sigma: float = 0.0
     heading_bias_per_metre: float = 0.0
     drift_per_metre: float = 0.0
     heading_noise_per_metre: float = 0.0
+    turn_slip_per_radian: float = 0.0
+    turn_heading_noise_per_radian: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -228,6 +232,8 @@ def _read_errors(r: SectionReader) -> ErrorSpec:
         heading_bias_per_metre=r.number("heading_bias_per_metre", d.heading_bias_per_metre, low=0.0, high=0.5),
         drift_per_metre=r.number("drift_per_metre", d.drift_per_metre, low=0.0, high=1.0),
         heading_noise_per_metre=r.number("heading_noise_per_metre", d.heading_noise_per_metre, low=0.0, high=0.5),
+        turn_slip_per_radian=r.number("turn_slip_per_radian", d.turn_slip_per_radian, low=0.0, high=1.0),
+        turn_heading_noise_per_radian=r.number("turn_heading_noise_per_radian", d.turn_heading_noise_per_radian, low=0.0, high=0.5),
     )
     r.check_unknown()
     return spec

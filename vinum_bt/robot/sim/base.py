@@ -12,7 +12,12 @@ motion with
 * a per-run scale bias ``1 + N(0, scale_sigma)`` (stride length misjudged),
 * a per-run heading bias ``N(0, heading_bias_per_metre)`` radians per metre walked,
 * a random walk of ``drift_per_metre`` metres and ``heading_noise_per_metre`` radians
-  per square-root metre walked (foot slip).
+  per square-root metre walked (foot slip),
+* a random walk of ``turn_slip_per_radian`` metres and ``turn_heading_noise_per_radian``
+  radians per square-root radian turned (the feet slip on a turn on the spot too).
+  Its draws come from a stream of their own (spawned from the run's generator), so
+  a profile without turn slip walks exactly the path it walked before the term
+  existed.
 
 So the robot believes it reached a goal that it truly missed, by an amount that grows
 with the distance walked since its map was last consistent with what it sees. The
@@ -51,6 +56,7 @@ class KinematicBase:
         self.walked = 0.0
         self.scale = 1.0 + (rng.normal(0.0, errors.scale_sigma) if noise and errors.scale_sigma > 0 else 0.0)
         self.heading_bias = rng.normal(0.0, errors.heading_bias_per_metre) if noise and errors.heading_bias_per_metre > 0 else 0.0
+        self._turn_rng = rng.spawn(1)[0]
 
     def set_goal(self, goal: Pose2D | None) -> None:
         """Walk to ``goal`` (None stops)."""
@@ -97,5 +103,10 @@ class KinematicBase:
             tx += self.rng.normal(0.0, e.drift_per_metre * root) if e.drift_per_metre > 0 else 0.0
             ty += self.rng.normal(0.0, e.drift_per_metre * root) if e.drift_per_metre > 0 else 0.0
             tyaw += self.rng.normal(0.0, e.heading_noise_per_metre * root) if e.heading_noise_per_metre > 0 else 0.0
+        if self.noise and dyaw != 0.0 and (e.turn_slip_per_radian > 0 or e.turn_heading_noise_per_radian > 0):
+            root = math.sqrt(abs(dyaw))
+            tx += self._turn_rng.normal(0.0, e.turn_slip_per_radian * root)
+            ty += self._turn_rng.normal(0.0, e.turn_slip_per_radian * root)
+            tyaw += self._turn_rng.normal(0.0, e.turn_heading_noise_per_radian * root)
         self.true = _compose(self.true, tx, ty, tyaw)
         return False
