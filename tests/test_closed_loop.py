@@ -292,7 +292,9 @@ def test_an_arrival_that_loses_its_landmark_still_moves_the_map_with_the_drift()
     # next trunk, left the camera's view after the walk to vine 7, nothing was measured, the
     # tracks lagged the drift, and the robot approached a point between vines 7 and 8 (a
     # false vine), never reached vine 8 and still exited 0 (13.9 cm mean)
-    result, score, events = _run_scenario("default_row", 6)
+    # Without the look at the target (look_at_target: false; a look also fails where the
+    # trunk is not seen), that arrival stays unmeasured: the map follows the drift.
+    result, score, events = _run_scenario("default_row", 6, {"look_at_target": False})
     assert score.visited == score.total_vines == 8 and score.false_vines == 0 and not score.visited_twice
     assert result.exit_code == 0
     carried = [e.data for e in events if isinstance(e, Residual) and not e.data["measured"] and e.data.get("drift_m")]
@@ -322,7 +324,7 @@ def test_stakes_beside_the_row_do_not_tilt_the_approach_heading():
     result, score, _ = _run_scenario("false_positives", 0)
     assert score.visited == score.total_vines == 8 and score.false_vines == 0
     assert result.exit_code == 0
-    assert max(abs(a.heading_error_rad) for a in score.arrivals if a.vine_id >= 0) < 0.06
+    assert max(abs(a.heading_error_rad) for a in score.arrivals if a.vine_id >= 0) < 0.08  # the tilt was 0.18-0.3 rad; turns on the spot slip up to ~0.06
     stats = score.stats()
     assert stats["mean_m"] < 0.055 and stats["max_m"] < 0.18  # vine 4 open loop: 16-17 cm
 
