@@ -321,6 +321,11 @@ class CheckArrival(MissionLeaf):
         "look_range": PortInformation(
             float, description="... and at least this far (metres) from the camera (turning on the spot swings the camera towards a target beside the base)", default_value=0.35
         ),
+        "look_gate": PortInformation(
+            float,
+            description="a look that puts the arm base farther than this (metres) from its ideal point saw something else than the trunk (fog, a stake): it is not used",
+            default_value=0.2,
+        ),
         "look_clearance": PortInformation(
             float, description="a look turns only when the body's corners, swept round the base, stay this far (metres) from the target", default_value=0.1
         ),
@@ -342,7 +347,7 @@ class CheckArrival(MissionLeaf):
             tuple, description="where the robot stood (odometry x, y) when the filter was last moved onto the trunks: a later walk's drift is counted from here (RealignTracks)"
         ),
     }
-    PORT_RANGES = {"drift_gate": Range(0.0, 10.0, positive=True), "tries": Range(0, 100, integer=True)}
+    PORT_RANGES = {"drift_gate": Range(0.0, 10.0, positive=True), "look_gate": Range(0.0, 10.0, positive=True), "tries": Range(0, 100, integer=True)}
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name, context, **kwargs)
@@ -440,18 +445,30 @@ class CheckArrival(MissionLeaf):
         return Status.FAILURE
 
     def _turn_back(self, vine: VineTrack, record: Corrections, sighting: Sighting, points: list[tuple[float, float]], pose: Pose2D) -> Status:
-        """Turned to look: measure the target (its own landmark), then FAILURE with the ``step`` that turns the base back."""
+        """Turned to look: measure the target (its own landmark), then FAILURE with the ``step`` that turns the base back.
+
+        A measurement that puts the arm base farther than ``look_gate`` from where it
+        should be (after a walk of a spacing) saw something else than the trunk -- depth
+        lost to fog at close range, a stake -- and is not used: the arrival is then
+        unmeasured, as without the look.
+        """
         assert record.look_yaw is not None
         own = dataclasses.replace(sighting, landmarks=(sighting.target, *sighting.landmarks))
         found = relocate(own, points, float(self.get_input("match_radius")))
-        record.seen = found
         turned = float(wrap_angle(pose.yaw - record.look_yaw))
-        shift = math.hypot(found.target[0] - sighting.target[0], found.target[1] - sighting.target[1]) if found is not None else None
-        self.emit(Looked(vine_id=vine.id, turn_rad=turned, seen=found is not None, shift_m=shift))
+        looked: dict[str, Any] = {"seen": found is not None}
+        if found is not None:
+            d, _ = approach_geometry(self.get_input("approach"))
+            residual = arm_residual(arm_base_of(Pose2D(pose.x, pose.y, record.look_yaw), self.context.robot.profile.arm_mount), found.target, found.direction, d)
+            used = math.hypot(*residual) <= float(self.get_input("look_gate"))
+            looked.update(shift_m=math.hypot(found.target[0] - sighting.target[0], found.target[1] - sighting.target[1]), residual_m=math.hypot(*residual), used=used)
+            record.seen = found if used else None
+        self.emit(Looked(vine_id=vine.id, turn_rad=turned, **looked))
         self._set_output("step", turn_goal(pose, record.look_yaw, self.context.robot.profile.motion.yaw_tolerance))
         record.look_yaw = None
         record.steps += 1
-        self.feedback_message = f"vine {vine.id}: " + (f"seen {shift * 100:.0f} cm from its sighting" if shift is not None else "not seen") + ", turning back"
+        what = "not seen" if found is None else f"seen, {looked['residual_m'] * 100:.0f} cm off" + ("" if record.seen else " (not used: past the gate)")
+        self.feedback_message = f"vine {vine.id}: {what}; turning back"
         return Status.FAILURE
 
     def update(self) -> Status:

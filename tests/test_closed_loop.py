@@ -287,6 +287,19 @@ def test_the_row_end_vine_is_measured_by_a_look_at_it_and_the_base_turns_back(se
 
 
 @pytest.mark.slow
+def test_a_look_that_saw_something_else_than_the_trunk_is_not_used():
+    # fog, seed 5: fog took most of the depth at the look's 0.4 m range, the point
+    # measured stood 14 cm from the trunk, and the step it asked for (24 cm) put the arm
+    # at no vine: a false vine, the true last vine never visited, exit 0. A look that
+    # puts the arm base past `look_gate` (0.2 m) is not used.
+    result, score, events = _run_scenario("fog", 5)
+    assert score.visited == score.total_vines == 8 and score.false_vines == 0
+    assert result.exit_code == 0
+    looks = [e.data for e in events if isinstance(e, Looked) and e.data["vine_id"] == 8]
+    assert looks and looks[0]["seen"] and looks[0]["used"] is False and looks[0]["residual_m"] > 0.2
+
+
+@pytest.mark.slow
 def test_an_arrival_that_loses_its_landmark_still_moves_the_map_with_the_drift():
     # default_row, seed 6 (a stride scale that overshoots every walk): the one landmark, the
     # next trunk, left the camera's view after the walk to vine 7, nothing was measured, the

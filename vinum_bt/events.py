@@ -370,13 +370,19 @@ class Staged(MissionEvent):
 
 @dataclass(frozen=True, kw_only=True)
 class Looked(MissionEvent):
-    """No landmark seen after the walk: the robot turned ``turn_rad`` on the spot to see the target itself (``seen``: it did, ``shift_m`` from where it was sighted)."""
+    """No landmark seen after the walk: the robot turned ``turn_rad`` on the spot to see the target itself.
+
+    ``seen``: it did, ``shift_m`` from where it was sighted, putting the arm base
+    ``residual_m`` from its ideal point; ``used`` false: past the look's gate, not used.
+    """
 
     name: ClassVar[str] = "looked"
     vine_id: int
     turn_rad: float
     seen: bool
     shift_m: float | None = optional()
+    residual_m: float | None = optional()
+    used: bool | None = optional()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -177,7 +177,10 @@ _SENTENCES: dict[type[MissionEvent], Callable[[dict[str, Any]], str]] = {
     GoalSent: lambda d: f"Goal sent{_goal(d)} for {_vine(d)}",
     Staged: lambda d: f"Staged before vine {vine_id_of(d)}, {_cm(d.get('standoff_m'))} back",
     Sighted: lambda d: f"Vine {vine_id_of(d)} " + ("in sight again" if d.get("seen") else "not in sight from here"),
-    Looked: lambda d: f"Looked at vine {vine_id_of(d)} itself: " + (f"{_cm(d.get('shift_m'))} from where it was sighted" if d.get("seen") else "not seen"),
+    Looked: lambda d: (
+        f"Looked at vine {vine_id_of(d)} itself: "
+        + (f"{_cm(d.get('shift_m'))} from where it was sighted" + ("" if d.get("used", True) else ", not used (past the gate)") if d.get("seen") else "not seen")
+    ),
     Corrected: lambda d: f"Corrected the approach to vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} off, step {d.get('step', '?')}",
     Residual: lambda d: f"Vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} from the goal after {d.get('tries', 0)} correction(s)",
     RowFitted: lambda d: (
