@@ -35,8 +35,7 @@ corrective steps under the tree's ``selector``/``retry`` decorators).
   measures the target there (the target is its own landmark), and its step turns the
   base back (:func:`~vinum_bt.geometry.arrival.turn_goal`); the checks after that
   correct from the target the look measured. A look takes two of the arrival's
-  ``tries`` and starts only when both fit, so the base is never left turned. A vine
-  not sighted before its walk is looked for at its track.
+  ``tries`` and starts only when both fit, so the base is never left turned.
 
 Both take ``enabled``: false makes them succeed at once and touch nothing, so the
 paper's open loop is one param away (``closed_loop`` in the trees). Events:
@@ -417,11 +416,6 @@ class CheckArrival(MissionLeaf):
         walk = (pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1])
         self._set_output("learned_stride", (stride if isinstance(stride, StrideScale) else StrideScale()).learned(walk, found.shift_at(pose)))
 
-    def _track_sighting(self, vine: VineTrack) -> Sighting:
-        """A vine not sighted before the walk: its track stands in for the sighting (no landmark), so a look can still find and measure its trunk."""
-        yaw = self.get_input("approach").goal.yaw
-        return Sighting(vine.id, (vine.x, vine.y), (), (math.cos(yaw), math.sin(yaw)))
-
     def _look(self, vine: VineTrack, record: Corrections, sighting: Sighting, pose: Pose2D) -> Status | None:
         """Start a look: FAILURE with a ``step`` that turns the base on the spot until the target is in view; None when no look is due."""
         if not self.get_input("look") or record.looked or record.steps + 2 > int(self.get_input("tries")):
@@ -477,8 +471,7 @@ class CheckArrival(MissionLeaf):
             return Status.SUCCESS
         vine: VineTrack = self.get_input("vine")
         record = self._corrections(vine)
-        unsighted = not self.blackboard_client.exists("sighting")
-        if unsighted and not self.get_input("look"):
+        if not self.blackboard_client.exists("sighting"):
             return self._finish(vine, record, None, reason="the vine was not sighted before the walk")
         robot = self.context.robot
         if self._batch is None:
@@ -490,17 +483,12 @@ class CheckArrival(MissionLeaf):
                 return self._finish(vine, record, None, reason="no frames")
             self.feedback_message = "measuring the arrival"
             return Status.RUNNING
-        sighting = self._track_sighting(vine) if unsighted else self.get_input("sighting")
+        sighting: Sighting = self.get_input("sighting")
         if record.look_yaw is not None:
             return self._turn_back(vine, record, sighting, points, pose)
         found = record.seen or relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
-            look = self._look(vine, record, sighting, pose)
-            if look is not None:
-                return look
-            if unsighted:
-                return self._finish(vine, record, None, reason="the vine was not sighted before the walk")
-            return self._unmeasured(vine, record, sighting)
+            return self._look(vine, record, sighting, pose) or self._unmeasured(vine, record, sighting)
         if record.seen is None:
             if self._implausible(found, record, pose):
                 return self._unmeasured(vine, record, sighting, why="the landmarks seen now disagree with those seen before the last step")
