@@ -416,6 +416,11 @@ class CheckArrival(MissionLeaf):
         walk = (pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1])
         self._set_output("learned_stride", (stride if isinstance(stride, StrideScale) else StrideScale()).learned(walk, found.shift_at(pose)))
 
+    def _residual(self, pose: Pose2D, found: Relocation) -> tuple[float, float]:
+        """The arm base of a base at ``pose`` minus its ideal point beside the target ``found`` carried into this frame."""
+        d, _ = approach_geometry(self.get_input("approach"))
+        return arm_residual(arm_base_of(pose, self.context.robot.profile.arm_mount), found.target, found.direction, d)
+
     def _look(self, vine: VineTrack, record: Corrections, sighting: Sighting, pose: Pose2D) -> Status | None:
         """Start a look: FAILURE with a ``step`` that turns the base on the spot until the target is in view; None when no look is due."""
         if not self.get_input("look") or record.looked or record.steps + 2 > int(self.get_input("tries")):
@@ -452,8 +457,7 @@ class CheckArrival(MissionLeaf):
         turned = float(wrap_angle(pose.yaw - record.look_yaw))
         looked: dict[str, Any] = {"seen": found is not None}
         if found is not None:
-            d, _ = approach_geometry(self.get_input("approach"))
-            residual = arm_residual(arm_base_of(Pose2D(pose.x, pose.y, record.look_yaw), self.context.robot.profile.arm_mount), found.target, found.direction, d)
+            residual = self._residual(Pose2D(pose.x, pose.y, record.look_yaw), found)
             used = math.hypot(*residual) <= float(self.get_input("look_gate"))
             looked.update(shift_m=math.hypot(found.target[0] - sighting.target[0], found.target[1] - sighting.target[1]), residual_m=math.hypot(*residual), used=used)
             record.seen = found if used else None
@@ -494,8 +498,7 @@ class CheckArrival(MissionLeaf):
                 return self._unmeasured(vine, record, sighting, why="the landmarks seen now disagree with those seen before the last step")
             if math.isnan(record.first_m):
                 self._learn_stride(sighting, pose, found)
-        d, _ = approach_geometry(self.get_input("approach"))
-        residual = arm_residual(arm_base_of(pose, robot.profile.arm_mount), found.target, found.direction, d)
+        residual = self._residual(pose, found)
         size = math.hypot(*residual)
         if math.isnan(record.first_m):
             record.first_m = size
