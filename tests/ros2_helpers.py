@@ -85,6 +85,7 @@ class Listener:
         import json
 
         from action_msgs.msg import GoalStatusArray
+        from nav2_msgs.action import NavigateToPose
         from nav_msgs.msg import Odometry
         from rclpy import qos
         from rclpy.executors import SingleThreadedExecutor
@@ -104,6 +105,7 @@ class Listener:
         self.node.create_subscription(Odometry, "odom", self._on_odom, 10)
         self.node.create_subscription(GoalStatusArray, "navigate_to_pose/_action/status", self._on_goals, 10)
         self.node.create_subscription(GoalStatusArray, "prune_vine/_action/status", self._on_prunes, 10)
+        self.node.create_subscription(NavigateToPose.Impl.FeedbackMessage, "navigate_to_pose/_action/feedback", self._on_feedback, 10)
         self.pause_client = self.node.create_client(SetBool, "pause")
         self._SetBool = SetBool
         self._executor = SingleThreadedExecutor()
@@ -122,8 +124,12 @@ class Listener:
     def _on_prunes(self, msg) -> None:
         self.pruning = any(g.status == 2 for g in msg.status_list)
 
+    def _on_feedback(self, msg) -> None:
+        self.remaining = float(msg.feedback.distance_remaining)
+
     executing = False
     pruning = False
+    remaining = 0.0  # Nav2's distance_remaining in the latest navigate feedback (m)
 
     def set_paused(self, paused: bool, timeout: float = 20.0) -> str:
         wait_for(lambda: self.pause_client.service_is_ready(), timeout, "the pause service")

@@ -84,6 +84,9 @@ def test_pause_holds_the_robot_and_ctrl_c_cancels_the_goal_and_exits_130(procs, 
     assert _moved(listener, 3.0) < 0.05  # held: less than 5 cm in the last 3 s
     assert listener.set_paused(False) == "resumed"
     wait_for(lambda: listener.executing and _moved(listener, 1.0) > 0.05, 60, "the robot walking again")
+    # Ctrl-C well before the goal can end: a short correction step could succeed between
+    # the test seeing it executing and the signal's cancel reaching the server
+    wait_for(lambda: listener.executing and listener.remaining > 0.5, 120, "a goal with more than 0.5 m to go")
     run.send_signal(signal.SIGINT)
     assert run.wait(timeout=60) == 130, procs.output(run)
     assert "terminate called" not in procs.output(run)
