@@ -19,7 +19,7 @@ from vinum_bt.perception.config import MaskRCNNConfig  # noqa: E402
 from vinum_bt.perception.maskrcnn import MaskRCNNSegmenter, build_model  # noqa: E402
 from vinum_bt.perception.pipeline import make_detector  # noqa: E402
 from vinum_bt.perception.segmenter import Instance  # noqa: E402
-from vinum_bt.perception.train import TrainSettings, train  # noqa: E402
+from vinum_bt.perception.train import Stopped, TrainSettings, train  # noqa: E402
 
 pytestmark = pytest.mark.slow  # Mask R-CNN training (a module-scoped tiny training run)
 
@@ -176,7 +176,16 @@ def test_the_lite_variant_learns_and_several_datasets_train_as_one(trained, tmp_
 def test_a_budget_stops_and_saves(trained, tmp_path):
     root, _ = trained
     result = train(root, tmp_path / "b.pt", TrainSettings(**{**LITE.__dict__, "epochs": 50, "budget_s": 1e-6}), progress=False)
-    assert result.stopped == "budget" and result.iteration == 0 and (tmp_path / "b.pt").is_file()
+    assert result.stopped is Stopped.BUDGET and result.iteration == 0 and (tmp_path / "b.pt").is_file()
+
+
+def test_resuming_a_spent_budget_says_so_and_how_to_go_on(trained, tmp_path, capsys):
+    root, _ = trained
+    train(root, tmp_path / "b.pt", TrainSettings(**{**LITE.__dict__, "epochs": 50, "budget_s": 1e-6}), progress=False)
+    argv = ["detector", "train", "--coco", str(root), "--resume", str(tmp_path / "b.pt"), "--quiet"]
+    assert main([*argv, "--budget-min", "1e-7"]) == 0
+    out = capsys.readouterr().out
+    assert "nothing to do: its 0 min budget is spent" in out and "--budget-min" in out and "epoch" not in out.split("\n")[0]
 
 
 def test_ctrl_c_saves_and_the_run_resumes_from_there(trained, tmp_path):
@@ -188,11 +197,11 @@ def test_ctrl_c_saves_and_the_run_resumes_from_there(trained, tmp_path):
 
     settings = TrainSettings(**{**LITE.__dict__, "epochs": 10, "checkpoint_every": 0})
     result = train(root, tmp_path / "c.pt", settings, progress=False, on_iteration=interrupt, export=tmp_path / "c_weights.pt")
-    assert result.stopped == "interrupted" and result.iteration == 3
+    assert result.stopped is Stopped.INTERRUPTED and result.iteration == 3
     state = torch.load(tmp_path / "c.pt", weights_only=True)
     assert state["iteration"] == 3 and len(state["history"]) == 3
     resumed = train(root, tmp_path / "c.pt", TrainSettings(**{**settings.__dict__, "epochs": 4}), resume=tmp_path / "c.pt", progress=False)
-    assert resumed.iteration == 4 and resumed.stopped == "epochs"
+    assert resumed.iteration == 4 and resumed.stopped is Stopped.EPOCHS
 
 
 def test_the_weights_only_export_predicts_but_cannot_resume(trained, tmp_path, capsys):

@@ -69,7 +69,7 @@ def _train(args: argparse.Namespace) -> int:
     import torch
 
     from vinum_bt.perception.maskrcnn import cached_model
-    from vinum_bt.perception.train import PRESETS, TrainSettings, train
+    from vinum_bt.perception.train import PRESETS, Stopped, TrainSettings, train
 
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -112,14 +112,20 @@ def _train(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, previous)
     if result.losses:
         print(
-            f"trained {len(result.losses)} iterations (total {result.iteration}, epoch {result.epoch}/{settings.epochs}, {result.seconds / 60:.1f} min); loss {result.losses[0]:.3f} -> {result.losses[-1]:.3f}; stopped: {result.stopped}"
+            f"trained {len(result.losses)} iterations (total {result.iteration}, epoch {result.epoch}/{settings.epochs}, {result.seconds / 60:.1f} min); loss {result.losses[0]:.3f} -> {result.losses[-1]:.3f}; stopped: {result.stopped.value}"
         )
     else:
-        print(f"nothing to do: the checkpoint has reached epoch {result.epoch}/{settings.epochs} or its {settings.budget_s / 60:.0f} min budget")
+        spent = (
+            f"its {settings.budget_s / 60:.0f} min budget is spent ({result.seconds / 60:.0f} min trained); give a larger --budget-min"
+            if result.stopped is Stopped.BUDGET
+            else f"it has reached epoch {result.epoch}/{settings.epochs}; give more --epochs"
+        )
+        afresh = "start afresh with --restart" if args.preset else "train a new checkpoint (no --resume)"
+        print(f"nothing to do: {spent}, or {afresh}")
     print(f"checkpoint: {result.checkpoint}\nloss curve: {result.checkpoint}.loss.png")
     if export is not None:
         print(f"weights-only model: {export}")
-    if result.stopped == "interrupted":
+    if result.stopped is Stopped.INTERRUPTED:
         print(f"interrupted: saved at iteration {result.iteration}; continue with --resume {result.checkpoint}", file=sys.stderr)
         return 130
     return 0

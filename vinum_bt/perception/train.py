@@ -15,6 +15,7 @@ optimiser state and the shuffling seed come back from the checkpoint, and
 from __future__ import annotations
 
 import csv
+import enum
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -29,7 +30,7 @@ from vinum_bt.errors import VinumError
 from vinum_bt.perception.coco import TRAIN_SPLITS, CocoInstances, CocoSample
 from vinum_bt.perception.maskrcnn import build_model, export_weights, load_checkpoint, model_from_checkpoint, resolve_device, save_checkpoint
 
-__all__ = ["TrainSettings", "TrainResult", "PRESETS", "train", "to_target", "plot_losses", "learning_rate"]
+__all__ = ["TrainSettings", "TrainResult", "Stopped", "PRESETS", "train", "to_target", "plot_losses", "learning_rate"]
 
 
 @dataclass(frozen=True)
@@ -86,20 +87,25 @@ PRESETS: dict[str, TrainSettings] = {
 }
 
 
+class Stopped(enum.Enum):
+    """Why a training call ended."""
+
+    EPOCHS = "epochs"  # every epoch asked for has run
+    ITERATIONS = "iterations"  # max_iterations ran
+    BUDGET = "budget"  # the wall-clock budget is spent
+    INTERRUPTED = "interrupted"  # Ctrl-C or SIGTERM; the checkpoint was saved first
+
+
 @dataclass
 class TrainResult:
-    """The checkpoint written and the loss of every iteration run in this call.
-
-    ``stopped`` says why the call ended: ``epochs``, ``iterations``, ``budget`` or
-    ``interrupted`` (Ctrl-C; the checkpoint was saved first).
-    """
+    """The checkpoint written, the loss of every iteration run in this call, and why it ended (:class:`Stopped`)."""
 
     checkpoint: Path
     losses: list[float] = field(default_factory=list)
     epoch: int = 0
     iteration: int = 0
     seconds: float = 0.0
-    stopped: str = "epochs"
+    stopped: Stopped = Stopped.EPOCHS
 
 
 class _Datasets:
@@ -205,7 +211,7 @@ def train(
     """Train (or resume) a Mask R-CNN on the COCO dataset(s) at ``coco``, writing ``out``.
 
     ``export``, when given, gets a weights-only copy at every save. Ctrl-C saves,
-    then returns with ``stopped="interrupted"``.
+    then returns with ``stopped=Stopped.INTERRUPTED``.
     """
     out = Path(out)
     dataset = _Datasets([coco] if isinstance(coco, (str, Path)) else list(coco))
@@ -260,7 +266,7 @@ def train(
     # with a budget the iterations it allows are unknown: the bar counts them, the postfix shows the minutes
     bar = tqdm(total=None if settings.budget_s else max(total, 0), disable=not progress, unit="it", desc=f"train {variant}")
     done = 0
-    stopped = "epochs"
+    stopped = Stopped.EPOCHS
     try:
         while epoch < settings.epochs and done < total:
             order = np.random.default_rng(settings.seed + epoch).permutation(len(dataset))
@@ -268,10 +274,10 @@ def train(
             for b in range(start_batch, batches_per_epoch):
                 elapsed = time.monotonic() - began
                 if settings.budget_s and elapsed >= settings.budget_s:
-                    stopped = "budget"
+                    stopped = Stopped.BUDGET
                     break
                 if done >= total:
-                    stopped = "iterations"
+                    stopped = Stopped.ITERATIONS
                     break
                 run_progress = max(iteration / planned, elapsed / settings.budget_s if settings.budget_s else 0.0)
                 for group in optimiser.param_groups:
@@ -309,10 +315,10 @@ def train(
                 save()
                 continue
             break
-        if done >= total and stopped == "epochs" and epoch < settings.epochs:
-            stopped = "iterations"
+        if done >= total and stopped is Stopped.EPOCHS and epoch < settings.epochs:
+            stopped = Stopped.ITERATIONS
     except KeyboardInterrupt:
-        stopped = "interrupted"
+        stopped = Stopped.INTERRUPTED
     finally:
         bar.close()
     save()
