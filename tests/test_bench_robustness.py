@@ -18,6 +18,7 @@ def test_every_variant_is_a_valid_scenario_with_what_it_claims(tmp_path):
     assert scenarios["spacing_0.5"].rows.vine_spacing == 0.5 and scenarios["jitter_6cm"].rows.jitter == 0.06
     assert scenarios["bark_grey"].trunk.colour == (118, 104, 92) and scenarios["low_light"].light == 0.45
     assert len(make_layout(scenarios["missing"]).targets) == 6
+    assert scenarios["fog_patches"].description == "default_row variant: two thick fog patches the robot walks through"  # not default_row's "8 vines"
     across = make_layout(scenarios["clutter_across"]).stakes
     assert len(across) == 5 and {round(s.x, 2) for s in across} == {1.6}
     combos = robustness_combinations(paths, seeds=[0, 1])

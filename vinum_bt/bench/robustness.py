@@ -88,7 +88,7 @@ def write_variants(folder: str | Path, variants: Sequence[Variant] = VARIANTS) -
     """Write each variant's scenario file into ``folder``; returns the paths by variant name."""
     from vinum_bt.robot.sim.variants import write_variant
 
-    return {v.name: write_variant(Path(folder) / f"{v.name}.yaml", "default_row", v.changes) for v in variants}
+    return {v.name: write_variant(Path(folder) / f"{v.name}.yaml", "default_row", {"description": f"default_row variant: {v.what}", **v.changes}) for v in variants}
 
 
 def robustness_combinations(

@@ -28,9 +28,14 @@ def _merge(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
 
 
 def derive(base: str | Path, changes: dict[str, Any], name: str) -> dict[str, Any]:
-    """The scenario mapping of ``base`` with ``changes`` merged in, named ``name``."""
+    """The scenario mapping of ``base`` with ``changes`` merged in, named ``name``.
+
+    Its description is ``changes``' own, else it names the base and what changed (the
+    base's would describe a row the variant is not: "8 vines" on a row of 6).
+    """
     data = yaml.safe_load(config_path("scenarios", base).read_text())
-    return _merge(data, {**changes, "name": name})
+    described = f"{data.get('name', Path(base).stem)} with its {', '.join(sorted(changes))} changed" if changes else data.get("description", "")
+    return _merge(data, {"description": described, **changes, "name": name})
 
 
 def write_variant(path: str | Path, base: str | Path, changes: dict[str, Any], name: str | None = None) -> Path:
