@@ -35,7 +35,11 @@ corrective steps under the tree's ``selector``/``retry`` decorators).
   measures the target there (the target is its own landmark), and its step turns the
   base back (:func:`~vinum_bt.geometry.arrival.turn_goal`); the checks after that
   correct from the target the look measured. A look takes two of the arrival's
-  ``tries`` and starts only when both fit, so the base is never left turned.
+  ``tries`` and starts only when both fit, so the base is never left turned. An
+  arrival nothing measured (no landmark, no look, or a vine not sighted before its
+  walk) moves the map by the drift it most likely had, so the next vine's track is
+  not left stale: the drift this arrival measured before its last step, else the
+  drift the learned stride predicts for the walk (``CheckArrival._unmeasured``).
 
 Both take ``enabled``: false makes them succeed at once and touch nothing, so the
 paper's open loop is one param away (``closed_loop`` in the trees). Events:
@@ -118,6 +122,7 @@ class Corrections:
     """
 
     vine_id: int
+    walk_from: tuple[float, float] | None = None  # where the base stood when the vine was sighted, or not (odometry x, y): the walk starts there
     steps: int = 0
     first_m: float = math.nan
     drift: tuple[float, float] | None = None  # the drift the last measurement of this arrival found under the robot
@@ -241,7 +246,7 @@ class SightVine(MissionLeaf):
         approach: Approach = self.get_input("approach")
         row: RowLine = self.get_input("row")
         band = float(self.get_input("band"))
-        self._set_output("corrections", Corrections(vine.id))
+        self._set_output("corrections", Corrections(vine.id, walk_from=(pose.x, pose.y)))
         tracks = self.get_input("filter").confirmed() if self.blackboard_client.exists("filter") else []
         rivals = [(t.x, t.y) for t in tracks if t.id != vine.id]
         sighting = take_sighting(vine.id, points, (vine.x, vine.y), row, float(self.get_input("associate_radius")), band, rivals, seen_from=(pose.x, pose.y))
@@ -383,24 +388,34 @@ class CheckArrival(MissionLeaf):
         record.drift, record.drift_at = drift, (pose.x, pose.y)
         return False
 
-    def _unmeasured(self, vine: VineTrack, record: Corrections, sighting: Sighting, why: str = "no landmark seen again") -> Status:
+    def _unmeasured(self, vine: VineTrack, record: Corrections, sighting: Sighting | None, why: str = "no landmark seen again") -> Status:
         """No landmark seen again: the map follows the drift this walk is expected to have had, so the next track is not stale.
 
-        With a stride scale learned, the drift it predicts for the walk from where the
-        target was sighted (the stride's bias is what every walk shares; the foot slip
-        of the walk last measured is not, and carrying it moved the map by decimetres
-        the robot never drifted); else the drift last measured (a walk drifts much as
-        the one before). Only a shift is applied: a rotation about the map's origin
-        applied again would swing the far end of the row.
+        When this arrival was measured before its last corrective step, the drift that
+        measurement found, plus what the stride scale predicts for the steps since; else,
+        with a stride scale learned, the drift it predicts for the walk from where the
+        target was sighted, or looked for (the stride's bias is what every walk shares;
+        the foot slip of the walk last measured is not, and carrying it moved the map by
+        decimetres the robot never drifted); else the drift last measured (a walk
+        drifts much as the one before). Only a shift is applied: a rotation about the
+        map's origin applied again would swing the far end of the row.
+
+        A vine not sighted before its walk (``sighting`` None) moves the map only by
+        the stride's prediction: left unmoved, every such walk of a row in fog added its
+        stride error to the next track's (``fog_patches`` seed 5: 23, 32, 42, 56 cm).
         """
         pose = self.context.robot.base_pose()
         stride = self.optional_input("stride")
         drift = self.optional_input("drift")
+        stride_known = isinstance(stride, StrideScale)
         if not self.blackboard_client.exists("filter"):
             return self._finish(vine, record, None, reason=why)
-        if isinstance(stride, StrideScale) and sighting.seen_from is not None:
-            shift, source = stride.drift((pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1])), "the drift the stride scale predicts"
-        elif isinstance(drift, Relocation):
+        if record.drift is not None:
+            since = stride.drift((pose.x - record.drift_at[0], pose.y - record.drift_at[1])) if stride_known else (0.0, 0.0)
+            shift, source = (record.drift[0] + since[0], record.drift[1] + since[1]), "the drift this arrival measured"
+        elif stride_known and record.walk_from is not None:
+            shift, source = stride.drift((pose.x - record.walk_from[0], pose.y - record.walk_from[1])), "the drift the stride scale predicts"
+        elif isinstance(drift, Relocation) and sighting is not None:
             shift, source = drift.shift_at(pose), "the drift last measured"
         else:
             return self._finish(vine, record, None, reason=why)
@@ -476,7 +491,7 @@ class CheckArrival(MissionLeaf):
         vine: VineTrack = self.get_input("vine")
         record = self._corrections(vine)
         if not self.blackboard_client.exists("sighting"):
-            return self._finish(vine, record, None, reason="the vine was not sighted before the walk")
+            return self._unmeasured(vine, record, None, why="the vine was not sighted before the walk")
         robot = self.context.robot
         if self._batch is None:
             self._batch = FrameBatch(sensing_from_ports(self), int(self.get_input("frames")), float(self.get_input("max_range")))

@@ -40,6 +40,11 @@ them; docs/accuracy.md, "Robustness"):
   from its trunk; the end look found the next vine 0.44 m from that track, within the
   post rule's reach, and passed it by (5/6, exit 0). A vine sighted at close range
   before its walk now stands where the sighting saw it.
+* fog_patches seed 5: a stride 13 % short, and from the third vine on each was walked to
+  unsighted, inside or beside a patch. An unsighted walk left the map where it was, so
+  each added its stride error to the next track's (23, 32, 42, 56 cm, the last vine
+  reached twice, exit 0). Such a walk now moves the map by the drift the learned stride
+  predicts; an arrival measured before its last step, by the drift it measured.
 """
 
 from __future__ import annotations
@@ -70,6 +75,7 @@ def _ours(variants, name: str, seed: int, **extra):
         ("bark_grey", 2, 0.15),
         ("fog_patches", 2, 0.15),
         ("fog_patches", 3, 0.25),  # vines 3 and 4 are walked to inside the fog patch, which hides every landmark: 19-20 cm
+        ("fog_patches", 5, 0.2),  # vines 4-6 walked to unsighted with a stride the two walks measured before the fog learned short of its bias: 13-17 cm
         ("fog", 1, 0.15),
         ("fog", 2, 0.15),
         ("clutter_beside", 2, 0.15),
@@ -85,6 +91,7 @@ def test_every_vine_of_a_vineyard_never_shipped_is_visited_and_nothing_else(vari
     score = _ours(variants, name, seed)
     assert (score.visited, score.false_vines, score.suspected_missing) == (score.total, 0, 0), score
     assert score.exit_code == 0 and score.outcome == "success"
+    assert len(score.errors_m) == score.total  # no vine reached twice
     *measured, last = score.errors_m
     assert max(measured) < bound
     assert last < 0.2  # the row's last vine: no landmark after its walk, its last leg is open loop (docs/accuracy.md, "Still open")
