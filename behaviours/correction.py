@@ -127,6 +127,7 @@ class Corrections:
     first_m: float = math.nan
     drift: tuple[float, float] | None = None  # the drift the last measurement of this arrival found under the robot
     drift_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
+    measured: Relocation | None = None  # ... and the whole motion it found (rotation too)
     looked: bool = False  # a look at the target was taken (one per arrival at most)
     look_yaw: float | None = None  # while turned to look: the heading to turn back to
     seen: Relocation | None = None  # the target as the look measured it, in the frame the robot believes now
@@ -330,6 +331,11 @@ class CheckArrival(MissionLeaf):
             description="a look that puts the arm base farther than this (metres) from its ideal point saw something else than the trunk (fog, a stake): it is not used",
             default_value=0.2,
         ),
+        "track_landmarks": PortInformation(
+            bool,
+            description="a vine not sighted before its walk is measured against the map: its track is the target, the other tracks seen again are the landmarks",
+            default_value=True,
+        ),
         "look_clearance": PortInformation(
             float, description="a look turns only when the body's corners, swept round the base, stay this far (metres) from the target", default_value=0.1
         ),
@@ -385,7 +391,7 @@ class CheckArrival(MissionLeaf):
             step = math.hypot(pose.x - record.drift_at[0], pose.y - record.drift_at[1])
             if math.hypot(drift[0] - record.drift[0], drift[1] - record.drift[1]) > float(self.get_input("drift_gate")) + 0.3 * step:
                 return True
-        record.drift, record.drift_at = drift, (pose.x, pose.y)
+        record.drift, record.drift_at, record.measured = drift, (pose.x, pose.y), found
         return False
 
     def _unmeasured(self, vine: VineTrack, record: Corrections, sighting: Sighting | None, why: str = "no landmark seen again") -> Status:
@@ -410,9 +416,10 @@ class CheckArrival(MissionLeaf):
         stride_known = isinstance(stride, StrideScale)
         if not self.blackboard_client.exists("filter"):
             return self._finish(vine, record, None, reason=why)
-        if record.drift is not None:
+        if record.measured is not None:  # the motion this arrival measured, as its acceptance would have applied it, then the steps since
             since = stride.drift((pose.x - record.drift_at[0], pose.y - record.drift_at[1])) if stride_known else (0.0, 0.0)
-            shift, source = (record.drift[0] + since[0], record.drift[1] + since[1]), "the drift this arrival measured"
+            self.get_input("filter").transform(record.measured.rotation, record.measured.translation)
+            shift, source = since, "the drift this arrival measured"
         elif stride_known and record.walk_from is not None:
             shift, source = stride.drift((pose.x - record.walk_from[0], pose.y - record.walk_from[1])), "the drift the stride scale predicts"
         elif isinstance(drift, Relocation) and sighting is not None:
@@ -421,7 +428,8 @@ class CheckArrival(MissionLeaf):
             return self._finish(vine, record, None, reason=why)
         self.get_input("filter").transform(((1.0, 0.0), (0.0, 1.0)), shift)
         self._set_output("aligned_at", (pose.x, pose.y))
-        return self._finish(vine, record, None, reason=f"{why}; the map moved by {source}", drift_m=math.hypot(*shift))
+        moved = (record.drift[0] + shift[0], record.drift[1] + shift[1]) if record.measured is not None and record.drift is not None else shift
+        return self._finish(vine, record, None, reason=f"{why}; the map moved by {source}", drift_m=math.hypot(*moved))
 
     def _learn_stride(self, sighting: Sighting, pose: Pose2D, found: Relocation) -> None:
         """The walk from the sighting to here, against the drift the landmarks measured under the robot: one more walk for the stride scale."""
@@ -490,7 +498,8 @@ class CheckArrival(MissionLeaf):
             return Status.SUCCESS
         vine: VineTrack = self.get_input("vine")
         record = self._corrections(vine)
-        if not self.blackboard_client.exists("sighting"):
+        unsighted = not self.blackboard_client.exists("sighting")
+        if unsighted and not (self.get_input("track_landmarks") and self.blackboard_client.exists("filter")):
             return self._unmeasured(vine, record, None, why="the vine was not sighted before the walk")
         robot = self.context.robot
         if self._batch is None:
@@ -502,12 +511,29 @@ class CheckArrival(MissionLeaf):
                 return self._finish(vine, record, None, reason="no frames")
             self.feedback_message = "measuring the arrival"
             return Status.RUNNING
+        if unsighted:
+            tracked = self._track_sighting(vine)
+            found = relocate(tracked, points, float(self.get_input("match_radius")))
+            if found is None:
+                return self._unmeasured(vine, record, None, why="the vine was not sighted before the walk, and no track is seen again")
+            return self._measured(vine, record, tracked, found, pose, tracks=True)
         sighting: Sighting = self.get_input("sighting")
         if record.look_yaw is not None:
             return self._turn_back(vine, record, sighting, points, pose)
         found = record.seen or relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
             return self._look(vine, record, sighting, pose) or self._unmeasured(vine, record, sighting)
+        return self._measured(vine, record, sighting, found, pose)
+
+    def _track_sighting(self, vine: VineTrack) -> Sighting:
+        """A vine not sighted before its walk: the map stands in for the sighting, its other tracks (vines and stakes alike, all fixed) for the landmarks."""
+        tracks = self.get_input("filter").confirmed()
+        own = next(((t.x, t.y) for t in tracks if t.id == vine.id), (vine.x, vine.y))
+        yaw = self.get_input("approach").goal.yaw
+        return Sighting(vine.id, own, tuple((t.x, t.y) for t in tracks if t.id != vine.id), (math.cos(yaw), math.sin(yaw)))
+
+    def _measured(self, vine: VineTrack, record: Corrections, sighting: Sighting, found: Relocation, pose: Pose2D, tracks: bool = False) -> Status:
+        """The target carried here through the landmarks (``found``): accept the residual, or FAILURE with a corrective ``step``."""
         if record.seen is None:
             if self._implausible(found, record, pose):
                 return self._unmeasured(vine, record, sighting, why="the landmarks seen now disagree with those seen before the last step")
@@ -522,8 +548,8 @@ class CheckArrival(MissionLeaf):
                 self.get_input("filter").transform(found.rotation, found.translation)
                 self._set_output("aligned_at", (pose.x, pose.y))
             self._set_output("last_drift", found)
-            looked = {"looked": True} if record.seen is not None else {}
-            return self._finish(vine, record, residual, landmarks=found.matched, landmark_rms_m=found.rms_m, drift_m=math.hypot(*found.translation), **looked)
+            how = {"looked": True} if record.seen is not None else {"from_tracks": True} if tracks else {}
+            return self._finish(vine, record, residual, landmarks=found.matched, landmark_rms_m=found.rms_m, drift_m=math.hypot(*found.translation), **how)
         goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))
         self._set_output("step", goal)
         record.steps += 1

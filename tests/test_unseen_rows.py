@@ -40,6 +40,10 @@ them; docs/accuracy.md, "Robustness"):
   from its trunk; the end look found the next vine 0.44 m from that track, within the
   post rule's reach, and passed it by (5/6, exit 0). A vine sighted at close range
   before its walk now stands where the sighting saw it.
+* clutter_beside seeds 1 and 5, fog_patches seed 3: a vine not sighted before its walk
+  (the row's last, beside a stake line; one walked to from inside a fog patch) was
+  never measured (13.5, 14.0 and 23.4 cm). It is now measured against the map: its
+  track is the target, the other tracks seen again are the landmarks.
 * fog_patches seed 5: a stride 13 % short, and from the third vine on each was walked to
   unsighted, inside or beside a patch. An unsighted walk left the map where it was, so
   each added its stride error to the next track's (23, 32, 42, 56 cm, the last vine
@@ -109,3 +113,11 @@ def test_a_dead_vine_is_named_missing_not_filled_with_a_vine_already_pruned(vari
     score = _ours(variants, "missing", 5)
     assert (score.visited, score.false_vines, score.suspected_missing) == (score.total, 0, 1), score
     assert score.exit_code == INCOMPLETE_EXIT
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "seed", "vine"), [("clutter_beside", 5, 5), ("fog_patches", 3, 3)])
+def test_a_vine_not_sighted_before_its_walk_is_measured_against_the_map(variants, name, seed, vine):
+    measured = _ours(variants, name, seed).errors_m[vine]
+    unmeasured = _ours(variants, name, seed, track_landmarks=False).errors_m[vine]
+    assert measured < 0.05 < 0.13 < unmeasured

@@ -413,6 +413,7 @@ class Residual(MissionEvent):
     drift_m: float | None = optional()
     stride_scale: float | None = optional()  # the odometry's stride scale learned, with this walk (vinum_bt/geometry/stride.py)
     looked: bool | None = optional()  # measured on a look at the target itself (no landmark after the walk)
+    from_tracks: bool | None = optional()  # not sighted before the walk: measured against the map's tracks (CheckArrival track_landmarks)
 
 
 # --- at a vine --------------------------------------------------------------------

@@ -10,6 +10,8 @@
 # and when no landmark is seen after that leg, CheckArrival looks at the target itself
 # (`look_at_target`): a turn on the spot that brings it into view, a measurement, a
 # turn back (two of the `correction_tries` steps), then the corrective step from that.
+# A vine not sighted before its walk (fog, a trunk out of view) is measured against the
+# map instead (`track_landmarks`): its track is the target, the other tracks the landmarks.
 # Every motion is a NavigateTo of this file. With `closed_loop: false` SightVine and
 # CheckArrival do nothing and this is the paper's walk: retry(nav_attempts){NavigateTo}.
 # Used by approach_and_prune.yaml; the accepted residual is a `residual` event.
@@ -18,6 +20,7 @@ params:
   residual_tolerance: 0.03    # arm-base residual (m) accepted without a corrective step
   correction_tries: 3         # corrective steps at most per vine (at least 1; a large residual_tolerance turns them off)
   look_at_target: true        # closed loop, no landmark seen after the walk: turn to see the target itself, turn back, correct (needs correction_tries >= 2)
+  track_landmarks: true       # closed loop, a vine not sighted before its walk: measure the arrival against the map (its track the target, the other tracks the landmarks)
   step_timeout: 15.0          # mission seconds for one corrective step
   sight_frames: 2             # frames per sighting / per residual measurement
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
@@ -70,11 +73,11 @@ subtrees:
                         children:
                           - CheckArrival:
                               name: CheckArrival
-                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", tries: "${correction_tries}"}
+                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", tries: "${correction_tries}"}
                           - success_is_failure:
                               name: StepThenCheck
                               child:
                                 NavigateTo: {name: CorrectiveStep, ports: {goal: "{step}", timeout: "${step_timeout}"}}
                 - CheckArrival:
                     name: FinalCheck
-                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", tries: "${correction_tries}"}
+                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", tries: "${correction_tries}"}
