@@ -403,8 +403,10 @@ class CheckArrival(MissionLeaf):
         target was sighted, or looked for (the stride's bias is what every walk shares;
         the foot slip of the walk last measured is not, and carrying it moved the map by
         decimetres the robot never drifted); else the drift last measured (a walk
-        drifts much as the one before). Only a shift is applied: a rotation about the
-        map's origin applied again would swing the far end of the row.
+        drifts much as the one before). This arrival's own motion is applied whole,
+        rotation too, as its acceptance would have (its shift alone left the tracks 1-2 m
+        ahead off by the rotation times that distance); any other only as a shift: a
+        rotation about the map's origin applied again would swing the far end of the row.
 
         A vine not sighted before its walk (``sighting`` None) moves the map only by
         the stride's prediction: left unmoved, every such walk of a row in fog added its
@@ -416,9 +418,11 @@ class CheckArrival(MissionLeaf):
         stride_known = isinstance(stride, StrideScale)
         if not self.blackboard_client.exists("filter"):
             return self._finish(vine, record, None, reason=why)
-        if record.measured is not None:  # the motion this arrival measured, as its acceptance would have applied it, then the steps since
-            since = stride.drift((pose.x - record.drift_at[0], pose.y - record.drift_at[1])) if stride_known else (0.0, 0.0)
+        moved = (0.0, 0.0)  # the motion applied whole, as a drift under the robot
+        if record.measured is not None:  # the motion this arrival measured, then the steps since
             self.get_input("filter").transform(record.measured.rotation, record.measured.translation)
+            moved = record.measured.shift_at(pose)
+            since = stride.drift((pose.x - record.drift_at[0], pose.y - record.drift_at[1])) if stride_known else (0.0, 0.0)
             shift, source = since, "the drift this arrival measured"
         elif stride_known and record.walk_from is not None:
             shift, source = stride.drift((pose.x - record.walk_from[0], pose.y - record.walk_from[1])), "the drift the stride scale predicts"
@@ -428,8 +432,7 @@ class CheckArrival(MissionLeaf):
             return self._finish(vine, record, None, reason=why)
         self.get_input("filter").transform(((1.0, 0.0), (0.0, 1.0)), shift)
         self._set_output("aligned_at", (pose.x, pose.y))
-        moved = (record.drift[0] + shift[0], record.drift[1] + shift[1]) if record.measured is not None and record.drift is not None else shift
-        return self._finish(vine, record, None, reason=f"{why}; the map moved by {source}", drift_m=math.hypot(*moved))
+        return self._finish(vine, record, None, reason=f"{why}; the map moved by {source}", drift_m=math.hypot(moved[0] + shift[0], moved[1] + shift[1]))
 
     def _learn_stride(self, sighting: Sighting, pose: Pose2D, found: Relocation) -> None:
         """The walk from the sighting to here, against the drift the landmarks measured under the robot: one more walk for the stride scale."""
