@@ -336,6 +336,11 @@ class CheckArrival(MissionLeaf):
             description="a vine not sighted before its walk is measured against the map: its track is the target, the other tracks seen again are the landmarks",
             default_value=True,
         ),
+        "track_tolerance": PortInformation(
+            float,
+            description="... and such an arrival is accepted within this residual (metres; at least `tolerance`): a track is coarser than a sighting, and a precise odometry's walk better than a step on it",
+            default_value=0.06,
+        ),
         "look_clearance": PortInformation(
             float, description="a look turns only when the body's corners, swept round the base, stay this far (metres) from the target", default_value=0.1
         ),
@@ -357,7 +362,12 @@ class CheckArrival(MissionLeaf):
             tuple, description="where the robot stood (odometry x, y) when the filter was last moved onto the trunks: a later walk's drift is counted from here (RealignTracks)"
         ),
     }
-    PORT_RANGES = {"drift_gate": Range(0.0, 10.0, positive=True), "look_gate": Range(0.0, 10.0, positive=True), "tries": Range(0, 100, integer=True)}
+    PORT_RANGES = {
+        "drift_gate": Range(0.0, 10.0, positive=True),
+        "look_gate": Range(0.0, 10.0, positive=True),
+        "track_tolerance": Range(0.0, 10.0),
+        "tries": Range(0, 100, integer=True),
+    }
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
         super().__init__(name, context, **kwargs)
@@ -546,7 +556,8 @@ class CheckArrival(MissionLeaf):
         size = math.hypot(*residual)
         if math.isnan(record.first_m):
             record.first_m = size
-        if size <= float(self.get_input("tolerance")) or self.get_input("accept"):
+        tolerance = max(float(self.get_input("tolerance")), float(self.get_input("track_tolerance")) if tracks else 0.0)
+        if size <= tolerance or self.get_input("accept"):
             if self.blackboard_client.exists("filter"):
                 self.get_input("filter").transform(found.rotation, found.translation)
                 self._set_output("aligned_at", (pose.x, pose.y))
