@@ -125,9 +125,8 @@ class Corrections:
     walk_from: tuple[float, float] | None = None  # where the base stood when the vine was sighted, or not (odometry x, y): the walk starts there
     steps: int = 0
     first_m: float = math.nan
-    drift: tuple[float, float] | None = None  # the drift the last measurement of this arrival found under the robot
-    drift_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
-    measured: Relocation | None = None  # ... and the whole motion it found (rotation too)
+    measured: Relocation | None = None  # the motion the last measurement of this arrival found (rotation too)
+    measured_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
     looked: bool = False  # a look at the target was taken (one per arrival at most)
     look_yaw: float | None = None  # while turned to look: the heading to turn back to
     seen: Relocation | None = None  # the target as the look measured it, in the frame the robot believes now
@@ -397,11 +396,12 @@ class CheckArrival(MissionLeaf):
     def _implausible(self, found: Relocation, record: Corrections, pose: Pose2D) -> bool:
         """``found`` disagrees with the drift this arrival measured before by more than the corrective step between them can drift; else it is kept for the next."""
         drift = found.shift_at(pose)
-        if record.drift is not None:
-            step = math.hypot(pose.x - record.drift_at[0], pose.y - record.drift_at[1])
-            if math.hypot(drift[0] - record.drift[0], drift[1] - record.drift[1]) > float(self.get_input("drift_gate")) + 0.3 * step:
+        if record.measured is not None:
+            before = record.measured.shift_at(Pose2D(record.measured_at[0], record.measured_at[1], 0.0))
+            step = math.hypot(pose.x - record.measured_at[0], pose.y - record.measured_at[1])
+            if math.hypot(drift[0] - before[0], drift[1] - before[1]) > float(self.get_input("drift_gate")) + 0.3 * step:
                 return True
-        record.drift, record.drift_at, record.measured = drift, (pose.x, pose.y), found
+        record.measured, record.measured_at = found, (pose.x, pose.y)
         return False
 
     def _unmeasured(self, vine: VineTrack, record: Corrections, sighting: Sighting | None, why: str = "no landmark seen again") -> Status:
@@ -418,8 +418,8 @@ class CheckArrival(MissionLeaf):
         ahead off by the rotation times that distance); any other only as a shift: a
         rotation about the map's origin applied again would swing the far end of the row.
 
-        A vine not sighted before its walk (``sighting`` None) moves the map only by
-        the stride's prediction: left unmoved, every such walk of a row in fog added its
+        A vine not sighted before its walk (``sighting`` None) and not measured against
+        the tracks either moves the map by the stride's prediction only: left unmoved, every such walk of a row in fog added its
         stride error to the next track's (``fog_patches`` seed 5: 23, 32, 42, 56 cm).
         """
         pose = self.context.robot.base_pose()
@@ -432,7 +432,7 @@ class CheckArrival(MissionLeaf):
         if record.measured is not None:  # the motion this arrival measured, then the steps since
             self.get_input("filter").transform(record.measured.rotation, record.measured.translation)
             moved = record.measured.shift_at(pose)
-            since = stride.drift((pose.x - record.drift_at[0], pose.y - record.drift_at[1])) if stride_known else (0.0, 0.0)
+            since = stride.drift((pose.x - record.measured_at[0], pose.y - record.measured_at[1])) if stride_known else (0.0, 0.0)
             shift, source = since, "the drift this arrival measured"
         elif stride_known and record.walk_from is not None:
             shift, source = stride.drift((pose.x - record.walk_from[0], pose.y - record.walk_from[1])), "the drift the stride scale predicts"
