@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -107,7 +108,21 @@ def test_an_ignore_region_neither_counts_found_nor_missed(tmp_path):
 
 def test_nothing_found_scores_zero(tmp_path):
     scores = score_segmenter(FixedSegmenter({}), CocoInstances(_write(tmp_path / "d")), progress=False)
-    assert scores == {"bbox": {"AP": 0.0, "AP50": 0.0}, "segm": {"AP": 0.0, "AP50": 0.0}}
+    nothing = {"AP": 0.0, "AP50": 0.0, "AP50_small": 0.0}
+    for kind in ("bbox", "segm"):
+        assert {k: v for k, v in scores[kind].items() if k != "AP50_larger"} == nothing
+        assert math.isnan(scores[kind]["AP50_larger"])  # the fixture's trunks are all small: nothing to score
+
+
+def test_small_and_larger_trunks_are_scored_apart(tmp_path):
+    # image 1: a small trunk (6 x 45 = 270 px) and a larger one (30 x 45 = 1350 px, over 32 x 32); only the larger is found
+    # (one exact hit): the larger trunks score 1, the small ones 0, and all of them together the hit at recall 1/2
+    dataset = CocoInstances(_write(tmp_path / "d", {1: [(10, 5, 16, 50), (40, 5, 70, 50)]}))
+    scores = score_segmenter(FixedSegmenter({1: [((40, 5, 70, 50), 0.9)]}), dataset, progress=False)
+    for kind in ("bbox", "segm"):
+        assert scores[kind]["AP50_larger"] == pytest.approx(1.0)
+        assert scores[kind]["AP50_small"] == pytest.approx(0.0)
+        assert scores[kind]["AP50"] == pytest.approx(51 / 101, abs=1e-6)  # recalls 0.00-0.50 at precision 1
 
 
 def test_conditions_are_found_and_scored_per_segmenter(tmp_path):
@@ -163,8 +178,9 @@ def test_cli_eval_prints_only_its_table(tmp_path):
     )
     assert run.returncode == 0, run.stderr
     lines = run.stdout.splitlines()
-    assert lines[0].split() == ["condition", "segmenter", "mask", "AP", "AP50", "box", "AP", "AP50"]
+    assert lines[0].split() == ["condition", "segmenter", "mask", "AP", "AP50", "small", "larger", "box", "AP", "AP50"]
     assert [line.split()[:2] for line in lines[1:5]] == [[IN_DISTRIBUTION, "maskrcnn"], [IN_DISTRIBUTION, "bark"], ["fog", "maskrcnn"], ["fog", "bark"]]
-    assert lines[5:] == [f"plot: {tmp_path / 'ap.png'}"]
+    assert lines[5].startswith("small / larger: mask AP50 of the trunks under / at least 32 x 32 pixels")
+    assert lines[6:] == [f"plot: {tmp_path / 'ap.png'}"]
     assert "pybullet" not in run.stdout + run.stderr
     assert set(json.loads((tmp_path / "ap.json").read_text())) == {IN_DISTRIBUTION, "fog"}

@@ -176,10 +176,13 @@ def _eval(args: argparse.Namespace) -> int:
     segmenters = [evaluation_segmenter(_maskrcnn_config(args))]
     segmenters += [make_segmenter(name, perception) for name in (args.compare or ["bark_robust"]) if name != "none"]
     table = evaluate_conditions(args.coco, segmenters, progress=not args.quiet)
-    print(f"{'condition':16}{'segmenter':14}{'mask AP':>9}{'AP50':>7}{'box AP':>9}{'AP50':>7}")
+    print(f"{'condition':16}{'segmenter':14}{'mask AP':>9}{'AP50':>7}{'small':>7}{'larger':>7}{'box AP':>9}{'AP50':>7}")
     for condition, row in table.items():
         for name, scores in row.items():
-            print(f"{condition:16}{name:14}{scores['segm']['AP']:9.3f}{scores['segm']['AP50']:7.3f}{scores['bbox']['AP']:9.3f}{scores['bbox']['AP50']:7.3f}")
+            mask, box = scores["segm"], scores["bbox"]
+            sizes = "".join(f"{mask[f'AP50_{size}']:7.3f}" for size in ("small", "larger"))
+            print(f"{condition:16}{name:14}{mask['AP']:9.3f}{mask['AP50']:7.3f}{sizes}{box['AP']:9.3f}{box['AP50']:7.3f}")
+    print("small / larger: mask AP50 of the trunks under / at least 32 x 32 pixels (COCO's small objects: far or mostly hidden)")
     if args.json:
         Path(args.json).write_text(json.dumps(table, indent=2))
     if args.plot:

@@ -4,7 +4,8 @@
 (a trained Mask R-CNN or a colour segmenter) over every image of a dataset (a
 progress bar shows it), encodes each predicted mask as RLE, and scores boxes and
 masks with pycocotools' ``COCOeval``: AP (IoU 0.50:0.95) and AP50, per the COCO
-protocol. The protocol ranks detections and wants low-score ones too, so a Mask
+protocol, and AP50 of the small trunks (under 32 x 32 pixels, COCO's "small") and of
+the larger ones apart (NaN where a dataset has none of that size). The protocol ranks detections and wants low-score ones too, so a Mask
 R-CNN is run at score threshold 0.05 and up to 100 detections here
 (:func:`evaluation_segmenter`), not at its run-time settings. A colour segmenter
 scores every blob 1.0 (ties rank in image order). A segmenter that finds nothing
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -69,10 +71,13 @@ def score_segmenter(segmenter: Segmenter, dataset: CocoInstances, progress: bool
     """
     results = predictions_as_coco(segmenter, dataset, progress)
     wanted = [dataset.category_ids[i] for i, name in enumerate(dataset.categories) if not categories or name in categories]
+    sizes = {
+        size: any(_size_of(a["area"]) == size for a in dataset.coco.dataset["annotations"] if not a.get("iscrowd") and a["category_id"] in wanted) for size in ("small", "larger")
+    }
     scores: Scores = {}
     for kind in ("bbox", "segm"):
         if not results:
-            scores[kind] = {"AP": 0.0, "AP50": 0.0}
+            scores[kind] = {"AP": 0.0, "AP50": 0.0, **{f"AP50_{size}": 0.0 if present else math.nan for size, present in sizes.items()}}
             continue
         with contextlib.redirect_stdout(io.StringIO()):  # pycocotools prints its tables
             # loadRes takes areas from boxes when there are boxes: give each kind its own field
@@ -80,12 +85,29 @@ def score_segmenter(segmenter: Segmenter, dataset: CocoInstances, progress: bool
             detections = dataset.coco.loadRes([{k: v for k, v in r.items() if k != drop} for r in results])
             runner = COCOeval(dataset.coco, detections, kind)
             runner.params.catIds = wanted
+            runner.params.areaRng = [[0.0, 1e10], [0.0, SMALL_AREA], [SMALL_AREA, 1e10]]
+            runner.params.areaRngLbl = ["all", "small", "larger"]
             runner.evaluate()
             runner.accumulate()
-            runner.summarize()
-        # stats[0] = AP@[.5:.95], stats[1] = AP@.5; -1 means no ground truth of that kind
-        scores[kind] = {"AP": max(float(runner.stats[0]), 0.0), "AP50": max(float(runner.stats[1]), 0.0)}
+        precision = runner.eval["precision"]  # [IoU threshold, recall, category, area range, max detections]; -1: no ground truth
+        scores[kind] = {"AP": _mean_precision(precision[:, :, :, 0, -1]), "AP50": _mean_precision(precision[0, :, :, 0, -1])}
+        for index, size in ((1, "small"), (2, "larger")):
+            scores[kind][f"AP50_{size}"] = _mean_precision(precision[0, :, :, index, -1]) if sizes[size] else math.nan
     return scores
+
+
+SMALL_AREA = 32.0**2
+"""COCO's small objects: under 32 x 32 pixels (a trunk several metres off, or mostly hidden)."""
+
+
+def _size_of(area: float) -> str:
+    return "small" if area < SMALL_AREA else "larger"
+
+
+def _mean_precision(precision: np.ndarray) -> float:
+    """COCO's AP over the entries that have ground truth (as ``COCOeval.summarize``), 0 where none does."""
+    valid = precision[precision > -1]
+    return float(valid.mean()) if valid.size else 0.0
 
 
 def evaluation_segmenter(config: MaskRCNNConfig, name: str = "maskrcnn") -> Segmenter:
