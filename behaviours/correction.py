@@ -41,6 +41,10 @@ corrective steps under the tree's ``selector``/``retry`` decorators).
   not left stale: the drift this arrival measured before its last step, else the
   drift the learned stride predicts for the walk (``CheckArrival._unmeasured``).
 
+Both look through a :class:`FrameBatch`; with ``relax_blind`` one whose frames show no
+object at all looks again with the segmenter's thresholds relaxed (in a fog patch the
+bark fades out of the window learned in clear air).
+
 Both take ``enabled``: false makes them succeed at once and touch nothing, so the
 paper's open loop is one param away (``closed_loop`` in the trees). Events:
 ``sighted``, ``staged``, ``looked``, ``corrected`` (each corrective step asked for) and
@@ -82,22 +86,28 @@ from vinum_bt.runner.context import MissionContext
 from vinum_bt.types import Approach, Pose2D, RowLine, VineTrack, wrap_angle
 from vinum_bt.validate import Range
 
-__all__ = ["FrameBatch", "Corrections", "SightVine", "CheckArrival"]
+__all__ = ["FrameBatch", "frame_batch", "Corrections", "SightVine", "CheckArrival"]
 
 
 class FrameBatch:
     """Detections of a few new frames from one standpoint, merged per object (non-blocking).
 
     Polls the camera; the merging (one point per object, no flicker, nothing beyond
-    ``max_range``) is :class:`~vinum_bt.geometry.viewing.PointMerger`'s.
+    ``max_range``) is :class:`~vinum_bt.geometry.viewing.PointMerger`'s. With a
+    ``fallback``, frames that showed no object at all within ``max_range`` are looked
+    at again, as many, with it (``relaxed`` then says so): inside a fog patch the
+    bark's colour fades out of the window a segmenter learned in clear air, though
+    the trunk a metre away is still plain to see.
     """
 
-    def __init__(self, sensing: TrunkSensing, frames: int, max_range: float) -> None:
+    def __init__(self, sensing: TrunkSensing, frames: int, max_range: float, fallback: TrunkSensing | None = None) -> None:
         if frames < 1:
             raise ValueError(f"frames must be at least 1, got {frames}")
         self.sensing = sensing
         self.frames = frames
         self.max_range = max_range
+        self.fallback = fallback
+        self.relaxed = False
         self._merger = PointMerger()
 
     def poll(self, here: Pose2D) -> list[tuple[float, float]] | None:
@@ -107,7 +117,17 @@ class FrameBatch:
             self._merger.add(detections)
         if self._merger.frames < self.frames:
             return None
-        return self._merger.points(here, self.max_range)
+        points = self._merger.points(here, self.max_range)
+        if not points and self.fallback is not None and not self.relaxed:
+            self.sensing, self.relaxed, self._merger = self.fallback, True, PointMerger()
+            return None
+        return points
+
+
+def frame_batch(leaf: MissionLeaf, max_range: float) -> FrameBatch:
+    """The :class:`FrameBatch` of a leaf's ``frames`` port, falling back to relaxed thresholds when its ``relax_blind`` port says so."""
+    fallback = sensing_from_ports(leaf, relaxed=True) if leaf.get_input("relax_blind") else None
+    return FrameBatch(sensing_from_ports(leaf), int(leaf.get_input("frames")), max_range, fallback)
 
 
 @dataclass
@@ -141,6 +161,11 @@ _COMMON_PORTS = {
         float, description="the locomotion controller's stopping band (metres) that goals are aimed through; < 0 uses the robot profile's goal_tolerance", default_value=-1.0
     ),
     "timeout": PortInformation(float, description="mission seconds to wait for the frames of one measurement", default_value=15.0),
+    "relax_blind": PortInformation(
+        bool,
+        description="frames that show no object at all are looked at again with the segmenter's thresholds relaxed (fog fades bark out of a learned window)",
+        default_value=True,
+    ),
 }
 
 
@@ -231,7 +256,7 @@ class SightVine(MissionLeaf):
             return Status.SUCCESS
         max_range = float(self.get_input("max_range"))
         if self._batch is None:
-            self._batch = FrameBatch(sensing_from_ports(self), int(self.get_input("frames")), max_range + float(self.get_input("landmark_reach")))
+            self._batch = frame_batch(self, max_range + float(self.get_input("landmark_reach")))
         robot = self.context.robot
         pose = robot.base_pose()
         seen = self._batch.poll(pose)
@@ -266,7 +291,7 @@ class SightVine(MissionLeaf):
             self.feedback_message = f"vine {vine.id} out of view: turning {turn:+.2f} rad to sight it"
         elif sighting is None:
             self.reset_port("sighting")
-            self.emit(Sighted(vine_id=vine.id, seen=False, objects=len(points)))
+            self.emit(Sighted(vine_id=vine.id, seen=False, objects=len(points), relaxed=self._batch.relaxed or None))
             self.feedback_message = f"vine {vine.id} not seen: walking to its track"
         else:
             d, side = approach_geometry(approach)
@@ -285,7 +310,7 @@ class SightVine(MissionLeaf):
                 moved = math.hypot(sighting.target[0] - vine.x, sighting.target[1] - vine.y)
                 if self.blackboard_client.exists("filter"):
                     self.get_input("filter").place(vine.id, *sighting.target)
-                self.emit(Sighted(vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved))
+                self.emit(Sighted(vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved, relaxed=self._batch.relaxed or None))
                 self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)"
         aimed = step_goal(pose, self._command((goal.x - pose.x, goal.y - pose.y)), _stop_band(self), yaw=goal.yaw)
         self._set_output("goal", aimed)
@@ -388,6 +413,8 @@ class CheckArrival(MissionLeaf):
         stride = self.optional_input("stride")
         if isinstance(stride, StrideScale):
             event["stride_scale"] = stride.scale
+        if self._batch is not None and self._batch.relaxed:
+            event["relaxed"] = True
         self.context.show("residual", event)
         self.emit(Residual(**event))
         self.feedback_message = f"vine {vine.id}: residual {size * 100:.1f} cm after {record.steps} step(s)" if residual else f"vine {vine.id}: residual not measured"
@@ -516,7 +543,7 @@ class CheckArrival(MissionLeaf):
             return self._unmeasured(vine, record, None, why="the vine was not sighted before the walk")
         robot = self.context.robot
         if self._batch is None:
-            self._batch = FrameBatch(sensing_from_ports(self), int(self.get_input("frames")), float(self.get_input("max_range")))
+            self._batch = frame_batch(self, float(self.get_input("max_range")))
         pose = robot.base_pose()
         points = self._batch.poll(pose)
         if points is None:

@@ -82,9 +82,9 @@ class TrunkSensing:
         return self.detector.detect(frame)
 
 
-def sensing_from_ports(leaf: MissionLeaf) -> TrunkSensing:
-    """The :class:`TrunkSensing` configured by a leaf's :data:`DETECTOR_PORTS`."""
-    return TrunkSensing(leaf.context, leaf.get_input("segmenter"), leaf.get_input("trunk_point"), dict(leaf.get_input("detector_options")))
+def sensing_from_ports(leaf: MissionLeaf, relaxed: bool = False) -> TrunkSensing:
+    """The :class:`TrunkSensing` configured by a leaf's :data:`DETECTOR_PORTS` (``relaxed``: with its thresholds relaxed)."""
+    return TrunkSensing(leaf.context, leaf.get_input("segmenter"), leaf.get_input("trunk_point"), dict(leaf.get_input("detector_options")), relaxed)
 
 
 class DetectTrunks(MissionLeaf):

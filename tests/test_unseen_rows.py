@@ -49,6 +49,10 @@ them; docs/accuracy.md, "Robustness"):
   each added its stride error to the next track's (23, 32, 42, 56 cm, the last vine
   reached twice, exit 0). Such a walk now moves the map by the drift the learned stride
   predicts; an arrival measured before its last step, by the drift it measured.
+* fog_patches seeds 3 and 5: inside a patch the bark fades out of the window the
+  segmenter learned in clear air, and the sighting, the check and the look all saw
+  nothing (18.3 cm; 10 and 15). Frames that show no object at all are now looked at
+  again with relaxed thresholds.
 """
 
 from __future__ import annotations
@@ -78,8 +82,8 @@ def _ours(variants, name: str, seed: int, **extra):
     [
         ("bark_grey", 2, 0.15),
         ("fog_patches", 2, 0.15),
-        ("fog_patches", 3, 0.25),  # vines 3 and 4 are walked to inside the fog patch, which hides every landmark: 19-20 cm
-        ("fog_patches", 5, 0.2),  # vines 4-6 walked to unsighted with a stride the two walks measured before the fog learned short of its bias: 13-17 cm
+        ("fog_patches", 3, 0.1),  # 18.3 cm at vine 3 before frames that show nothing were looked at again, relaxed (6.3 now)
+        ("fog_patches", 5, 0.1),  # 13-17 cm at vines 4-6, walked to unsighted, before the relaxed look (3.6 now)
         ("fog", 1, 0.15),
         ("fog", 2, 0.15),
         ("clutter_beside", 2, 0.15),
@@ -118,6 +122,20 @@ def test_a_dead_vine_is_named_missing_not_filled_with_a_vine_already_pruned(vari
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "seed", "vine"), [("clutter_beside", 5, 5), ("fog_patches", 3, 3)])
 def test_a_vine_not_sighted_before_its_walk_is_measured_against_the_map(variants, name, seed, vine):
-    measured = _ours(variants, name, seed).errors_m[vine]
-    unmeasured = _ours(variants, name, seed, track_landmarks=False).errors_m[vine]
+    # fog_patches: without the relaxed look, which sights this vine now, it is walked to unsighted
+    measured = _ours(variants, name, seed, relax_blind=False).errors_m[vine]
+    unmeasured = _ours(variants, name, seed, track_landmarks=False, relax_blind=False).errors_m[vine]
     assert measured < 0.05 < 0.13 < unmeasured
+
+
+@pytest.mark.slow
+def test_inside_a_fog_patch_frames_that_show_nothing_are_looked_at_again_relaxed(variants):
+    """fog_patches seed 5: the bark fades out of the window learned in clear air, and the segmenter sees nothing.
+
+    Without the relaxed second look, vines 3-6 are walked to unsighted and never
+    measured (10 and 15 cm at the last two); with it every arrival is measured.
+    """
+    relaxed = _ours(variants, "fog_patches", 5)
+    blind = _ours(variants, "fog_patches", 5, relax_blind=False)
+    assert len(relaxed.residuals_m) == relaxed.total and max(relaxed.errors_m) < 0.05
+    assert len(blind.residuals_m) <= blind.total - 3 and max(blind.errors_m) > 0.12

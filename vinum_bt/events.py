@@ -355,6 +355,7 @@ class Sighted(MissionEvent):
     landmarks: int | None = optional()
     track_offset_m: float | None = optional()
     staged: bool | None = optional()
+    relaxed: bool | None = optional()  # its frames showed no object at all: looked at again with relaxed thresholds
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -414,6 +415,7 @@ class Residual(MissionEvent):
     stride_scale: float | None = optional()  # the odometry's stride scale learned, with this walk (vinum_bt/geometry/stride.py)
     looked: bool | None = optional()  # measured on a look at the target itself (no landmark after the walk)
     from_tracks: bool | None = optional()  # not sighted before the walk: measured against the map's tracks (CheckArrival track_landmarks)
+    relaxed: bool | None = optional()  # the last measurement's frames showed no object at all: looked at again with relaxed thresholds
 
 
 # --- at a vine --------------------------------------------------------------------

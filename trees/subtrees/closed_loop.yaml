@@ -12,6 +12,8 @@
 # turn back (two of the `correction_tries` steps), then the corrective step from that.
 # A vine not sighted before its walk (fog, a trunk out of view) is measured against the
 # map instead (`track_landmarks`): its track is the target, the other tracks the landmarks.
+# Frames that show no object at all (a fog patch fades the bark out of the window the
+# segmenter learned in clear air) are looked at again with relaxed thresholds (`relax_blind`).
 # Every motion is a NavigateTo of this file. With `closed_loop: false` SightVine and
 # CheckArrival do nothing and this is the paper's walk: retry(nav_attempts){NavigateTo}.
 # Used by approach_and_prune.yaml; the accepted residual is a `residual` event.
@@ -21,6 +23,7 @@ params:
   correction_tries: 3         # corrective steps at most per vine (at least 1; a large residual_tolerance turns them off)
   look_at_target: true        # closed loop, no landmark seen after the walk: turn to see the target itself, turn back, correct (needs correction_tries >= 2)
   track_landmarks: true       # closed loop, a vine not sighted before its walk: measure the arrival against the map (its track the target, the other tracks the landmarks)
+  relax_blind: true           # closed loop: a sighting or a measurement whose frames show no object at all looks again with relaxed thresholds
   step_timeout: 15.0          # mission seconds for one corrective step
   sight_frames: 2             # frames per sighting / per residual measurement
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
@@ -37,7 +40,7 @@ subtrees:
         children:
           - SightVine:
               name: SightVine
-              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}"}
+              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}"}
           - selector:
               name: Stage
               memory: true
@@ -53,7 +56,7 @@ subtrees:
                             NavigateTo: {name: GoToStaging, ports: {goal: "{staging}", timeout: "${nav_timeout}"}}
                       - SightVine:
                           name: SightAgain
-                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}"}
+                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}"}
           - retry:
               name: Reach
               num_failures: ${nav_attempts}
@@ -73,11 +76,11 @@ subtrees:
                         children:
                           - CheckArrival:
                               name: CheckArrival
-                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", tries: "${correction_tries}"}
+                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", tries: "${correction_tries}"}
                           - success_is_failure:
                               name: StepThenCheck
                               child:
                                 NavigateTo: {name: CorrectiveStep, ports: {goal: "{step}", timeout: "${step_timeout}"}}
                 - CheckArrival:
                     name: FinalCheck
-                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", tries: "${correction_tries}"}
+                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", tries: "${correction_tries}"}

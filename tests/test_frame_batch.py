@@ -1,0 +1,65 @@
+"""FrameBatch: a few frames from one standpoint, and the relaxed second look when they show nothing.
+
+Inside a fog patch the bark's colour fades out of the window the colour segmenter
+learned in clear air; the trunk a metre away is still plain to see with the whole
+bark range. A batch whose frames show no object at all within its range looks at as
+many frames again with the fallback sensing, once; frames that show something are
+never looked at again, so clear air costs nothing.
+"""
+
+from __future__ import annotations
+
+from behaviours.correction import FrameBatch
+from vinum_bt.types import Pose2D, TrunkDetection
+
+HERE = Pose2D(0.0, 0.0, 0.0)
+
+
+class _Frames:
+    """A stand-in for TrunkSensing: one prepared frame's detections per poll."""
+
+    def __init__(self, frames: list[list[tuple[float, float]]]) -> None:
+        self.frames = list(frames)
+        self.polls = 0
+
+    def poll(self) -> list[TrunkDetection] | None:
+        self.polls += 1
+        if not self.frames:
+            return None
+        return [TrunkDetection(stamp=float(self.polls), x=x, y=y) for x, y in self.frames.pop(0)]
+
+
+def _drain(batch: FrameBatch, polls: int = 20) -> list[tuple[float, float]] | None:
+    for _ in range(polls):
+        points = batch.poll(HERE)
+        if points is not None:
+            return points
+    return None
+
+
+def test_frames_that_see_a_trunk_are_not_looked_at_again():
+    normal, relaxed = _Frames([[(1.0, 0.5)], [(1.01, 0.5)]]), _Frames([[(2.0, 0.0)], [(2.0, 0.0)]])
+    batch = FrameBatch(normal, 2, 3.0, fallback=relaxed)  # type: ignore[arg-type]
+    points = _drain(batch)
+    assert points is not None and len(points) == 1 and abs(points[0][0] - 1.005) < 1e-6
+    assert not batch.relaxed and relaxed.polls == 0
+
+
+def test_frames_that_see_nothing_are_looked_at_again_relaxed():
+    normal, relaxed = _Frames([[], []]), _Frames([[(1.2, 0.9)], [(1.2, 0.9)]])
+    batch = FrameBatch(normal, 2, 3.0, fallback=relaxed)  # type: ignore[arg-type]
+    assert _drain(batch) == [(1.2, 0.9)]
+    assert batch.relaxed and relaxed.polls == 2
+
+
+def test_an_object_beyond_range_counts_as_nothing_seen():
+    normal, relaxed = _Frames([[(5.0, 0.0)], [(5.0, 0.0)]]), _Frames([[(1.0, 0.9)], [(1.0, 0.9)]])
+    batch = FrameBatch(normal, 2, 3.0, fallback=relaxed)  # type: ignore[arg-type]
+    assert _drain(batch) == [(1.0, 0.9)]
+
+
+def test_the_relaxed_look_is_taken_once_and_without_a_fallback_not_at_all():
+    batch = FrameBatch(_Frames([[], []]), 2, 3.0, fallback=_Frames([[], [], [], []]))  # type: ignore[arg-type]
+    assert _drain(batch) == [] and batch.relaxed
+    plain = FrameBatch(_Frames([[], []]), 2, 3.0)  # type: ignore[arg-type]
+    assert _drain(plain) == [] and not plain.relaxed
