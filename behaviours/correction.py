@@ -89,15 +89,24 @@ from vinum_bt.validate import Range
 __all__ = ["FrameBatch", "frame_batch", "Corrections", "SightVine", "CheckArrival"]
 
 
+RELAXED_FRAMES = 4
+"""Frames of a relaxed second look (FrameBatch's fallback), at least."""
+RELAXED_SPREAD = 0.04
+"""Metres (RMS): what a relaxed second look keeps holds this still over its frames (the gap re-look's ``relook_spread``)."""
+
+
 class FrameBatch:
     """Detections of a few new frames from one standpoint, merged per object (non-blocking).
 
     Polls the camera; the merging (one point per object, no flicker, nothing beyond
     ``max_range``) is :class:`~vinum_bt.geometry.viewing.PointMerger`'s. With a
     ``fallback``, frames that showed no object at all within ``max_range`` are looked
-    at again, as many, with it (``relaxed`` then says so): inside a fog patch the
-    bark's colour fades out of the window a segmenter learned in clear air, though
-    the trunk a metre away is still plain to see.
+    at again with it (``relaxed`` then says so): inside a fog patch the bark's colour
+    fades out of the window a segmenter learned in clear air, though the trunk a
+    metre away is still plain to see. Relaxed thresholds also pick fog and shadow out
+    of the image, so that second look takes at least :data:`RELAXED_FRAMES` frames
+    and keeps only the objects steady in all of them (:data:`RELAXED_SPREAD`), as the
+    gap re-look does.
     """
 
     def __init__(self, sensing: TrunkSensing, frames: int, max_range: float, fallback: TrunkSensing | None = None) -> None:
@@ -117,16 +126,21 @@ class FrameBatch:
             self._merger.add(detections)
         if self._merger.frames < self.frames:
             return None
-        points = self._merger.points(here, self.max_range)
+        points = self._merger.points(here, self.max_range, RELAXED_SPREAD if self.relaxed else None)
         if not points and self.fallback is not None and not self.relaxed:
             self.sensing, self.relaxed, self._merger = self.fallback, True, PointMerger()
+            self.frames = max(self.frames, RELAXED_FRAMES)
             return None
         return points
 
 
-def frame_batch(leaf: MissionLeaf, max_range: float) -> FrameBatch:
-    """The :class:`FrameBatch` of a leaf's ``frames`` port, falling back to relaxed thresholds when its ``relax_blind`` port says so."""
-    fallback = sensing_from_ports(leaf, relaxed=True) if leaf.get_input("relax_blind") else None
+def frame_batch(leaf: MissionLeaf, max_range: float, relax: bool = True) -> FrameBatch:
+    """The :class:`FrameBatch` of a leaf's ``frames`` port, falling back to relaxed thresholds when ``relax`` and its ``relax_blind`` port say so.
+
+    ``relax`` false where nothing is expected in view (the row's end beyond its last
+    vine in clear air): a relaxed look there would only cost its frames.
+    """
+    fallback = sensing_from_ports(leaf, relaxed=True) if relax and leaf.get_input("relax_blind") else None
     return FrameBatch(sensing_from_ports(leaf), int(leaf.get_input("frames")), max_range, fallback)
 
 
@@ -255,10 +269,12 @@ class SightVine(MissionLeaf):
             self.feedback_message = "open loop"
             return Status.SUCCESS
         max_range = float(self.get_input("max_range"))
-        if self._batch is None:
-            self._batch = frame_batch(self, max_range + float(self.get_input("landmark_reach")))
         robot = self.context.robot
         pose = robot.base_pose()
+        vine: VineTrack = self.get_input("vine")
+        if self._batch is None:  # a relaxed second look only when the target stands in view (else a turn brings it there)
+            in_view = _camera(self, 0.0, 0.0).sees(pose, (vine.x, vine.y))
+            self._batch = frame_batch(self, max_range + float(self.get_input("landmark_reach")), relax=in_view)
         seen = self._batch.poll(pose)
         if seen is None and self.context.now() - self._started < float(self.get_input("timeout")):
             self.feedback_message = "looking at the vine"
@@ -267,7 +283,6 @@ class SightVine(MissionLeaf):
         beyond: list[tuple[float, float]] = []
         for p in seen or []:
             (points if math.hypot(p[0] - pose.x, p[1] - pose.y) <= max_range else beyond).append(p)
-        vine: VineTrack = self.get_input("vine")
         approach: Approach = self.get_input("approach")
         row: RowLine = self.get_input("row")
         band = float(self.get_input("band"))
@@ -542,9 +557,13 @@ class CheckArrival(MissionLeaf):
         if unsighted and not (self.get_input("track_landmarks") and self.blackboard_client.exists("filter")):
             return self._unmeasured(vine, record, None, why="the vine was not sighted before the walk")
         robot = self.context.robot
-        if self._batch is None:
-            self._batch = frame_batch(self, float(self.get_input("max_range")))
         pose = robot.base_pose()
+        if not unsighted and record.seen is not None and record.look_yaw is None:
+            return self._measured(vine, record, self.get_input("sighting"), record.seen, pose)  # after a look: what it measured, no frames needed
+        if self._batch is None:
+            # a second, relaxed look only where something should be in view: the look's target, the sighting's landmarks, the map's tracks
+            expected = unsighted or record.look_yaw is not None or bool(self.get_input("sighting").landmarks)
+            self._batch = frame_batch(self, float(self.get_input("max_range")), relax=expected)
         points = self._batch.poll(pose)
         if points is None:
             if self.context.now() - self._since >= float(self.get_input("timeout")):
@@ -560,7 +579,7 @@ class CheckArrival(MissionLeaf):
         sighting: Sighting = self.get_input("sighting")
         if record.look_yaw is not None:
             return self._turn_back(vine, record, sighting, points, pose)
-        found = record.seen or relocate(sighting, points, float(self.get_input("match_radius")))
+        found = relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
             return self._look(vine, record, sighting, pose) or self._unmeasured(vine, record, sighting)
         return self._measured(vine, record, sighting, found, pose)

@@ -2,14 +2,15 @@
 
 Inside a fog patch the bark's colour fades out of the window the colour segmenter
 learned in clear air; the trunk a metre away is still plain to see with the whole
-bark range. A batch whose frames show no object at all within its range looks at as
-many frames again with the fallback sensing, once; frames that show something are
-never looked at again, so clear air costs nothing.
+bark range. A batch whose frames show no object at all within its range looks again
+with the fallback sensing, once, at more frames, and keeps only what holds still in all
+of them (relaxed thresholds pick fog and shadow out of the image too); frames that show
+something are never looked at again, so clear air costs nothing.
 """
 
 from __future__ import annotations
 
-from behaviours.correction import FrameBatch
+from behaviours.correction import RELAXED_FRAMES, FrameBatch
 from vinum_bt.types import Pose2D, TrunkDetection
 
 HERE = Pose2D(0.0, 0.0, 0.0)
@@ -46,20 +47,27 @@ def test_frames_that_see_a_trunk_are_not_looked_at_again():
 
 
 def test_frames_that_see_nothing_are_looked_at_again_relaxed():
-    normal, relaxed = _Frames([[], []]), _Frames([[(1.2, 0.9)], [(1.2, 0.9)]])
+    normal, relaxed = _Frames([[], []]), _Frames([[(1.2, 0.9)]] * RELAXED_FRAMES)
     batch = FrameBatch(normal, 2, 3.0, fallback=relaxed)  # type: ignore[arg-type]
     assert _drain(batch) == [(1.2, 0.9)]
-    assert batch.relaxed and relaxed.polls == 2
+    assert batch.relaxed and relaxed.polls == RELAXED_FRAMES  # a second look of more frames than the first
+
+
+def test_the_relaxed_look_keeps_only_what_holds_still_in_every_frame():
+    # a trunk at (1.2, 0.9) in every frame; fog picked out at (2.0, 0.5) wandering 6 cm either way (one object, too unsteady); a shadow seen in half the frames
+    frames = [[(1.2, 0.9), (2.0 + 0.06 * (-1) ** k, 0.5)] + ([(1.5, -0.5)] if k % 2 else []) for k in range(RELAXED_FRAMES)]
+    batch = FrameBatch(_Frames([[], []]), 2, 3.0, fallback=_Frames(frames))  # type: ignore[arg-type]
+    assert _drain(batch) == [(1.2, 0.9)]
 
 
 def test_an_object_beyond_range_counts_as_nothing_seen():
-    normal, relaxed = _Frames([[(5.0, 0.0)], [(5.0, 0.0)]]), _Frames([[(1.0, 0.9)], [(1.0, 0.9)]])
+    normal, relaxed = _Frames([[(5.0, 0.0)], [(5.0, 0.0)]]), _Frames([[(1.0, 0.9)]] * RELAXED_FRAMES)
     batch = FrameBatch(normal, 2, 3.0, fallback=relaxed)  # type: ignore[arg-type]
     assert _drain(batch) == [(1.0, 0.9)]
 
 
 def test_the_relaxed_look_is_taken_once_and_without_a_fallback_not_at_all():
-    batch = FrameBatch(_Frames([[], []]), 2, 3.0, fallback=_Frames([[], [], [], []]))  # type: ignore[arg-type]
+    batch = FrameBatch(_Frames([[], []]), 2, 3.0, fallback=_Frames([[]] * 2 * RELAXED_FRAMES))  # type: ignore[arg-type]
     assert _drain(batch) == [] and batch.relaxed
     plain = FrameBatch(_Frames([[], []]), 2, 3.0)  # type: ignore[arg-type]
     assert _drain(plain) == [] and not plain.relaxed

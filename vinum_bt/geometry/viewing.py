@@ -3,7 +3,8 @@
 * :class:`PointMerger` merges the trunk detections of a few still frames into one
   point per object (a :class:`~vinum_bt.geometry.clustering.ClusterFilter` of radius
   0.15 m), dropping flicker (objects seen in fewer than half the frames) and far
-  objects (far depth is noisy);
+  objects (far depth is noisy), or keeping only the steady ones (seen in every frame,
+  within a small spread);
 * :func:`half_fov` is a camera's horizontal half field of view, less a margin;
 * :func:`staging_pose` is the pose ``back`` metres short of a goal along its heading;
 * :class:`CameraView` is where a robot's camera looks from its base (mount, yaw,
@@ -42,9 +43,18 @@ class PointMerger:
         self._filter.update_many(detections)
         self.frames += 1
 
-    def points(self, here: Pose2D, max_range: float) -> list[tuple[float, float]]:
-        """The merged objects seen in at least half the frames and within ``max_range`` of ``here``."""
-        return [(t.x, t.y) for t in self._filter.tracks() if 2 * t.hits >= self.frames and math.hypot(t.x - here.x, t.y - here.y) <= max_range]
+    def points(self, here: Pose2D, max_range: float, steady: float | None = None) -> list[tuple[float, float]]:
+        """The merged objects seen in at least half the frames and within ``max_range`` of ``here``.
+
+        With ``steady`` (metres), only objects seen in every frame whose detections stay
+        within that RMS spread of their mean: a trunk holds still, what relaxed
+        thresholds pick out of fog or shadow wanders with the depth noise.
+        """
+        return [
+            (t.x, t.y)
+            for t in self._filter.tracks()
+            if (2 * t.hits >= self.frames if steady is None else t.hits >= self.frames and t.spread <= steady) and math.hypot(t.x - here.x, t.y - here.y) <= max_range
+        ]
 
 
 def half_fov(cx: float, width: float, fx: float, margin: float = 0.0) -> float:
