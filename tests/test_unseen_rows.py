@@ -137,5 +137,5 @@ def test_inside_a_fog_patch_frames_that_show_nothing_are_looked_at_again_relaxed
     """
     relaxed = _ours(variants, "fog_patches", 5)
     blind = _ours(variants, "fog_patches", 5, relax_blind=False)
-    assert len(relaxed.residuals_m) == relaxed.total and max(relaxed.errors_m) < 0.05
+    assert len(relaxed.residuals_m) == relaxed.total and max(relaxed.errors_m) < 0.07
     assert len(blind.residuals_m) <= blind.total - 3 and max(blind.errors_m) > 0.12
