@@ -56,6 +56,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -100,8 +101,9 @@ class FrameBatch:
 
     Polls the camera; the merging (one point per object, no flicker, nothing beyond
     ``max_range``) is :class:`~vinum_bt.geometry.viewing.PointMerger`'s. With a
-    ``fallback``, frames that showed no object at all within ``max_range`` are looked
-    at again with it (``relaxed`` then says so): inside a fog patch the bark's colour
+    ``fallback`` (made only when it is needed: a Mask R-CNN's is a second model),
+    frames that showed no object at all within ``max_range`` are looked at again with
+    it (``relaxed`` then says so): inside a fog patch the bark's colour
     fades out of the window a segmenter learned in clear air, though the trunk a
     metre away is still plain to see. Relaxed thresholds also pick fog and shadow out
     of the image, so that second look takes at least :data:`RELAXED_FRAMES` frames
@@ -109,7 +111,7 @@ class FrameBatch:
     gap re-look does.
     """
 
-    def __init__(self, sensing: TrunkSensing, frames: int, max_range: float, fallback: TrunkSensing | None = None) -> None:
+    def __init__(self, sensing: TrunkSensing, frames: int, max_range: float, fallback: Callable[[], TrunkSensing] | None = None) -> None:
         if frames < 1:
             raise ValueError(f"frames must be at least 1, got {frames}")
         self.sensing = sensing
@@ -128,7 +130,7 @@ class FrameBatch:
             return None
         points = self._merger.points(here, self.max_range, RELAXED_SPREAD if self.relaxed else None)
         if not points and self.fallback is not None and not self.relaxed:
-            self.sensing, self.relaxed, self._merger = self.fallback, True, PointMerger()
+            self.sensing, self.relaxed, self._merger = self.fallback(), True, PointMerger()
             self.frames = max(self.frames, RELAXED_FRAMES)
             return None
         return points
@@ -140,7 +142,7 @@ def frame_batch(leaf: MissionLeaf, max_range: float, relax: bool = True) -> Fram
     ``relax`` false where nothing is expected in view (the row's end beyond its last
     vine in clear air): a relaxed look there would only cost its frames.
     """
-    fallback = sensing_from_ports(leaf, relaxed=True) if relax and leaf.get_input("relax_blind") else None
+    fallback = (lambda: sensing_from_ports(leaf, relaxed=True)) if relax and leaf.get_input("relax_blind") else None
     return FrameBatch(sensing_from_ports(leaf), int(leaf.get_input("frames")), max_range, fallback)
 
 

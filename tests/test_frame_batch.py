@@ -40,15 +40,22 @@ def _drain(batch: FrameBatch, polls: int = 20) -> list[tuple[float, float]] | No
 
 def test_frames_that_see_a_trunk_are_not_looked_at_again():
     normal, relaxed = _Frames([[(1.0, 0.5)], [(1.01, 0.5)]]), _Frames([[(2.0, 0.0)], [(2.0, 0.0)]])
-    batch = FrameBatch(normal, 2, 3.0, fallback=relaxed)  # type: ignore[arg-type]
+    made: list[int] = []
+
+    def make() -> _Frames:
+        made.append(1)
+        return relaxed
+
+    batch = FrameBatch(normal, 2, 3.0, fallback=make)  # type: ignore[arg-type]
     points = _drain(batch)
     assert points is not None and len(points) == 1 and abs(points[0][0] - 1.005) < 1e-6
     assert not batch.relaxed and relaxed.polls == 0
+    assert not made  # the fallback is not even made (a Mask R-CNN's is a second model)
 
 
 def test_frames_that_see_nothing_are_looked_at_again_relaxed():
     normal, relaxed = _Frames([[], []]), _Frames([[(1.2, 0.9)]] * RELAXED_FRAMES)
-    batch = FrameBatch(normal, 2, 3.0, fallback=relaxed)  # type: ignore[arg-type]
+    batch = FrameBatch(normal, 2, 3.0, fallback=lambda: relaxed)  # type: ignore[arg-type, return-value]
     assert _drain(batch) == [(1.2, 0.9)]
     assert batch.relaxed and relaxed.polls == RELAXED_FRAMES  # a second look of more frames than the first
 
@@ -56,18 +63,18 @@ def test_frames_that_see_nothing_are_looked_at_again_relaxed():
 def test_the_relaxed_look_keeps_only_what_holds_still_in_every_frame():
     # a trunk at (1.2, 0.9) in every frame; fog picked out at (2.0, 0.5) wandering 6 cm either way (one object, too unsteady); a shadow seen in half the frames
     frames = [[(1.2, 0.9), (2.0 + 0.06 * (-1) ** k, 0.5)] + ([(1.5, -0.5)] if k % 2 else []) for k in range(RELAXED_FRAMES)]
-    batch = FrameBatch(_Frames([[], []]), 2, 3.0, fallback=_Frames(frames))  # type: ignore[arg-type]
+    batch = FrameBatch(_Frames([[], []]), 2, 3.0, fallback=lambda: _Frames(frames))  # type: ignore[arg-type, return-value]
     assert _drain(batch) == [(1.2, 0.9)]
 
 
 def test_an_object_beyond_range_counts_as_nothing_seen():
     normal, relaxed = _Frames([[(5.0, 0.0)], [(5.0, 0.0)]]), _Frames([[(1.0, 0.9)]] * RELAXED_FRAMES)
-    batch = FrameBatch(normal, 2, 3.0, fallback=relaxed)  # type: ignore[arg-type]
+    batch = FrameBatch(normal, 2, 3.0, fallback=lambda: relaxed)  # type: ignore[arg-type, return-value]
     assert _drain(batch) == [(1.0, 0.9)]
 
 
 def test_the_relaxed_look_is_taken_once_and_without_a_fallback_not_at_all():
-    batch = FrameBatch(_Frames([[], []]), 2, 3.0, fallback=_Frames([[]] * 2 * RELAXED_FRAMES))  # type: ignore[arg-type]
+    batch = FrameBatch(_Frames([[], []]), 2, 3.0, fallback=lambda: _Frames([[]] * 2 * RELAXED_FRAMES))  # type: ignore[arg-type, return-value]
     assert _drain(batch) == [] and batch.relaxed
     plain = FrameBatch(_Frames([[], []]), 2, 3.0)  # type: ignore[arg-type]
     assert _drain(plain) == [] and not plain.relaxed
