@@ -108,9 +108,7 @@ class DetectTrunks(MissionLeaf):
 
     def initialise(self) -> None:
         if self._sensing is None:
-            self._sensing = TrunkSensing(
-                self.context, self.get_input("segmenter"), self.get_input("trunk_point"), dict(self.get_input("detector_options")), bool(self.get_input("relaxed"))
-            )
+            self._sensing = sensing_from_ports(self, relaxed=bool(self.get_input("relaxed")))
         self._started = self.context.now()
 
     def update(self) -> Status:

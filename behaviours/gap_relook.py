@@ -45,7 +45,7 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
-from behaviours.correction import FrameBatch
+from behaviours.correction import FrameBatch, frame_batch
 from behaviours.detect import DETECTOR_PORTS, TrunkSensing, sensing_from_ports
 from behaviours.filtering import feed_filter
 from behaviours.next_vine import SAME_VINE_PORTS, SAME_VINE_RANGES, in_line_reach
@@ -181,7 +181,7 @@ class RelaxedLook(MissionLeaf):
 
     def initialise(self) -> None:
         if self._sensing is None:
-            self._sensing = TrunkSensing(self.context, self.get_input("segmenter"), self.get_input("trunk_point"), dict(self.get_input("detector_options")), relaxed=True)
+            self._sensing = sensing_from_ports(self, relaxed=True)
         self._seen, self._frames, self._started = [], 0, self.context.now()
 
     def update(self) -> Status:
@@ -301,7 +301,7 @@ class RealignTracks(MissionLeaf):
 
     def update(self) -> Status:
         if self._batch is None:
-            self._batch = FrameBatch(sensing_from_ports(self), int(self.get_input("frames")), float(self.get_input("max_range")))
+            self._batch = frame_batch(self, float(self.get_input("max_range")), relax=False)
         pose = self.context.robot.base_pose()
         points = self._batch.poll(pose)
         if points is None:
