@@ -5,9 +5,10 @@
 progress bar shows it), encodes each predicted mask as RLE, and scores boxes and
 masks with pycocotools' ``COCOeval``: AP (IoU 0.50:0.95) and AP50, per the COCO
 protocol, and AP50 of the small trunks (under 32 x 32 pixels, COCO's "small") and of
-the larger ones apart (NaN where a dataset has none of that size). The protocol ranks detections and wants low-score ones too, so a Mask
-R-CNN is run at score threshold 0.05 and up to 100 detections here
-(:func:`evaluation_segmenter`), not at its run-time settings. A colour segmenter
+the larger ones apart (NaN where a dataset has none of that size). The protocol ranks
+detections and wants low-score ones too, so a Mask R-CNN is run at score threshold
+0.05 and up to 100 detections here (:func:`evaluation_segmenter`), not at its
+run-time settings. A colour segmenter
 scores every blob 1.0 (ties rank in image order). A segmenter that finds nothing
 scores 0, not an error.
 
@@ -71,9 +72,8 @@ def score_segmenter(segmenter: Segmenter, dataset: CocoInstances, progress: bool
     """
     results = predictions_as_coco(segmenter, dataset, progress)
     wanted = [dataset.category_ids[i] for i, name in enumerate(dataset.categories) if not categories or name in categories]
-    sizes = {
-        size: any(_size_of(a["area"]) == size for a in dataset.coco.dataset["annotations"] if not a.get("iscrowd") and a["category_id"] in wanted) for size in ("small", "larger")
-    }
+    areas = [a["area"] for a in dataset.coco.dataset["annotations"] if not a.get("iscrowd") and a["category_id"] in wanted]
+    sizes = {"small": any(area < SMALL_AREA for area in areas), "larger": any(area >= SMALL_AREA for area in areas)}  # which sizes have ground truth
     scores: Scores = {}
     for kind in ("bbox", "segm"):
         if not results:
@@ -98,10 +98,6 @@ def score_segmenter(segmenter: Segmenter, dataset: CocoInstances, progress: bool
 
 SMALL_AREA = 32.0**2
 """COCO's small objects: under 32 x 32 pixels (a trunk several metres off, or mostly hidden)."""
-
-
-def _size_of(area: float) -> str:
-    return "small" if area < SMALL_AREA else "larger"
 
 
 def _mean_precision(precision: np.ndarray) -> float:
