@@ -4,7 +4,9 @@ Two objects live on the blackboard for the whole row and are wired by ``{key}`` 
 tree file: the clustering filter (:class:`~vinum_bt.geometry.clustering.ClusterFilter`,
 holding every track) and the vine book (:class:`~vinum_bt.geometry.vine_book.VineBook`,
 holding what was done to each vine). ``StartRow`` creates both, so the filter's radius
-``r`` and ``min_hits`` are tree params rather than literals in a leaf. A second row
+``r`` and ``min_hits`` are tree params rather than literals in a leaf; with the
+``spacing`` prior known it narrows the radius to ``spacing_fraction`` of it at once
+(:func:`behaviours.filtering.narrow_to_spacing`). A second row
 started in the same run (the other side of a row) numbers its tracks after the
 first's (the filters are kept in ``context.services["row_filters"]``), so vine ids are
 unique in the run and its ledger.
@@ -16,9 +18,11 @@ from py_trees.common import Status
 from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
+from behaviours.filtering import narrow_to_spacing
 from vinum_bt.errors import VinumError
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.vine_book import VineBook
+from vinum_bt.validate import Range
 
 __all__ = ["StartRow"]
 
@@ -35,7 +39,12 @@ class StartRow(MissionLeaf):
         "range_weighting": PortInformation(
             bool, description="weigh each detection by 1/range^4 (depth noise grows as range^2) in the rolling average; false: the paper's equal weights", default_value=False
         ),
+        "spacing": PortInformation(float, description="layout prior: the vine spacing (m); 0 unknown", default_value=0.0),
+        "spacing_fraction": PortInformation(
+            float, description="with the spacing known, the window is at most this fraction of it (see FilterDetections); 0 off", default_value=0.0
+        ),
     }
+    PORT_RANGES = {"spacing": Range(0.0, 20.0), "spacing_fraction": Range(0.0, 0.5)}
     OUTPUT_PORTS = {
         "filter": PortInformation(ClusterFilter, description="the row's clustering filter (shared with InitialSearch and FilterDetections)"),
         "book": PortInformation(VineBook, description="the row's vine book (shared with SelectNextVine, MarkVine, RowComplete)"),
@@ -56,6 +65,7 @@ class StartRow(MissionLeaf):
             )
         except ValueError as exc:
             raise VinumError(f"{self.name}: {exc}", hint="set the tree params cluster_radius, min_hits, min_views, view_separation, stale_after") from None
+        narrow_to_spacing(self, cluster, float(self.get_input("spacing")), float(self.get_input("spacing_fraction")), estimated=False)
         earlier.append(cluster)
         self._set_output("filter", cluster)
         self._set_output("book", VineBook())

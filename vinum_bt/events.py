@@ -250,6 +250,16 @@ class VineConfirmed(MissionEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class ClusterNarrowed(MissionEvent):
+    """The clustering window narrowed to ``radius`` (m): ``fraction`` of the row's ``spacing``, known (a prior) or ``estimated``."""
+
+    name: ClassVar[str] = "cluster_narrowed"
+    radius: float
+    spacing: float
+    estimated: bool
+
+
+@dataclass(frozen=True, kw_only=True)
 class RowFitted(MissionEvent):
     """The row line was fitted (or refitted: ``updated``)."""
 

@@ -40,7 +40,7 @@ subtrees:
         children:
           - StartRow:
               name: StartRow
-              ports: {radius: "${cluster_radius}", min_hits: "${min_hits}", min_views: "${min_views}", view_separation: "${view_separation}", stale_after: "${stale_after}", range_weighting: "${range_weighting}", filter: "{filter}", book: "{book}"}
+              ports: {radius: "${cluster_radius}", min_hits: "${min_hits}", min_views: "${min_views}", view_separation: "${view_separation}", stale_after: "${stale_after}", range_weighting: "${range_weighting}", spacing: "${row_spacing}", spacing_fraction: "${cluster_spacing_fraction}", filter: "{filter}", book: "{book}"}
           - InitialSearch:
               name: InitialSearch
               ports: {segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", min_vines: "${min_vines}", timeout: "${search_timeout}", step: "${search_step}", tracks: "{tracks}"}

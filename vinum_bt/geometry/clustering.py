@@ -63,7 +63,8 @@ Spatial hashing: tracks live in a dict keyed by the integer grid cell
 cells around the point's cell, so one update inspects a bounded number of tracks
 (those in 9 cells) whether the filter holds 10 tracks or 100,000, provided trunks are
 not packed closer than ``r`` (which the radius is chosen to avoid). A track whose mean
-moves into another cell is re-filed.
+moves into another cell is re-filed, and every track is when the window narrows
+(:meth:`ClusterFilter.narrow`: once a row's spacing is known).
 """
 
 from __future__ import annotations
@@ -245,6 +246,28 @@ class ClusterFilter:
         tx, ty = translation
         for track in self._tracks.values():
             track.x, track.y = a * track.x + b * track.y + tx, c * track.x + d * track.y + ty
+        self._refile()
+
+    def narrow(self, radius: float) -> bool:
+        """Shrink the window ``r`` to ``radius`` metres; never widens it. True if it shrank.
+
+        Once a row's spacing is known, a radius fitted to a wide row can span the gap
+        between a vine and a row post half a close spacing away, and their detections
+        would be averaged into one track between the two (see
+        :class:`behaviours.filtering.FilterDetections`). Tracks already merged stay
+        merged; every later detection is matched with the narrower window.
+        """
+        if not (math.isfinite(radius) and radius > 0):
+            raise ValueError(f"radius must be a positive number of metres, got {radius!r}")
+        if radius >= self.radius:
+            return False
+        self.radius = float(radius)
+        self._r2 = self.radius * self.radius
+        self._refile()
+        return True
+
+    def _refile(self) -> None:
+        """File every track again in the grid cell of its mean (after a move or a new radius)."""
         self._grid = {}
         for track in self._tracks.values():
             track.cell = self._cell(track.x, track.y)
