@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -146,6 +146,17 @@ def frame_batch(leaf: MissionLeaf, max_range: float, relax: bool = True) -> Fram
     return FrameBatch(sensing_from_ports(leaf), int(leaf.get_input("frames")), max_range, fallback)
 
 
+def expects_objects(leaf: MissionLeaf, pose: Pose2D, where: Iterable[tuple[float, float]], max_range: float) -> bool:
+    """Whether any point of ``where`` (map frame) should show in the frames taken at ``pose``: ``blind_margin`` inside the view and within ``max_range``.
+
+    The test for a relaxed second look (:func:`frame_batch`'s ``relax``): frames that
+    show nothing where nothing could show (the row's end, a trunk the view's edge cuts
+    off and the detector drops) are no sign that the bark has faded.
+    """
+    camera = _camera(leaf, float(leaf.get_input("blind_margin")), 0.0)
+    return any(camera.sees(pose, p) and math.hypot(p[0] - pose.x, p[1] - pose.y) <= max_range for p in where)
+
+
 @dataclass
 class Corrections:
     """The corrective steps asked for since a vine was sighted, and the first residual measured (metres).
@@ -181,6 +192,11 @@ _COMMON_PORTS = {
         bool,
         description="frames that show no object at all are looked at again with the segmenter's thresholds relaxed (fog fades bark out of a learned window)",
         default_value=True,
+    ),
+    "blind_margin": PortInformation(
+        float,
+        description="... but only where an object is expected this far (radians) inside the camera's view and within max_range: a trunk at the view's edge is cut off and dropped, not faded",
+        default_value=0.15,
     ),
 }
 
@@ -275,7 +291,7 @@ class SightVine(MissionLeaf):
         pose = robot.base_pose()
         vine: VineTrack = self.get_input("vine")
         if self._batch is None:  # a relaxed second look only when the target stands in view (else a turn brings it there)
-            in_view = _camera(self, 0.0, 0.0).sees(pose, (vine.x, vine.y))
+            in_view = expects_objects(self, pose, [(vine.x, vine.y)], max_range)
             self._batch = frame_batch(self, max_range + float(self.get_input("landmark_reach")), relax=in_view)
         seen = self._batch.poll(pose)
         if seen is None and self.context.now() - self._started < float(self.get_input("timeout")):
@@ -564,8 +580,10 @@ class CheckArrival(MissionLeaf):
             return self._measured(vine, record, self.get_input("sighting"), record.seen, pose)  # after a look: what it measured, no frames needed
         if self._batch is None:
             # a second, relaxed look only where something should be in view: the look's target, the sighting's landmarks, the map's tracks
-            expected = unsighted or record.look_yaw is not None or bool(self.get_input("sighting").landmarks)
-            self._batch = frame_batch(self, float(self.get_input("max_range")), relax=expected)
+            known = self._track_sighting(vine) if unsighted else self.get_input("sighting")
+            max_range = float(self.get_input("max_range"))
+            expected = record.look_yaw is not None or expects_objects(self, pose, (known.target, *known.landmarks), max_range)
+            self._batch = frame_batch(self, max_range, relax=expected)
         points = self._batch.poll(pose)
         if points is None:
             if self.context.now() - self._since >= float(self.get_input("timeout")):

@@ -6,14 +6,18 @@ import py_trees
 import pytest
 from py_trees.common import Status
 
+from behaviours.filtering import FilterDetections
 from behaviours.mark import MarkVine
 from behaviours.navigate import NavigateTo
+from behaviours.row_state import StartRow
 from vinum_bt.errors import VinumError
+from vinum_bt.events import ClusterNarrowed
+from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.robot.profile import RobotProfile
 from vinum_bt.runner.context import MissionContext
 from vinum_bt.tasks import ManualTask, TaskStatus
-from vinum_bt.types import Pose2D, VineTrack
+from vinum_bt.types import Pose2D, RowLine, TrunkDetection, VineTrack
 
 
 class _Clock:
@@ -87,3 +91,40 @@ def test_mark_vine_records_a_skip_and_rejects_an_unknown_status(context):
     _seed("/status", "done")
     with pytest.raises(VinumError, match="cannot mark a vine 'done'"):
         leaf.tick_once()
+
+
+def _narrowings(context) -> list[ClusterNarrowed]:
+    seen: list[ClusterNarrowed] = []
+    context.events.subscribe(lambda e: seen.append(e) if isinstance(e, ClusterNarrowed) else None)
+    return seen
+
+
+def test_start_row_narrows_the_window_to_a_fraction_of_a_known_spacing(context):
+    seen = _narrowings(context)
+    for key, value in {"/radius": 0.3, "/spacing": 0.5, "/fraction": 0.4}.items():
+        _seed(key, value)
+    leaf = StartRow("Start", context)
+    leaf.setup_ports(port_remappings={"radius": "/radius", "spacing": "/spacing", "spacing_fraction": "/fraction", "filter": "/filter", "book": "/book"})
+    leaf.tick_once()
+    assert py_trees.blackboard.Blackboard.get("/filter").radius == pytest.approx(0.2)
+    assert [(e.radius, e.spacing, e.estimated) for e in seen] == [(pytest.approx(0.2), 0.5, False)]
+
+
+def test_filter_detections_narrows_the_window_once_the_row_shows_its_spacing(context):
+    seen = _narrowings(context)
+    cluster = ClusterFilter(0.3, min_hits=0)
+    cluster.update_many([TrunkDetection(0.0, 0.5 * k, 0.0) for k in range(4)])
+    row = RowLine((0.0, 0.0), (1.0, 0.0), inlier_ids=tuple(t.id for t in cluster.confirmed()))
+    _seed("/filter", cluster)
+    _seed("/detections", [])
+    _seed("/fraction", 0.4)
+    leaf = FilterDetections("Filter", context)
+    leaf.setup_ports(port_remappings={"detections": "/detections", "filter": "/filter", "spacing_fraction": "/fraction", "tracks": "/tracks"})
+    leaf.tick_once()
+    assert cluster.radius == 0.3 and not seen  # no row fitted yet: nothing to estimate from
+    _seed("/row", row)
+    _seed("/detections", [TrunkDetection(0.0, 0.75, 0.0)])  # a post a quarter metre from two vines
+    leaf.setup_ports(port_remappings={"detections": "/detections", "filter": "/filter", "row": "/row", "spacing_fraction": "/fraction", "tracks": "/tracks"})
+    leaf.tick_once()
+    assert cluster.radius == pytest.approx(0.2) and [(e.spacing, e.estimated) for e in seen] == [(pytest.approx(0.5), True)]
+    assert len(cluster) == 5  # narrowed before the post's detection was merged: its own track

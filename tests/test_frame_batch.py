@@ -10,7 +10,16 @@ something are never looked at again, so clear air costs nothing.
 
 from __future__ import annotations
 
+import py_trees
+import pytest
+
 from behaviours.correction import RELAXED_FRAMES, FrameBatch
+from vinum_bt.bench.accuracy import METHODS
+from vinum_bt.events import Residual, Sighted
+from vinum_bt.robot.sim import make_sim_robot
+from vinum_bt.runner.context import MissionContext
+from vinum_bt.runner.loop import Runner
+from vinum_bt.tree import build_tree, load_tree
 from vinum_bt.types import Pose2D, TrunkDetection
 
 HERE = Pose2D(0.0, 0.0, 0.0)
@@ -78,3 +87,32 @@ def test_the_relaxed_look_is_taken_once_and_without_a_fallback_not_at_all():
     assert _drain(batch) == [] and batch.relaxed
     plain = FrameBatch(_Frames([[], []]), 2, 3.0)  # type: ignore[arg-type]
     assert _drain(plain) == [] and not plain.relaxed
+
+
+def _relaxed_looks(blind_margin: float) -> tuple[list[Sighted | Residual], int]:
+    py_trees.blackboard.Blackboard.clear()
+    robot = make_sim_robot("default_row", "aliengo", seed=4)
+    try:
+        context = MissionContext(robot=robot)
+        relaxed: list[Sighted | Residual] = []
+        context.events.subscribe(lambda e: relaxed.append(e) if isinstance(e, (Sighted, Residual)) and e.relaxed else None)
+        tree = build_tree(load_tree("vineyard_row", params={**METHODS["ours"], "blind_margin": blind_margin}), context)
+        result = Runner(tree, context, rate_hz=10.0, max_time=600.0).run()
+        assert result.exit_code == 0 and robot.score().visited == 8
+    finally:
+        robot.close()
+        py_trees.blackboard.Blackboard.clear()
+    return relaxed, result.exit_code
+
+
+@pytest.mark.slow
+def test_a_trunk_the_views_edge_cuts_off_is_no_reason_for_a_relaxed_look():
+    """Aliengo default_row seed 4: from vine 7 the D435 has vine 8 at its left edge, cut off and dropped by the detector.
+
+    Counted as in view, it made the check at vine 7 and the sighting of vine 8 look
+    again relaxed, for nothing (about 2 s); ``blind_margin`` keeps such points out.
+    """
+    at_the_edge, _ = _relaxed_looks(0.0)
+    assert at_the_edge and not any(getattr(e, "seen", False) or getattr(e, "measured", False) for e in at_the_edge)
+    inside, _ = _relaxed_looks(0.15)
+    assert inside == []

@@ -198,3 +198,30 @@ def test_a_vine_placed_where_a_close_sighting_saw_it_keeps_its_number_and_takes_
     assert f.update(2.0, 0.0).created is True  # where the track stood before is another object now
     with pytest.raises(KeyError):
         f.place(99, 0.0, 0.0)
+
+
+def test_a_narrowed_window_keeps_a_post_a_quarter_metre_from_a_vine_apart_and_never_widens():
+    f = ClusterFilter(radius=0.3, min_hits=0)
+    vine = f.update(0.0, 0.0).track_id
+    assert f.update(0.25, 0.0).track_id == vine  # r = 0.3: the post's detection is averaged into the vine
+    f = ClusterFilter(radius=0.3, min_hits=0)
+    vine = f.update(0.0, 0.0).track_id
+    assert f.narrow(0.2) is True and f.radius == 0.2
+    assert f.update(0.25, 0.0).created  # its own track now
+    assert f.update(0.05, 0.0).track_id == vine  # the vine's own detections still join it
+    assert f.narrow(0.3) is False and f.narrow(0.2) is False and f.radius == 0.2
+    with pytest.raises(ValueError, match="radius"):
+        f.narrow(0.0)
+
+
+@given(points=st.lists(st.tuples(coord, coord), min_size=1, max_size=40), radius=st.floats(0.05, 0.29))
+def test_after_narrowing_each_detection_joins_the_track_a_linear_scan_finds(points, radius):
+    """Re-filed in the narrower grid, the hash lookup still finds the nearest track within the new radius."""
+    f = ClusterFilter(radius=0.3, min_hits=0)
+    for x, y in points[: len(points) // 2]:
+        f.update(x, y)
+    f.narrow(radius)
+    for x, y in points[len(points) // 2 :]:
+        near = [t for t in f.tracks() if math.hypot(t.x - x, t.y - y) < radius]
+        update = f.update(x, y)
+        assert update.created == (not near)

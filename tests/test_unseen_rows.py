@@ -49,6 +49,11 @@ them; docs/accuracy.md, "Robustness"):
   each added its stride error to the next track's (23, 32, 42, 56 cm, the last vine
   reached twice, exit 0). Such a walk now moves the map by the drift the learned stride
   predicts; an arrival measured before its last step, by the drift it measured.
+* posts_close, seeds 0 and 1: in a 0.5 m row the posts stand 0.25 m from the vines
+  beside them, inside the 0.3 m clustering window; a post's detections and a vine's were
+  averaged into one track between the two, approached as a vine (seed 0: 4/6 and a
+  false vine, exit 0; seed 1: 5/6, 27 cm, exit 0). Once the spacing is known the window
+  narrows to 0.4 spacings.
 * fog_patches seeds 3 and 5: inside a patch the bark fades out of the window the
   segmenter learned in clear air, and the sighting, the check and the look all saw
   nothing (18.3 cm; 10 and 15). Frames that show no object at all are now looked at
@@ -93,6 +98,8 @@ def _ours(variants, name: str, seed: int, **extra):
         ("posts_wooden", 0, 0.15),
         ("posts_wooden", 2, 0.15),
         ("posts_wooden", 5, 0.15),
+        ("posts_close", 0, 0.15),
+        ("posts_close", 1, 0.15),
     ],
 )
 def test_every_vine_of_a_vineyard_never_shipped_is_visited_and_nothing_else(variants, name, seed, bound):
@@ -139,3 +146,12 @@ def test_inside_a_fog_patch_frames_that_show_nothing_are_looked_at_again_relaxed
     blind = _ours(variants, "fog_patches", 5, relax_blind=False)
     assert len(relaxed.residuals_m) == relaxed.total and max(relaxed.errors_m) < 0.07
     assert len(blind.residuals_m) <= blind.total - 3 and max(blind.errors_m) > 0.12
+
+
+@pytest.mark.slow
+def test_in_a_close_row_the_clustering_window_narrows_so_a_post_is_not_averaged_into_a_vine(variants):
+    """posts_close seed 0: without the narrowed window a vine and the post beside it are one track, and the run exits 0 with vines missed."""
+    narrowed = _ours(variants, "posts_close", 0)
+    fixed = _ours(variants, "posts_close", 0, cluster_spacing_fraction=0.0)
+    assert (narrowed.visited, narrowed.false_vines) == (narrowed.total, 0)
+    assert fixed.visited < fixed.total and fixed.false_vines > 0

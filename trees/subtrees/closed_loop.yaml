@@ -24,6 +24,7 @@ params:
   look_at_target: true        # closed loop, no landmark seen after the walk: turn to see the target itself, turn back, correct (needs correction_tries >= 2)
   track_landmarks: true       # closed loop, a vine not sighted before its walk: measure the arrival against the map (its track the target, the other tracks the landmarks)
   relax_blind: true           # closed loop: a sighting or a measurement whose frames show no object at all looks again with relaxed thresholds
+  blind_margin: 0.15          # ... only where an object is expected this far (rad) inside the camera's view and within sight_range (one at the edge is cut off and dropped)
   step_timeout: 15.0          # mission seconds for one corrective step
   sight_frames: 2             # frames per sighting / per residual measurement
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
@@ -40,7 +41,7 @@ subtrees:
         children:
           - SightVine:
               name: SightVine
-              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}"}
+              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}"}
           - selector:
               name: Stage
               memory: true
@@ -56,7 +57,7 @@ subtrees:
                             NavigateTo: {name: GoToStaging, ports: {goal: "{staging}", timeout: "${nav_timeout}"}}
                       - SightVine:
                           name: SightAgain
-                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}"}
+                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}"}
           - retry:
               name: Reach
               num_failures: ${nav_attempts}
@@ -76,11 +77,11 @@ subtrees:
                         children:
                           - CheckArrival:
                               name: CheckArrival
-                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", tries: "${correction_tries}"}
+                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", tries: "${correction_tries}"}
                           - success_is_failure:
                               name: StepThenCheck
                               child:
                                 NavigateTo: {name: CorrectiveStep, ports: {goal: "{step}", timeout: "${step_timeout}"}}
                 - CheckArrival:
                     name: FinalCheck
-                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", tries: "${correction_tries}"}
+                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", tries: "${correction_tries}"}

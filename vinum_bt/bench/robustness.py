@@ -65,6 +65,12 @@ VARIANTS: tuple[Variant, ...] = (
         "clutter_beside", {"rows": _ROW, "clutter": {"at": [[-0.8 + 1.1 * k, -0.5] for k in range(6)]}}, {"row_spacing": 0.8}, "a stake line 0.5 m beside the row (spacing known)"
     ),
     Variant("posts_wooden", {"rows": _ROW, "posts": {"every": 3, "colour": [105, 78, 45]}}, {}, "bark-brown wooden posts half a spacing from vines, mid-row and at both ends"),
+    Variant(
+        "posts_close",
+        {"rows": {**_ROW, "vine_spacing": 0.5}, "posts": {"every": 3, "colour": [105, 78, 45]}},
+        {},
+        "the wooden posts in a 0.5 m row: a quarter metre from the vines beside them, inside the clustering window",
+    ),
     Variant("jitter_6cm", {"rows": {**_ROW, "jitter": 0.06}}, {}, "6 cm lateral jitter"),
     Variant("fog", {"rows": _ROW, "weather": {"fog": {"density": 0.25, "dropout": 0.8}, "light": 0.8}}, {}, "uniform fog"),
     Variant(
