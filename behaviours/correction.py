@@ -517,8 +517,14 @@ class CheckArrival(MissionLeaf):
         d, _ = approach_geometry(self.get_input("approach"))
         return arm_residual(arm_base_of(pose, self.context.robot.profile.arm_mount), found.target, found.direction, d)
 
-    def _look(self, vine: VineTrack, record: Corrections, sighting: Sighting, pose: Pose2D) -> Status | None:
-        """Start a look: FAILURE with a ``step`` that turns the base on the spot until the target is in view; None when no look is due."""
+    def _look(self, vine: VineTrack, record: Corrections, sighting: Sighting, pose: Pose2D, why: str = "no landmark") -> Status | None:
+        """Start a look: FAILURE with a ``step`` that turns the base on the spot until the target is in view; None when no look is due.
+
+        Taken when no landmark is seen after the walk, or when two measurements of this
+        arrival disagree (``why``): in a row that repeats every quarter or half metre
+        (posts between close vines) the landmarks of one of them paired with the wrong
+        trunks, and the target itself, measured directly, tells which.
+        """
         if not self.get_input("look") or record.looked or record.steps + 2 > int(self.get_input("tries")):
             return None
         tolerance = self.context.robot.profile.motion.yaw_tolerance
@@ -536,7 +542,7 @@ class CheckArrival(MissionLeaf):
         record.looked, record.look_yaw = True, pose.yaw
         record.steps += 1
         self._set_output("step", turn_goal(pose, pose.yaw + turn, tolerance))
-        self.feedback_message = f"vine {vine.id}: no landmark, turning {turn:+.2f} rad to look at the vine itself"
+        self.feedback_message = f"vine {vine.id}: {why}, turning {turn:+.2f} rad to look at the vine itself"
         return Status.FAILURE
 
     def _turn_back(self, vine: VineTrack, record: Corrections, sighting: Sighting, points: list[tuple[float, float]], pose: Pose2D) -> Status:
@@ -614,8 +620,9 @@ class CheckArrival(MissionLeaf):
     def _measured(self, vine: VineTrack, record: Corrections, sighting: Sighting, found: Relocation, pose: Pose2D, tracks: bool = False) -> Status:
         """The target carried here through the landmarks (``found``): accept the residual, or FAILURE with a corrective ``step``."""
         if record.seen is None:
-            if self._implausible(found, record, pose):
-                return self._unmeasured(vine, record, sighting, why="the landmarks seen now disagree with those seen before the last step")
+            if self._implausible(found, record, pose):  # one of the two paired the wrong trunks: the target itself tells which, else the first stands
+                why = "the landmarks seen now disagree with those seen before the last step"
+                return self._look(vine, record, sighting, pose, why=why) or self._unmeasured(vine, record, sighting, why=why)
             if math.isnan(record.first_m):
                 self._learn_stride(sighting, pose, found)
         residual = self._residual(pose, found)
