@@ -54,6 +54,11 @@ them; docs/accuracy.md, "Robustness"):
   averaged into one track between the two, approached as a vine (seed 0: 4/6 and a
   false vine, exit 0; seed 1: 5/6, 27 cm, exit 0). Once the spacing is known the window
   narrows to 0.4 spacings.
+* posts_close, seed 4: at vine 1 the measurement after the corrective step disagreed with
+  the one before it, and the first stood; the map it left put vine 3's track 12 cm
+  towards the post beside it, whose detections then pulled the track onto the post
+  (5/6, 25 cm, exit 4). Two measurements that disagree are now settled by a look at the
+  target itself.
 * fog_patches seeds 3 and 5: inside a patch the bark fades out of the window the
   segmenter learned in clear air, and the sighting, the check and the look all saw
   nothing (18.3 cm; 10 and 15). Frames that show no object at all are now looked at
@@ -100,6 +105,7 @@ def _ours(variants, name: str, seed: int, **extra):
         ("posts_wooden", 5, 0.15),
         ("posts_close", 0, 0.15),
         ("posts_close", 1, 0.15),
+        ("posts_close", 4, 0.15),
     ],
 )
 def test_every_vine_of_a_vineyard_never_shipped_is_visited_and_nothing_else(variants, name, seed, bound):
