@@ -53,7 +53,8 @@ them; docs/accuracy.md, "Robustness"):
   beside them, inside the 0.3 m clustering window; a post's detections and a vine's were
   averaged into one track between the two, approached as a vine (seed 0: 4/6 and a
   false vine, exit 0; seed 1: 5/6, 27 cm, exit 0). Once the spacing is known the window
-  narrows to 0.4 spacings.
+  narrows to 0.3 spacings (seed 2 needed 0.3: at 0.4 a track merged with a post
+  before the spacing was known was still pulled onto it).
 * posts_close, seed 4: at vine 1 the measurement after the corrective step disagreed with
   the one before it, and the first stood; the map it left put vine 3's track 12 cm
   towards the post beside it, whose detections then pulled the track onto the post
@@ -105,6 +106,7 @@ def _ours(variants, name: str, seed: int, **extra):
         ("posts_wooden", 5, 0.15),
         ("posts_close", 0, 0.15),
         ("posts_close", 1, 0.15),
+        ("posts_close", 2, 0.15),
         ("posts_close", 4, 0.15),
     ],
 )

@@ -16,7 +16,7 @@ params:
   row_heading: 0.0           # layout prior: the row's heading (rad) relative to the robot's at the first fit
   heading_tolerance: 0.6     # row fits further off it (rad), or later off the direction of travel, are rejected; 1.571 accepts any
   row_spacing: 0.0           # layout prior: the vine spacing (m) when known (0: unknown, estimated for gaps)
-  cluster_spacing_fraction: 0.4 # the clustering window (cluster_radius) narrows to this fraction of the spacing once it is known (a post half a close spacing from a vine stays its own track); 0 off
+  cluster_spacing_fraction: 0.3 # the clustering window (cluster_radius) narrows to this fraction of the spacing once it is known (a post half a close spacing from a vine stays its own track); 0 off
 subtrees:
   sense_row:
     tree:
