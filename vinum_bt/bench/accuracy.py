@@ -45,7 +45,15 @@ from vinum_bt.sweep.summary import HEADER, Group, markdown, summarize
 __all__ = ["Case", "RunScore", "BenchResult", "METHODS", "DEFAULT_CASES", "QUICK_CASES", "PAPER_REPORTED", "run_mission", "run_benchmark", "accuracy_combinations"]
 
 METHODS: dict[str, dict[str, Any]] = {
-    "paper": {"closed_loop": False, "row_method": "determinant", "trunk_point": "center", "segmenter": "bark", "row_window": 0.0, "range_weighting": False, "cluster_spacing_fraction": 0.0},
+    "paper": {
+        "closed_loop": False,
+        "row_method": "determinant",
+        "trunk_point": "center",
+        "segmenter": "bark",
+        "row_window": 0.0,
+        "range_weighting": False,
+        "cluster_spacing_fraction": 0.0,
+    },
     "ours": {"closed_loop": True, "row_method": "ransac", "trunk_point": "lower_band", "segmenter": "bark_robust"},
 }
 """Tree params of each method (a case's ``fixed`` and ``per_method`` params win)."""
