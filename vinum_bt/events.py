@@ -251,7 +251,7 @@ class VineConfirmed(MissionEvent):
 
 @dataclass(frozen=True, kw_only=True)
 class ClusterNarrowed(MissionEvent):
-    """The clustering window narrowed to ``radius`` (m): ``fraction`` of the row's ``spacing``, known (a prior) or ``estimated``."""
+    """The clustering window narrowed to ``radius`` (m), a fraction of the row's ``spacing`` (m): the prior, or ``estimated`` from the row."""
 
     name: ClassVar[str] = "cluster_narrowed"
     radius: float
