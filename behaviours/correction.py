@@ -176,6 +176,8 @@ class Corrections:
     measured_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
     looked: bool = False  # a look at the target was taken (one per arrival at most)
     look_yaw: float | None = None  # while turned to look: the heading to turn back to
+    look_on_walk: bool = False  # ... the walk itself ended turned (SightVine: nothing else would be in view there)
+    look_measured: bool = False  # the look's first measurement is in (its ``looked`` event emitted)
     seen: Relocation | None = None  # the target as the look measured it, in the frame the robot believes now
 
 
@@ -198,6 +200,13 @@ _COMMON_PORTS = {
         description="... but only where an object is expected this far (radians) inside the camera's view and within max_range: a trunk at the view's edge is cut off and dropped, not faded",
         default_value=0.15,
     ),
+    "look_margin": PortInformation(float, description="a look turns until the target is this far (radians) inside the camera's horizontal field of view", default_value=0.35),
+    "look_range": PortInformation(
+        float, description="... and at least this far (metres) from the camera (turning on the spot swings the camera towards a target beside the base)", default_value=0.35
+    ),
+    "look_clearance": PortInformation(
+        float, description="a look turns only when the body's corners, swept round the base, stay this far (metres) from the target", default_value=0.1
+    ),
 }
 
 
@@ -210,6 +219,22 @@ def _camera(leaf: MissionLeaf, margin: float, least: float) -> CameraView:
     """The robot profile's camera, its view less ``margin`` (radians), nearer than ``least`` (metres) left out."""
     cam = leaf.context.robot.profile.camera
     return CameraView((cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], half_fov(cam.cx, cam.width, cam.fx, margin), max(cam.depth_min, least))
+
+
+def look_turn(leaf: MissionLeaf, pose: Pose2D, target: tuple[float, float]) -> float | None:
+    """The turn on the spot at ``pose`` after which the camera sees ``target`` for a look (``look_margin``, ``look_range``).
+
+    None when no turn is needed (within the controller's yaw band), when none does it,
+    or when the body's corners, swept round the base, would pass within
+    ``look_clearance`` of the target.
+    """
+    length, width, _ = leaf.context.robot.profile.body.size
+    if math.hypot(target[0] - pose.x, target[1] - pose.y) - 0.5 * math.hypot(length, width) < float(leaf.get_input("look_clearance")):
+        return None
+    turn = view_turn(pose, target, _camera(leaf, float(leaf.get_input("look_margin")), float(leaf.get_input("look_range"))))
+    if turn is None or abs(turn) <= leaf.context.robot.profile.motion.yaw_tolerance:
+        return None
+    return turn
 
 
 class SightVine(MissionLeaf):
@@ -233,7 +258,7 @@ class SightVine(MissionLeaf):
         "stage": PortInformation(
             bool, description="with no landmark beyond a far target, ask for a staging walk (stage_first, staging) to sight it again from closer", default_value=True
         ),
-        "view_margin": PortInformation(float, description="the staging pose keeps the target this far (radians) inside the camera's horizontal field of view", default_value=0.2),
+        "view_margin": PortInformation(float, description="the staging pose keeps the target this far (radians) inside the camera's horizontal field of view", default_value=0.35),
         "stage_range": PortInformation(
             float, description="the staging pose keeps the target at least this far (metres) from the camera: its foot in view, its depth good", default_value=0.8
         ),
@@ -253,6 +278,16 @@ class SightVine(MissionLeaf):
         "stride": PortInformation(
             StrideScale, required=False, description="the odometry's stride scale learned so far (CheckArrival): the walks are commanded through it; absent: as the odometry counts"
         ),
+        "look": PortInformation(bool, description="CheckArrival looks at the target itself when no landmark is in view after the walk (its `look`)", default_value=True),
+        "look_on_walk": PortInformation(
+            bool,
+            description=(
+                "no landmark will be in view after the walk (a row's last vine): the walk ends turned to see the target itself, so CheckArrival's look needs no turn of"
+                " its own (its turn back takes one of the tries)"
+            ),
+            default_value=True,
+        ),
+        "tries": PortInformation(int, description="the arrival's corrective steps (CheckArrival's tries): a walk ends turned only when its turn back fits", default_value=3),
     }
     OUTPUT_PORTS = {
         "sighting": PortInformation(Sighting, description="the target and its landmarks in the current frame (reset when the target is not seen)"),
@@ -281,6 +316,12 @@ class SightVine(MissionLeaf):
         self._set_output("stage_first", True)
         self.emit(Staged(vine_id=vine_id, goal=staging, standoff_m=standoff, turn_rad=turn))
 
+    def _turn_on_walk(self, goal: Pose2D, sighting: Sighting, max_range: float) -> float | None:
+        """The turn the walk to ``goal`` ends with so the camera sees the target there: when no landmark of ``sighting`` will be in view (``blind_margin``) and a look fits."""
+        if not (self.get_input("look") and self.get_input("look_on_walk")) or int(self.get_input("tries")) < 1 or expects_objects(self, goal, sighting.landmarks, max_range):
+            return None
+        return look_turn(self, goal, sighting.target)
+
     def update(self) -> Status:
         self._set_output("stage_first", False)
         if not self.get_input("enabled"):
@@ -304,7 +345,8 @@ class SightVine(MissionLeaf):
         approach: Approach = self.get_input("approach")
         row: RowLine = self.get_input("row")
         band = float(self.get_input("band"))
-        self._set_output("corrections", Corrections(vine.id, walk_from=(pose.x, pose.y)))
+        record = Corrections(vine.id, walk_from=(pose.x, pose.y))
+        self._set_output("corrections", record)
         tracks = self.get_input("filter").confirmed() if self.blackboard_client.exists("filter") else []
         rivals = [(t.x, t.y) for t in tracks if t.id != vine.id]
         sighting = take_sighting(vine.id, points, (vine.x, vine.y), row, float(self.get_input("associate_radius")), band, rivals, seen_from=(pose.x, pose.y))
@@ -343,8 +385,24 @@ class SightVine(MissionLeaf):
                 moved = math.hypot(sighting.target[0] - vine.x, sighting.target[1] - vine.y)
                 if self.blackboard_client.exists("filter"):
                     self.get_input("filter").place(vine.id, *sighting.target)
-                self.emit(Sighted(vine_id=vine.id, seen=True, target=sighting.target, landmarks=len(sighting.landmarks), track_offset_m=moved, relaxed=self._batch.relaxed or None))
-                self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)"
+                turn = self._turn_on_walk(goal, sighting, max_range)
+                if turn is not None:
+                    record.looked, record.look_yaw, record.look_on_walk = True, goal.yaw, True
+                    goal = turn_goal(goal, goal.yaw + turn, robot.profile.motion.yaw_tolerance)
+                self.emit(
+                    Sighted(
+                        vine_id=vine.id,
+                        seen=True,
+                        target=sighting.target,
+                        landmarks=len(sighting.landmarks),
+                        track_offset_m=moved,
+                        relaxed=self._batch.relaxed or None,
+                        look_turn_rad=turn,
+                    )
+                )
+                self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)" + (
+                    f"; the walk ends turned {turn:+.2f} rad to see it" if turn is not None else ""
+                )
         aimed = step_goal(pose, self._command((goal.x - pose.x, goal.y - pose.y)), _stop_band(self), yaw=goal.yaw)
         self._set_output("goal", aimed)
         self.context.show("goal", aimed)
@@ -379,10 +437,6 @@ class CheckArrival(MissionLeaf):
             default_value=True,
         ),
         "tries": PortInformation(int, description="the corrective steps this arrival may take (the tree's retry): a look starts only when its two turns fit", default_value=3),
-        "look_margin": PortInformation(float, description="a look turns until the target is this far (radians) inside the camera's horizontal field of view", default_value=0.35),
-        "look_range": PortInformation(
-            float, description="... and at least this far (metres) from the camera (turning on the spot swings the camera towards a target beside the base)", default_value=0.35
-        ),
         "look_gate": PortInformation(
             float,
             description="a look that puts the arm base farther than this (metres) from its ideal point saw something else than the trunk (fog, a stake): it is not used",
@@ -397,9 +451,6 @@ class CheckArrival(MissionLeaf):
             float,
             description="... and such an arrival is accepted within this residual (metres; at least `tolerance`): a track is coarser than a sighting, and a precise odometry's walk better than a step on it",
             default_value=0.06,
-        ),
-        "look_clearance": PortInformation(
-            float, description="a look turns only when the body's corners, swept round the base, stay this far (metres) from the target", default_value=0.1
         ),
         "drift_gate": PortInformation(
             float,
@@ -527,47 +578,64 @@ class CheckArrival(MissionLeaf):
         """
         if not self.get_input("look") or record.looked or record.steps + 2 > int(self.get_input("tries")):
             return None
-        tolerance = self.context.robot.profile.motion.yaw_tolerance
         target = sighting.target
         stride = self.optional_input("stride")
         if isinstance(stride, StrideScale) and sighting.seen_from is not None:  # where the walk's expected drift has carried the target in the frame believed now
             shift = stride.drift((pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1]))
             target = (target[0] + shift[0], target[1] + shift[1])
-        length, width, _ = self.context.robot.profile.body.size
-        if math.hypot(target[0] - pose.x, target[1] - pose.y) - 0.5 * math.hypot(length, width) < float(self.get_input("look_clearance")):
-            return None  # the body's corners would sweep too near the trunk
-        turn = view_turn(pose, target, _camera(self, float(self.get_input("look_margin")), float(self.get_input("look_range"))))
-        if turn is None or abs(turn) <= tolerance:
+        turn = look_turn(self, pose, target)
+        if turn is None:
             return None
         record.looked, record.look_yaw = True, pose.yaw
         record.steps += 1
-        self._set_output("step", turn_goal(pose, pose.yaw + turn, tolerance))
+        self._set_output("step", turn_goal(pose, pose.yaw + turn, self.context.robot.profile.motion.yaw_tolerance))
         self.feedback_message = f"vine {vine.id}: {why}, turning {turn:+.2f} rad to look at the vine itself"
         return Status.FAILURE
 
-    def _turn_back(self, vine: VineTrack, record: Corrections, sighting: Sighting, points: list[tuple[float, float]], pose: Pose2D) -> Status:
-        """Turned to look: measure the target (its own landmark), then FAILURE with the ``step`` that turns the base back.
+    def _turned(self, vine: VineTrack, record: Corrections, sighting: Sighting, points: list[tuple[float, float]], pose: Pose2D) -> Status:
+        """Turned to look: measure the target (its own landmark); FAILURE with a corrective ``step`` taken still turned, or with the ``step`` that turns the base back.
 
-        A measurement that puts the arm base farther than ``look_gate`` from where it
-        should be (after a walk of a spacing) saw something else than the trunk -- depth
-        lost to fog at close range, a stake -- and is not used: the arrival is then
-        unmeasured, as without the look.
+        While the target is in view, every corrective step is measured: the step keeps
+        the heading, and the residual is the arm base's once the base has turned back
+        on the spot (``look_yaw``). The base turns back when the residual is within
+        ``tolerance``, or when one more step would leave no try for the turn back; the
+        checks after it correct from the last measurement here (``seen``), carried
+        through the odometry. A measurement that puts the arm base farther than
+        ``look_gate`` from where it should be (after a walk of a spacing) saw
+        something else than the trunk -- depth lost to fog at close range, a stake --
+        and is not used: without one, the arrival is unmeasured, as without the look.
         """
         assert record.look_yaw is not None
         own = dataclasses.replace(sighting, landmarks=(sighting.target, *sighting.landmarks))
         found = relocate(own, points, float(self.get_input("match_radius")))
-        turned = float(wrap_angle(pose.yaw - record.look_yaw))
-        looked: dict[str, Any] = {"seen": found is not None}
-        if found is not None:
-            residual = self._residual(Pose2D(pose.x, pose.y, record.look_yaw), found)
-            used = math.hypot(*residual) <= float(self.get_input("look_gate"))
-            looked.update(shift_m=math.hypot(found.target[0] - sighting.target[0], found.target[1] - sighting.target[1]), residual_m=math.hypot(*residual), used=used)
-            record.seen = found if used else None
-        self.emit(Looked(vine_id=vine.id, turn_rad=turned, **looked))
+        residual = self._residual(Pose2D(pose.x, pose.y, record.look_yaw), found) if found is not None else None
+        used = residual is not None and math.hypot(*residual) <= float(self.get_input("look_gate"))
+        if not record.look_measured:
+            looked: dict[str, Any] = {"seen": found is not None, "on_walk": record.look_on_walk or None}
+            if found is not None and residual is not None:
+                looked.update(shift_m=math.hypot(found.target[0] - sighting.target[0], found.target[1] - sighting.target[1]), residual_m=math.hypot(*residual), used=used)
+            self.emit(Looked(vine_id=vine.id, turn_rad=float(wrap_angle(pose.yaw - record.look_yaw)), **looked))
+            record.look_measured = True
+        if used and found is not None and residual is not None:
+            record.seen = found
+            size = math.hypot(*residual)
+            if math.isnan(record.first_m):
+                record.first_m = size
+            if size > float(self.get_input("tolerance")) and not self.get_input("accept") and record.steps + 2 <= int(self.get_input("tries")):
+                goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))
+                self._set_output("step", goal)
+                record.steps += 1
+                self.emit(Corrected(vine_id=vine.id, residual_m=size, step=record.steps, goal=goal, landmarks=found.matched))
+                self.context.show("residual", {"vine_id": vine.id, "residual_m": size, "tries": record.steps, "measured": True})
+                self.feedback_message = f"vine {vine.id} in view, {size * 100:.1f} cm off: corrective step {record.steps}, still turned"
+                return Status.FAILURE
         self._set_output("step", turn_goal(pose, record.look_yaw, self.context.robot.profile.motion.yaw_tolerance))
         record.look_yaw = None
         record.steps += 1
-        what = "not seen" if found is None else f"seen, {looked['residual_m'] * 100:.0f} cm off" + ("" if record.seen else " (not used: past the gate)")
+        if residual is None:
+            what = "not seen"
+        else:
+            what = f"{math.hypot(*residual) * 100:.1f} cm off" + ("" if used else " (not used: past the gate)")
         self.feedback_message = f"vine {vine.id}: {what}; turning back"
         return Status.FAILURE
 
@@ -604,7 +672,7 @@ class CheckArrival(MissionLeaf):
             return self._measured(vine, record, tracked, found, pose, tracks=True)
         sighting: Sighting = self.get_input("sighting")
         if record.look_yaw is not None:
-            return self._turn_back(vine, record, sighting, points, pose)
+            return self._turned(vine, record, sighting, points, pose)
         found = relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
             return self._look(vine, record, sighting, pose) or self._unmeasured(vine, record, sighting)

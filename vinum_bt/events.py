@@ -366,6 +366,7 @@ class Sighted(MissionEvent):
     track_offset_m: float | None = optional()
     staged: bool | None = optional()
     relaxed: bool | None = optional()  # its frames showed no object at all: looked at again with relaxed thresholds
+    look_turn_rad: float | None = optional()  # no landmark will be in view after the walk: it ends turned this far to see the target
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -381,7 +382,7 @@ class Staged(MissionEvent):
 
 @dataclass(frozen=True, kw_only=True)
 class Looked(MissionEvent):
-    """No landmark seen after the walk: the robot turned ``turn_rad`` on the spot to see the target itself.
+    """No landmark in view after the walk: the robot turned ``turn_rad`` to see the target itself, on the spot or at the end of its walk (``on_walk``).
 
     ``seen``: it did, ``shift_m`` from where it was sighted, putting the arm base
     ``residual_m`` from its ideal point; ``used`` false: past the look's gate, not used.
@@ -394,6 +395,7 @@ class Looked(MissionEvent):
     shift_m: float | None = optional()
     residual_m: float | None = optional()
     used: bool | None = optional()
+    on_walk: bool | None = optional()
 
 
 @dataclass(frozen=True, kw_only=True)

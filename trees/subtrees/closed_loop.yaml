@@ -8,8 +8,10 @@
 # target far, SightVine asks for a staging walk first (`stage`): to a pose that still
 # sees the target, where it is sighted again, so only a short last leg is open loop;
 # and when no landmark is seen after that leg, CheckArrival looks at the target itself
-# (`look_at_target`): a turn on the spot that brings it into view, a measurement, a
-# turn back (two of the `correction_tries` steps), then the corrective step from that.
+# (`look_at_target`): a turn on the spot that brings it into view, measured corrective
+# steps while it is in view, a turn back (two of the `correction_tries` steps at least).
+# Where SightVine already knows that nothing else will be in view after the walk (a
+# row's last vine), the walk itself ends turned (`look_on_walk`): the look's own turn is saved.
 # A vine not sighted before its walk (fog, a trunk out of view) is measured against the
 # map instead (`track_landmarks`): its track is the target, the other tracks the landmarks.
 # Frames that show no object at all (a fog patch fades the bark out of the window the
@@ -21,7 +23,8 @@ params:
   closed_loop: false          # true: sight, walk, measure and correct; false: the paper's open loop
   residual_tolerance: 0.03    # arm-base residual (m) accepted without a corrective step
   correction_tries: 3         # corrective steps at most per vine (at least 1; a large residual_tolerance turns them off)
-  look_at_target: true        # closed loop, no landmark seen after the walk: turn to see the target itself, turn back, correct (needs correction_tries >= 2)
+  look_at_target: true        # closed loop, no landmark seen after the walk: turn to see the target itself, correct while it is in view, turn back (needs correction_tries >= 2)
+  look_on_walk: true          # ... and where SightVine knows no landmark will be in view (a row's last vine), the walk itself ends turned: no turn of the look's own
   track_landmarks: true       # closed loop, a vine not sighted before its walk: measure the arrival against the map (its track the target, the other tracks the landmarks)
   relax_blind: true           # closed loop: a sighting or a measurement whose frames show no object at all looks again with relaxed thresholds
   blind_margin: 0.15          # ... only where an object is expected this far (rad) inside the camera's view and within sight_range (one at the edge is cut off and dropped)
@@ -41,7 +44,7 @@ subtrees:
         children:
           - SightVine:
               name: SightVine
-              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}"}
+              ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: "${stage}", filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", look: "${look_at_target}", look_on_walk: "${look_on_walk}", tries: "${correction_tries}"}
           - selector:
               name: Stage
               memory: true
@@ -57,7 +60,7 @@ subtrees:
                             NavigateTo: {name: GoToStaging, ports: {goal: "{staging}", timeout: "${nav_timeout}"}}
                       - SightVine:
                           name: SightAgain
-                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}"}
+                          ports: {enabled: "${closed_loop}", vine: "{vine}", row: "{row}", approach: "{approach}", frames: "${sight_frames}", max_range: "${sight_range}", landmark_reach: "${landmark_reach}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", stage: false, filter: "{filter}", tangent_window: "${tangent_window}", sighting: "{sighting}", goal: "{goal}", stage_first: "{stage_first}", staging: "{staging}", corrections: "{corrections}", stride: "{stride}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", look: "${look_at_target}", look_on_walk: "${look_on_walk}", tries: "${correction_tries}"}
           - retry:
               name: Reach
               num_failures: ${nav_attempts}
