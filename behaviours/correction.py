@@ -258,7 +258,7 @@ class SightVine(MissionLeaf):
         "stage": PortInformation(
             bool, description="with no landmark beyond a far target, ask for a staging walk (stage_first, staging) to sight it again from closer", default_value=True
         ),
-        "view_margin": PortInformation(float, description="the staging pose keeps the target this far (radians) inside the camera's horizontal field of view", default_value=0.35),
+        "view_margin": PortInformation(float, description="the staging pose keeps the target this far (radians) inside the camera's horizontal field of view", default_value=0.2),
         "stage_range": PortInformation(
             float, description="the staging pose keeps the target at least this far (metres) from the camera: its foot in view, its depth good", default_value=0.8
         ),

@@ -287,6 +287,29 @@ def test_the_row_end_vine_is_measured_by_a_look_at_it_and_the_base_turns_back(se
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("seed", [3, 5])
+def test_the_walk_to_the_row_end_vine_ends_turned_to_see_it_which_saves_the_look_its_own_turn(seed):
+    # SightVine knows before the walk that nothing will be in view beside the last vine:
+    # the walk ends turned towards it (look_on_walk), so the look needs no turn on the
+    # spot of its own; measured corrective steps while it is in view, then the turn back.
+    result, score, events = _run_scenario("default_row", seed)
+    assert result.exit_code == 0 and score.visited == score.total_vines == 8 and score.false_vines == 0
+    sighted = [e.data for e in events if isinstance(e, Sighted) and e.data["vine_id"] == 8 and e.data["seen"]]
+    assert sighted[-1].get("look_turn_rad"), "the last walk was planned to end turned"
+    looks = [e.data for e in events if isinstance(e, Looked) and e.data["vine_id"] == 8]
+    assert len(looks) == 1 and looks[0]["on_walk"] and looks[0]["seen"] and looks[0]["used"]
+    last = [e.data for e in events if isinstance(e, Residual)][-1]
+    assert last["vine_id"] == 8 and last["measured"] and last.get("looked") and last["residual_m"] <= 0.03
+    assert score.arrivals[-1].error_m < 0.06
+    _, on_the_spot, spot_events = _run_scenario("default_row", seed, {"look_on_walk": False})
+    spot_looks = [e.data for e in spot_events if isinstance(e, Looked) and e.data["vine_id"] == 8]
+    assert spot_looks and not spot_looks[0].get("on_walk"), "without it, the look turns on the spot after the walk"
+    assert score.duration < on_the_spot.duration - 1.0, "the look's own turn out is saved"
+    # turned back either way: the base stands along the row
+    assert abs(score.arrivals[-1].heading_error_rad - on_the_spot.arrivals[-1].heading_error_rad) < 0.03
+
+
+@pytest.mark.slow
 def test_a_look_that_saw_something_else_than_the_trunk_is_not_used():
     # fog, seed 5: fog took most of the depth at the look's 0.4 m range, the point
     # measured stood 14 cm from the trunk, and the step it asked for (24 cm) put the arm
