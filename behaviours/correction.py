@@ -317,8 +317,16 @@ class SightVine(MissionLeaf):
         self.emit(Staged(vine_id=vine_id, goal=staging, standoff_m=standoff, turn_rad=turn))
 
     def _turn_on_walk(self, goal: Pose2D, sighting: Sighting, max_range: float) -> float | None:
-        """The turn the walk to ``goal`` ends with so the camera sees the target there: when no landmark of ``sighting`` will be in view (``blind_margin``) and a look fits."""
-        if not (self.get_input("look") and self.get_input("look_on_walk")) or int(self.get_input("tries")) < 1 or expects_objects(self, goal, sighting.landmarks, max_range):
+        """The turn the walk to ``goal`` ends with so the camera sees the target there: when no landmark of ``sighting`` is anywhere in view from ``goal`` and a look fits.
+
+        A landmark at the very edge of the view from the goal is often still seen after
+        the walk, and measures the arrival without any turn; where it is not, the check
+        looks on the spot (CheckArrival's ``look``).
+        """
+        if not (self.get_input("look") and self.get_input("look_on_walk")) or int(self.get_input("tries")) < 1:
+            return None
+        camera = _camera(self, 0.0, 0.0)
+        if any(camera.sees(goal, p) and math.hypot(p[0] - goal.x, p[1] - goal.y) <= max_range for p in sighting.landmarks):
             return None
         return look_turn(self, goal, sighting.target)
 
