@@ -445,6 +445,11 @@ class CheckArrival(MissionLeaf):
             default_value=True,
         ),
         "tries": PortInformation(int, description="the corrective steps this arrival may take (the tree's retry): a look starts only when its two turns fit", default_value=3),
+        "look_tolerance": PortInformation(
+            float,
+            description="turned to look, corrective steps are taken until the residual is within this (metres; at most `tolerance`): the turn back, which nothing measures, slips",
+            default_value=0.015,
+        ),
         "look_gate": PortInformation(
             float,
             description="a look that puts the arm base farther than this (metres) from its ideal point saw something else than the trunk (fog, a stake): it is not used",
@@ -481,6 +486,7 @@ class CheckArrival(MissionLeaf):
     PORT_RANGES = {
         "drift_gate": Range(0.0, 10.0, positive=True),
         "look_gate": Range(0.0, 10.0, positive=True),
+        "look_tolerance": Range(0.0, 10.0),
         "track_tolerance": Range(0.0, 10.0),
         "tries": Range(0, 100, integer=True),
     }
@@ -606,7 +612,8 @@ class CheckArrival(MissionLeaf):
         While the target is in view, every corrective step is measured: the step keeps
         the heading, and the residual is the arm base's once the base has turned back
         on the spot (``look_yaw``). The base turns back when the residual is within
-        ``tolerance``, or when one more step would leave no try for the turn back; the
+        ``look_tolerance`` (half the usual: the turn back slips, and nothing measures
+        it), or when one more step would leave no try for the turn back; the
         checks after it correct from the last measurement here (``seen``), carried
         through the odometry. A measurement that puts the arm base farther than
         ``look_gate`` from where it should be (after a walk of a spacing) saw
@@ -629,7 +636,8 @@ class CheckArrival(MissionLeaf):
             size = math.hypot(*residual)
             if math.isnan(record.first_m):
                 record.first_m = size
-            if size > float(self.get_input("tolerance")) and not self.get_input("accept") and record.steps + 2 <= int(self.get_input("tries")):
+            tolerance = min(float(self.get_input("look_tolerance")), float(self.get_input("tolerance")))
+            if size > tolerance and not self.get_input("accept") and record.steps + 2 <= int(self.get_input("tries")):
                 goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))
                 self._set_output("step", goal)
                 record.steps += 1

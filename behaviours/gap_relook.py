@@ -64,6 +64,18 @@ from vinum_bt.validate import Range
 __all__ = ["NextGap", "RealignTracks", "RelaxedLook", "SelectGapVine"]
 
 
+def look_radius(leaf: MissionLeaf) -> float:
+    """The leaf's ``radius``, no wider than the row's clustering window (its ``filter``, narrowed to the spacing once that is known).
+
+    In a 0.5 m row a post stands a quarter metre from the vines, inside the 0.3 m
+    radius around the position a vine is expected at past the row's end; the window
+    narrowed to 0.3 spacings (0.15 m) keeps it out, as it keeps it out of the vine's track.
+    """
+    radius = float(leaf.get_input("radius"))
+    cluster = leaf.optional_input("filter")
+    return min(radius, cluster.radius) if isinstance(cluster, ClusterFilter) else radius
+
+
 class NextGap(MissionLeaf):
     """The next gap in the row not looked at yet, and the pose that sees it; FAILURE when none is left."""
 
@@ -159,7 +171,9 @@ class RelaxedLook(MissionLeaf):
         "expected": PortInformation(tuple, description="where the row's spacing expects the vine (NextGap)"),
         "filter": PortInformation(ClusterFilter, description="the row's clustering filter: only the trunk found at the expected position is merged"),
         "frames": PortInformation(int, description="new frames looked at (one without detections still counts)", default_value=5),
-        "radius": PortInformation(float, description="detections this close (metres) to the expected position are looked at", default_value=0.3),
+        "radius": PortInformation(
+            float, description="detections this close (metres) to the expected position are looked at (no farther than the filter's window)", default_value=0.3
+        ),
         "max_spread": PortInformation(
             float,
             description="... and make a trunk when they stand this close (RMS metres) to their mean: fog and shadow picked out by relaxed thresholds wander",
@@ -197,10 +211,11 @@ class RelaxedLook(MissionLeaf):
             return Status.RUNNING
         cluster: ClusterFilter = self.get_input("filter")
         x, y = self.get_input("expected")
-        members = trunk_at([(d.x, d.y) for d in self._seen], (x, y), float(self.get_input("radius")), float(self.get_input("max_spread")), cluster.min_hits + 1)
+        radius = look_radius(self)
+        members = trunk_at([(d.x, d.y) for d in self._seen], (x, y), radius, float(self.get_input("max_spread")), cluster.min_hits + 1)
         confirmed = feed_filter(self, cluster, [self._seen[i] for i in members]) if members else cluster.confirmed()
         self._set_output("tracks", confirmed)
-        near = sum(1 for d in self._seen if math.hypot(d.x - x, d.y - y) <= float(self.get_input("radius")))
+        near = sum(1 for d in self._seen if math.hypot(d.x - x, d.y - y) <= radius)
         self.feedback_message = (
             f"a trunk at ({x:.2f}, {y:.2f}): {len(members)} detection(s) in {self._frames} frame(s)"
             if members
@@ -219,7 +234,10 @@ class SelectGapVine(MissionLeaf):
         "row": PortInformation(
             RowLine, required=False, description="the working row line: a row post in line with a handled vine is no vine (absent: only same_vine_radius counts)"
         ),
-        "radius": PortInformation(float, description="a vine this close (metres) to the expected position fills the gap", default_value=0.3),
+        "radius": PortInformation(float, description="a vine this close (metres) to the expected position fills the gap (no farther than the filter's window)", default_value=0.3),
+        "filter": PortInformation(
+            ClusterFilter, required=False, description="the row's clustering filter: its window, narrowed to the spacing, bounds the radius (absent: radius alone)"
+        ),
         **SAME_VINE_PORTS,
     }
     OUTPUT_PORTS = {
@@ -235,7 +253,8 @@ class SelectGapVine(MissionLeaf):
         row: RowLine | None = self.optional_input("row")
         in_line = in_line_reach(self, book, tracks, row)
         seen_twice = tracks_near(tracks, book.found(tracks), float(self.get_input("same_vine_radius"))) | same_trunk_ids(tracks, handled, 0.0, row, in_line)
-        candidates = [t for t in tracks if t.id not in handled and t.id not in seen_twice and math.hypot(t.x - x, t.y - y) <= float(self.get_input("radius"))]
+        radius = look_radius(self)
+        candidates = [t for t in tracks if t.id not in handled and t.id not in seen_twice and math.hypot(t.x - x, t.y - y) <= radius]
         if not candidates:
             self.feedback_message = f"no vine found in the gap at ({x:.2f}, {y:.2f})"
             return Status.FAILURE

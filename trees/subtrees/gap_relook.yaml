@@ -13,7 +13,7 @@ params:
   relook_frames: 5         # frames looked at at each gap (relaxed thresholds; one without detections still counts); a vine needs hits > min_hits
   relook_spread: 0.04      # ... standing this close (RMS m) to their mean: a trunk holds still, fog and shadow wander
   relook_max: 4            # gaps looked at again per row at most
-  relook_radius: 0.3       # a vine this close (m) to the expected position fills the gap
+  relook_radius: 0.3       # a vine this close (m) to the expected position fills the gap (no farther than the clustering window, narrowed to the spacing)
   end_look: true           # no vine left ahead: look one spacing past the last vine handled (relaxed) before the look-ahead walk
   end_look_max: 50         # end looks per row at most (each one that finds a vine leads to the next)
 subtrees:
@@ -32,7 +32,7 @@ subtrees:
               child:
                 NavigateTo: {name: WalkToEnd, ports: {goal: "{gap_goal}", timeout: "${nav_timeout}"}}
           - RelaxedLook: {name: LookPastTheEnd, ports: {segmenter: "${segmenter}", trunk_point: "${trunk_point}", expected: "{gap}", filter: "{filter}", frames: "${relook_frames}", radius: "${relook_radius}", max_spread: "${relook_spread}", tracks: "{tracks}"}}
-          - SelectGapVine: {name: SelectEndVine, ports: {expected: "{gap}", tracks: "{tracks}", book: "{book}", row: "{row}", radius: "${relook_radius}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}", spacing: "${row_spacing}", vine: "{vine}"}}
+          - SelectGapVine: {name: SelectEndVine, ports: {expected: "{gap}", tracks: "{tracks}", book: "{book}", row: "{row}", radius: "${relook_radius}", filter: "{filter}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}", spacing: "${row_spacing}", vine: "{vine}"}}
   gap_relook:
     tree:
       failure_is_success:
@@ -65,7 +65,7 @@ subtrees:
                           name: FoundInGap
                           memory: true
                           children:
-                            - SelectGapVine: {name: SelectGapVine, ports: {expected: "{gap}", tracks: "{tracks}", book: "{book}", row: "{row}", radius: "${relook_radius}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}", spacing: "${row_spacing}", vine: "{vine}"}}
+                            - SelectGapVine: {name: SelectGapVine, ports: {expected: "{gap}", tracks: "{tracks}", book: "{book}", row: "{row}", radius: "${relook_radius}", filter: "{filter}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}", spacing: "${row_spacing}", vine: "{vine}"}}
                             - selector:
                                 name: VisitGapVine
                                 memory: true
