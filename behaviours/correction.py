@@ -31,11 +31,15 @@ corrective steps under the tree's ``selector``/``retry`` decorators).
   otherwise. The steps taken for one sighting are counted in its
   :class:`Corrections` record (written by ``SightVine``). When no landmark is seen
   again (the last vine of a row: nothing beyond it), it *looks* (``look``): its step
-  is a turn on the spot that brings the target itself into view; the check after it
-  measures the target there (the target is its own landmark), and its step turns the
-  base back (:func:`~vinum_bt.geometry.arrival.turn_goal`); the checks after that
-  correct from the target the look measured. A look takes two of the arrival's
-  ``tries`` and starts only when both fit, so the base is never left turned. An
+  is a turn on the spot that brings the target itself into view; the checks after it
+  measure the target there (the target is its own landmark) and step, still turned,
+  until the residual is within ``look_tolerance``; then a step turns the base back
+  (:func:`~vinum_bt.geometry.arrival.turn_goal`), and the checks after that correct
+  from the target last measured. A look takes two of the arrival's ``tries`` and
+  starts only when both fit, so the base is never left turned. Where ``SightVine``
+  already sees that no landmark will be anywhere in view after the walk
+  (``look_on_walk``), the walk itself ends turned: the look starts measured, with
+  no turn of its own, and its turn back takes one try. An
   arrival nothing measured (no landmark, no look, or a vine not sighted before its
   walk) moves the map by the drift it most likely had, so the next vine's track is
   not left stale: the drift this arrival measured before its last step, else the

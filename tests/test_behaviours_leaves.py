@@ -1,4 +1,4 @@
-"""Leaves on their own: NavigateTo times out on the mission clock and cancels; MarkVine rejects bad input."""
+"""Leaves on their own: NavigateTo times out on the mission clock and cancels; MarkVine rejects bad input; the window narrows, and bounds the gap look."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import pytest
 from py_trees.common import Status
 
 from behaviours.filtering import FilterDetections
+from behaviours.gap_relook import SelectGapVine
 from behaviours.mark import MarkVine
 from behaviours.navigate import NavigateTo
 from behaviours.row_state import StartRow
@@ -128,3 +129,21 @@ def test_filter_detections_narrows_the_window_once_the_row_shows_its_spacing(con
     leaf.tick_once()
     assert cluster.radius == pytest.approx(0.2) and [(e.spacing, e.estimated) for e in seen] == [(pytest.approx(0.5), True)]
     assert len(cluster) == 5  # narrowed before the post's detection was merged: its own track
+
+
+def test_the_gap_look_takes_no_post_outside_the_narrowed_window(context):
+    # a 0.5 m row: the end look expects a vine one spacing past the last (x = 1.5); the row's
+    # end post stands a quarter metre short of it, inside the 0.3 m look radius, and was
+    # taken for a vine (posts_close seed 1: a false vine). The window narrowed to 0.3
+    # spacings (0.15 m) bounds the radius.
+    post = VineTrack(7, 1.25, 0.0, 6, 0.01, True)
+    _seed("/expected", (1.5, 0.0))
+    _seed("/tracks", [post])
+    _seed("/book", VineBook())
+    ports = {"expected": "/expected", "tracks": "/tracks", "book": "/book", "filter": "/filter", "vine": "/vine"}
+    for window, found in ((0.3, True), (0.15, False)):
+        _seed("/filter", ClusterFilter(window, min_hits=0))
+        leaf = SelectGapVine("SelectEndVine", context)
+        leaf.setup_ports(port_remappings=ports)
+        leaf.tick_once()
+        assert (leaf.status == Status.SUCCESS) is found, f"window {window}"

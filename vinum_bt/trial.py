@@ -178,7 +178,7 @@ _SENTENCES: dict[type[MissionEvent], Callable[[dict[str, Any]], str]] = {
     Staged: lambda d: f"Staged before vine {vine_id_of(d)}, {_cm(d.get('standoff_m'))} back",
     Sighted: lambda d: f"Vine {vine_id_of(d)} " + ("in sight again" if d.get("seen") else "not in sight from here"),
     Looked: lambda d: (
-        f"Looked at vine {vine_id_of(d)} itself: "
+        f"Looked at vine {vine_id_of(d)} itself{' at the end of the walk' if d.get('on_walk') else ''}: "
         + (f"{_cm(d.get('shift_m'))} from where it was sighted" + ("" if d.get("used", True) else ", not used (past the gate)") if d.get("seen") else "not seen")
     ),
     Corrected: lambda d: f"Corrected the approach to vine {vine_id_of(d)}: {_cm(d.get('residual_m'))} off, step {d.get('step', '?')}",
