@@ -415,7 +415,10 @@ class SightVine(MissionLeaf):
                 self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)" + (
                     f"; the walk ends turned {turn:+.2f} rad to see it" if turn is not None else ""
                 )
-        aimed = step_goal(pose, self._command((goal.x - pose.x, goal.y - pose.y)), _stop_band(self), yaw=goal.yaw)
+        # a walk that ends turned is aimed at the goal itself: the controller stops only once the turn is done too, and a
+        # walk aimed through its stopping band would creep on past the goal meanwhile, the target out of the view's near end
+        band = 0.0 if record.look_on_walk else _stop_band(self)
+        aimed = step_goal(pose, self._command((goal.x - pose.x, goal.y - pose.y)), band, yaw=goal.yaw)
         self._set_output("goal", aimed)
         self.context.show("goal", aimed)
         return Status.SUCCESS
