@@ -181,6 +181,7 @@ class Corrections:
     looked: bool = False  # a look at the target was taken (one per arrival at most)
     look_yaw: float | None = None  # while turned to look: the heading to turn back to
     look_on_walk: bool = False  # ... the walk itself ended turned (SightVine: nothing else would be in view there)
+    walk_to: tuple[float, float] | None = None  # ... and where it was to stop (odometry x, y): it may creep on past while the turn finishes
     look_measured: bool = False  # the look's first measurement is in (its ``looked`` event emitted)
     seen: Relocation | None = None  # the target as the look measured it, in the frame the robot believes now
 
@@ -225,17 +226,18 @@ def _camera(leaf: MissionLeaf, margin: float, least: float) -> CameraView:
     return CameraView((cam.mount_xyz[0], cam.mount_xyz[1]), cam.mount_rpy[2], half_fov(cam.cx, cam.width, cam.fx, margin), max(cam.depth_min, least))
 
 
-def look_turn(leaf: MissionLeaf, pose: Pose2D, target: tuple[float, float]) -> float | None:
+def look_turn(leaf: MissionLeaf, pose: Pose2D, target: tuple[float, float], reach: float = 0.0) -> float | None:
     """The turn on the spot at ``pose`` after which the camera sees ``target`` for a look (``look_margin``, ``look_range``).
 
     None when no turn is needed (within the controller's yaw band), when none does it,
     or when the body's corners, swept round the base, would pass within
-    ``look_clearance`` of the target.
+    ``look_clearance`` of the target. ``reach``: the target must stay in view from
+    that much further along the heading too (:func:`~vinum_bt.geometry.viewing.view_turn`).
     """
     length, width, _ = leaf.context.robot.profile.body.size
     if math.hypot(target[0] - pose.x, target[1] - pose.y) - 0.5 * math.hypot(length, width) < float(leaf.get_input("look_clearance")):
         return None
-    turn = view_turn(pose, target, _camera(leaf, float(leaf.get_input("look_margin")), float(leaf.get_input("look_range"))))
+    turn = view_turn(pose, target, _camera(leaf, float(leaf.get_input("look_margin")), float(leaf.get_input("look_range"))), reach=reach)
     if turn is None or abs(turn) <= leaf.context.robot.profile.motion.yaw_tolerance:
         return None
     return turn
@@ -332,7 +334,10 @@ class SightVine(MissionLeaf):
         camera = _camera(self, 0.0, 0.0)
         if any(camera.sees(goal, p) and math.hypot(p[0] - goal.x, p[1] - goal.y) <= max_range for p in sighting.landmarks):
             return None
-        return look_turn(self, goal, sighting.target)
+        # aimed at the goal itself, not through the stopping band: the controller stops on entering the band or, when the
+        # turn is still going on, closer in (a walk aimed through the band would creep on past the goal, the target out of
+        # the view's near end); the target must be in view from anywhere in that band
+        return look_turn(self, goal, sighting.target, reach=-_stop_band(self))
 
     def update(self) -> Status:
         self._set_output("stage_first", False)
@@ -399,7 +404,7 @@ class SightVine(MissionLeaf):
                     self.get_input("filter").place(vine.id, *sighting.target)
                 turn = self._turn_on_walk(goal, sighting, max_range)
                 if turn is not None:
-                    record.looked, record.look_yaw, record.look_on_walk = True, goal.yaw, True
+                    record.looked, record.look_yaw, record.look_on_walk, record.walk_to = True, goal.yaw, True, (goal.x, goal.y)
                     goal = turn_goal(goal, goal.yaw + turn, robot.profile.motion.yaw_tolerance)
                 self.emit(
                     Sighted(
@@ -415,8 +420,6 @@ class SightVine(MissionLeaf):
                 self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)" + (
                     f"; the walk ends turned {turn:+.2f} rad to see it" if turn is not None else ""
                 )
-        # a walk that ends turned is aimed at the goal itself: the controller stops only once the turn is done too, and a
-        # walk aimed through its stopping band would creep on past the goal meanwhile, the target out of the view's near end
         band = 0.0 if record.look_on_walk else _stop_band(self)
         aimed = step_goal(pose, self._command((goal.x - pose.x, goal.y - pose.y)), band, yaw=goal.yaw)
         self._set_output("goal", aimed)
@@ -623,15 +626,20 @@ class CheckArrival(MissionLeaf):
         it), or when one more step would leave no try for the turn back; the
         checks after it correct from the last measurement here (``seen``), carried
         through the odometry. A measurement that puts the arm base farther than
-        ``look_gate`` from where it should be (after a walk of a spacing) saw
-        something else than the trunk -- depth lost to fog at close range, a stake --
-        and is not used: without one, the arrival is unmeasured, as without the look.
+        ``look_gate`` from where it should be (after a walk of a spacing; after a walk
+        that ended turned, the arm base of where that walk was to stop, as it creeps on
+        into its stopping band while the turn finishes) saw something else than the
+        trunk -- depth lost to fog at close range, a stake -- and is not used: without
+        one, the arrival is unmeasured, as without the look.
         """
         assert record.look_yaw is not None
         own = dataclasses.replace(sighting, landmarks=(sighting.target, *sighting.landmarks))
         found = relocate(own, points, float(self.get_input("match_radius")))
         residual = self._residual(Pose2D(pose.x, pose.y, record.look_yaw), found) if found is not None else None
-        used = residual is not None and math.hypot(*residual) <= float(self.get_input("look_gate"))
+        unexplained = residual  # what the odometry does not know of: a walk that ended turned crept on past its goal, and knows it
+        if residual is not None and record.walk_to is not None:
+            unexplained = (residual[0] - (pose.x - record.walk_to[0]), residual[1] - (pose.y - record.walk_to[1]))
+        used = unexplained is not None and math.hypot(*unexplained) <= float(self.get_input("look_gate"))
         if not record.look_measured:
             looked: dict[str, Any] = {"seen": found is not None, "on_walk": record.look_on_walk or None}
             if found is not None and residual is not None:

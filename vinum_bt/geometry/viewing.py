@@ -96,15 +96,20 @@ class CameraView:
         return abs(wrap_angle(math.atan2(ry, rx) - self.yaw)) <= self.half_fov and math.hypot(rx, ry) >= self.min_range
 
 
-def view_turn(pose: Pose2D, point: tuple[float, float], camera: CameraView, largest: float = 1.2, step: float = 0.05) -> float | None:
+def view_turn(pose: Pose2D, point: tuple[float, float], camera: CameraView, largest: float = 1.2, step: float = 0.05, reach: float = 0.0) -> float | None:
     """The smallest turn on the spot (radians, positive to the left) after which ``camera`` sees ``point``.
 
     0 when it sees it already; turns are tried in ``step`` increments up to ``largest``
     either way (the smallest keeps the point at the edge of the view, the row beyond
-    it inside); None when none does (the point is too close to the camera).
+    it inside); None when none does (the point is too close to the camera). With
+    ``reach`` (metres), the point must be seen, after the same turn, from anywhere up
+    to that much further along ``pose``'s heading too (negative: back along it): a walk
+    that turns as it goes may stop anywhere in its controller's stopping band.
     """
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    spots = [(pose.x + f * reach * c, pose.y + f * reach * s) for f in ((0.0, 0.5, 1.0) if reach else (0.0,))]
     for k in range(int(round(largest / step)) + 1):
         for turn in (k * step, -k * step) if k else (0.0,):
-            if camera.sees(Pose2D(pose.x, pose.y, pose.yaw + turn), point):
+            if all(camera.sees(Pose2D(x, y, pose.yaw + turn), point) for x, y in spots):
                 return turn
     return None
