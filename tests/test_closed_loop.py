@@ -222,6 +222,24 @@ def test_the_view_turn_brings_a_trunk_beside_the_camera_into_view():
     assert view_turn(here, (0.9, 0.0), camera) is None  # under the camera: no turn sees it
 
 
+@given(st.floats(0.3, 1.2), st.floats(0.5, 1.2), st.floats(-0.3, 0.3))
+def test_a_view_turn_with_reach_sees_the_point_from_every_stop_in_the_band(along, beside, reach):
+    # a walk that turns as it goes stops anywhere in its controller's band: the turn it
+    # ends with must show the target from all of it, and is never smaller than the plain one
+    from vinum_bt.geometry.viewing import CameraView, view_turn
+
+    camera = CameraView((0.7, 0.0), 0.35, 0.42, 0.35)  # HyQReal's, the look's margin and range
+    goal = Pose2D(0.0, 0.0, 0.0)
+    target = (along, beside)
+    turn = view_turn(goal, target, camera, reach=reach)
+    plain = view_turn(goal, target, camera)
+    if turn is None:
+        return
+    assert plain is not None and abs(turn) >= abs(plain) - 1e-9
+    for f in (0.0, 0.5, 1.0):  # the goal, the band's middle and its far end
+        assert camera.sees(Pose2D(f * reach, 0.0, turn), target)
+
+
 @pytest.mark.slow
 def test_at_half_metre_spacing_every_vine_is_sighted_and_reached_once(tmp_path):
     # spacing_0.5, seed 1: right after each arrival the next trunk stands beside the camera,
