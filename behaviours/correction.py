@@ -653,13 +653,7 @@ class CheckArrival(MissionLeaf):
                 record.first_m = size
             tolerance = min(float(self.get_input("look_tolerance")), float(self.get_input("tolerance")))
             if size > tolerance and not self.get_input("accept") and record.steps + 2 <= int(self.get_input("tries")):
-                goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))
-                self._set_output("step", goal)
-                record.steps += 1
-                self.emit(Corrected(vine_id=vine.id, residual_m=size, step=record.steps, goal=goal, landmarks=found.matched))
-                self.context.show("residual", {"vine_id": vine.id, "residual_m": size, "tries": record.steps, "measured": True})
-                self.feedback_message = f"vine {vine.id} in view, {size * 100:.1f} cm off: corrective step {record.steps}, still turned"
-                return Status.FAILURE
+                return self._step(vine, record, pose, residual, found, "still turned")
         self._set_output("step", turn_goal(pose, record.look_yaw, self.context.robot.profile.motion.yaw_tolerance))
         record.look_yaw = None
         record.steps += 1
@@ -736,10 +730,15 @@ class CheckArrival(MissionLeaf):
             self._set_output("last_drift", found)
             how = {"looked": True} if record.seen is not None else {"from_tracks": True} if tracks else {}
             return self._finish(vine, record, residual, landmarks=found.matched, landmark_rms_m=found.rms_m, drift_m=math.hypot(*found.translation), **how)
+        return self._step(vine, record, pose, residual, found)
+
+    def _step(self, vine: VineTrack, record: Corrections, pose: Pose2D, residual: tuple[float, float], found: Relocation, how: str = "") -> Status:
+        """FAILURE with the corrective ``step`` that moves the arm base by minus ``residual``, the heading kept."""
+        size = math.hypot(*residual)
         goal = step_goal(pose, (-residual[0], -residual[1]), _stop_band(self))
         self._set_output("step", goal)
         record.steps += 1
         self.emit(Corrected(vine_id=vine.id, residual_m=size, step=record.steps, goal=goal, landmarks=found.matched))
         self.context.show("residual", {"vine_id": vine.id, "residual_m": size, "tries": record.steps, "measured": True})
-        self.feedback_message = f"residual {size * 100:.1f} cm: corrective step {record.steps}"
+        self.feedback_message = f"vine {vine.id}: residual {size * 100:.1f} cm: corrective step {record.steps}" + (f", {how}" if how else "")
         return Status.FAILURE
