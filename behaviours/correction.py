@@ -182,6 +182,9 @@ class Corrections:
     look_yaw: float | None = None  # while turned to look: the heading to turn back to
     look_on_walk: bool = False  # ... the walk itself ended turned (SightVine: nothing else would be in view there)
     walk_to: tuple[float, float] | None = None  # ... and where it was to stop (odometry x, y): it may creep on past while the turn finishes
+    look_first: Relocation | None = None  # the look's first measurement used ...
+    look_first_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
+    why: str | None = None  # why the arrival ends unmeasured, when the look itself was not to be trusted
     look_measured: bool = False  # the look's first measurement is in (its ``looked`` event emitted)
     seen: Relocation | None = None  # the target as the look measured it, in the frame the robot believes now
 
@@ -646,6 +649,8 @@ class CheckArrival(MissionLeaf):
                 looked.update(shift_m=math.hypot(found.target[0] - sighting.target[0], found.target[1] - sighting.target[1]), residual_m=math.hypot(*residual), used=used)
             self.emit(Looked(vine_id=vine.id, turn_rad=float(wrap_angle(pose.yaw - record.look_yaw)), **looked))
             record.look_measured = True
+        if used and found is not None and residual is not None and self._look_disagrees(found, record, pose):
+            return self._turn_back_unmeasured(vine, record, pose)
         if used and found is not None and residual is not None:
             record.seen = found
             size = math.hypot(*residual)
@@ -662,6 +667,32 @@ class CheckArrival(MissionLeaf):
         else:
             what = f"{math.hypot(*residual) * 100:.1f} cm off" + ("" if used else " (not used: past the gate)")
         self.feedback_message = f"vine {vine.id}: {what}; turning back"
+        return Status.FAILURE
+
+    def _look_disagrees(self, found: Relocation, record: Corrections, pose: Pose2D) -> bool:
+        """Whether ``found`` puts the target elsewhere than the look's first measurement did, by more than the steps between can drift (``drift_gate``).
+
+        Fog at the look's close range takes most of a trunk's depth, and what is left
+        moves from frame to frame: a step taken on it, measured again, is decimetres
+        off (``fog`` seed 5: 13 cm, then 26 after the step towards it).
+        """
+        if record.look_first is None:
+            record.look_first, record.look_first_at = found, (pose.x, pose.y)
+            return False
+        first = record.look_first.shift_at(Pose2D(record.look_first_at[0], record.look_first_at[1], 0.0))
+        now = found.shift_at(pose)
+        step = math.hypot(pose.x - record.look_first_at[0], pose.y - record.look_first_at[1])
+        return math.hypot(now[0] - first[0], now[1] - first[1]) > float(self.get_input("drift_gate")) + 0.3 * step
+
+    def _turn_back_unmeasured(self, vine: VineTrack, record: Corrections, pose: Pose2D) -> Status:
+        """The look's measurements disagree: trust none of them; FAILURE with the ``step`` that turns the base back where the look began (the arrival ends unmeasured)."""
+        assert record.look_yaw is not None
+        start = record.look_first_at
+        self._set_output("step", turn_goal(Pose2D(start[0], start[1], pose.yaw), record.look_yaw, self.context.robot.profile.motion.yaw_tolerance))
+        record.seen, record.measured, record.look_yaw = None, None, None
+        record.why = "the look's measurements of the target disagree"
+        record.steps += 1
+        self.feedback_message = f"vine {vine.id}: {record.why}; turning back where the look began"
         return Status.FAILURE
 
     def update(self) -> Status:
@@ -700,7 +731,7 @@ class CheckArrival(MissionLeaf):
             return self._turned(vine, record, sighting, points, pose)
         found = relocate(sighting, points, float(self.get_input("match_radius")))
         if found is None:
-            return self._look(vine, record, sighting, pose) or self._unmeasured(vine, record, sighting)
+            return self._look(vine, record, sighting, pose) or self._unmeasured(vine, record, sighting, why=record.why or "no landmark seen again")
         return self._measured(vine, record, sighting, found, pose)
 
     def _track_sighting(self, vine: VineTrack) -> Sighting:

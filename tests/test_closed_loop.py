@@ -333,10 +333,19 @@ def test_a_look_that_saw_something_else_than_the_trunk_is_not_used():
     # measured stood 14 cm from the trunk, and the step it asked for (24 cm) put the arm
     # at no vine: a false vine, the true last vine never visited, exit 0. A look that
     # puts the arm base past `look_gate` (0.2 m) is not used.
+    # With the look on the walk (look_on_walk), the walk ends turned and the first look
+    # falls inside the gate (13 cm); the step it asks for is measured again at 26 cm: the
+    # two disagree by more than a step can drift, so neither is used, the base turns back
+    # where the look began, and the arrival is reported unmeasured. On the spot
+    # (look_on_walk false) the look is past the gate, as before.
     result, score, events = _run_scenario("fog", 5)
     assert score.visited == score.total_vines == 8 and score.false_vines == 0
     assert result.exit_code == 0
-    looks = [e.data for e in events if isinstance(e, Looked) and e.data["vine_id"] == 8]
+    last = [e.data for e in events if isinstance(e, Residual) and e.data["vine_id"] == 8][-1]
+    assert not last["measured"] and "disagree" in last["reason"]
+    _, spot, spot_events = _run_scenario("fog", 5, {"look_on_walk": False})
+    assert spot.visited == spot.total_vines == 8 and spot.false_vines == 0
+    looks = [e.data for e in spot_events if isinstance(e, Looked) and e.data["vine_id"] == 8]
     assert looks and looks[0]["seen"] and looks[0]["used"] is False and looks[0]["residual_m"] > 0.2
 
 
