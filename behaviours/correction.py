@@ -150,14 +150,14 @@ def frame_batch(leaf: MissionLeaf, max_range: float, relax: bool = True) -> Fram
     return FrameBatch(sensing_from_ports(leaf), int(leaf.get_input("frames")), max_range, fallback)
 
 
-def expects_objects(leaf: MissionLeaf, pose: Pose2D, where: Iterable[tuple[float, float]], max_range: float) -> bool:
-    """Whether any point of ``where`` (map frame) should show in the frames taken at ``pose``: ``blind_margin`` inside the view and within ``max_range``.
+def expects_objects(leaf: MissionLeaf, pose: Pose2D, where: Iterable[tuple[float, float]], max_range: float, margin: float | None = None) -> bool:
+    """Whether any point of ``where`` (map frame) should show in the frames taken at ``pose``: ``margin`` (default ``blind_margin``) inside the view and within ``max_range``.
 
     The test for a relaxed second look (:func:`frame_batch`'s ``relax``): frames that
     show nothing where nothing could show (the row's end, a trunk the view's edge cuts
     off and the detector drops) are no sign that the bark has faded.
     """
-    camera = _camera(leaf, float(leaf.get_input("blind_margin")), 0.0)
+    camera = _camera(leaf, float(leaf.get_input("blind_margin")) if margin is None else margin, 0.0)
     return any(camera.sees(pose, p) and math.hypot(p[0] - pose.x, p[1] - pose.y) <= max_range for p in where)
 
 
@@ -180,8 +180,9 @@ class Corrections:
     measured_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
     looked: bool = False  # a look at the target was taken (one per arrival at most)
     look_yaw: float | None = None  # while turned to look: the heading to turn back to
-    look_on_walk: bool = False  # ... the walk itself ended turned (SightVine: nothing else would be in view there)
-    walk_to: tuple[float, float] | None = None  # ... and where it was to stop (odometry x, y): it may creep on past while the turn finishes
+    walk_to: tuple[float, float] | None = (
+        None  # the walk itself ended turned to look (SightVine: nothing else would be in view there), and was to stop here (odometry x, y): it may creep on past while the turn finishes
+    )
     look_first: Relocation | None = None  # the look's first measurement used ...
     look_first_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
     why: str | None = None  # why the arrival ends unmeasured, when the look itself was not to be trusted
@@ -334,8 +335,7 @@ class SightVine(MissionLeaf):
         """
         if not (self.get_input("look") and self.get_input("look_on_walk")) or int(self.get_input("tries")) < 1:
             return None
-        camera = _camera(self, 0.0, 0.0)
-        if any(camera.sees(goal, p) and math.hypot(p[0] - goal.x, p[1] - goal.y) <= max_range for p in sighting.landmarks):
+        if expects_objects(self, goal, sighting.landmarks, max_range, margin=0.0):
             return None
         # aimed at the goal itself, not through the stopping band: the controller stops on entering the band or, when the
         # turn is still going on, closer in (a walk aimed through the band would creep on past the goal, the target out of
@@ -407,7 +407,7 @@ class SightVine(MissionLeaf):
                     self.get_input("filter").place(vine.id, *sighting.target)
                 turn = self._turn_on_walk(goal, sighting, max_range)
                 if turn is not None:
-                    record.looked, record.look_yaw, record.look_on_walk, record.walk_to = True, goal.yaw, True, (goal.x, goal.y)
+                    record.looked, record.look_yaw, record.walk_to = True, goal.yaw, (goal.x, goal.y)
                     goal = turn_goal(goal, goal.yaw + turn, robot.profile.motion.yaw_tolerance)
                 self.emit(
                     Sighted(
@@ -423,7 +423,7 @@ class SightVine(MissionLeaf):
                 self.feedback_message = f"vine {vine.id} sighted {moved * 100:.0f} cm from its track, {len(sighting.landmarks)} landmark(s)" + (
                     f"; the walk ends turned {turn:+.2f} rad to see it" if turn is not None else ""
                 )
-        band = 0.0 if record.look_on_walk else _stop_band(self)
+        band = 0.0 if record.walk_to is not None else _stop_band(self)
         aimed = step_goal(pose, self._command((goal.x - pose.x, goal.y - pose.y)), band, yaw=goal.yaw)
         self._set_output("goal", aimed)
         self.context.show("goal", aimed)
@@ -531,14 +531,16 @@ class CheckArrival(MissionLeaf):
         self.feedback_message = f"vine {vine.id}: residual {size * 100:.1f} cm after {record.steps} step(s)" if residual else f"vine {vine.id}: residual not measured"
         return Status.SUCCESS
 
+    def _disagree(self, found: Relocation, pose: Pose2D, before: Relocation, before_at: tuple[float, float]) -> bool:
+        """Whether the drifts ``found`` (at ``pose``) and ``before`` (measured at ``before_at``) differ by more than ``drift_gate`` plus 30 % of the step between them."""
+        drift, earlier = found.shift_at(pose), before.shift_at(Pose2D(before_at[0], before_at[1], 0.0))
+        step = math.hypot(pose.x - before_at[0], pose.y - before_at[1])
+        return math.hypot(drift[0] - earlier[0], drift[1] - earlier[1]) > float(self.get_input("drift_gate")) + 0.3 * step
+
     def _implausible(self, found: Relocation, record: Corrections, pose: Pose2D) -> bool:
         """``found`` disagrees with the drift this arrival measured before by more than the corrective step between them can drift; else it is kept for the next."""
-        drift = found.shift_at(pose)
-        if record.measured is not None:
-            before = record.measured.shift_at(Pose2D(record.measured_at[0], record.measured_at[1], 0.0))
-            step = math.hypot(pose.x - record.measured_at[0], pose.y - record.measured_at[1])
-            if math.hypot(drift[0] - before[0], drift[1] - before[1]) > float(self.get_input("drift_gate")) + 0.3 * step:
-                return True
+        if record.measured is not None and self._disagree(found, pose, record.measured, record.measured_at):
+            return True
         record.measured, record.measured_at = found, (pose.x, pose.y)
         return False
 
@@ -644,14 +646,14 @@ class CheckArrival(MissionLeaf):
             unexplained = (residual[0] - (pose.x - record.walk_to[0]), residual[1] - (pose.y - record.walk_to[1]))
         used = unexplained is not None and math.hypot(*unexplained) <= float(self.get_input("look_gate"))
         if not record.look_measured:
-            looked: dict[str, Any] = {"seen": found is not None, "on_walk": record.look_on_walk or None}
+            looked: dict[str, Any] = {"seen": found is not None, "on_walk": record.walk_to is not None or None}
             if found is not None and residual is not None:
                 looked.update(shift_m=math.hypot(found.target[0] - sighting.target[0], found.target[1] - sighting.target[1]), residual_m=math.hypot(*residual), used=used)
             self.emit(Looked(vine_id=vine.id, turn_rad=float(wrap_angle(pose.yaw - record.look_yaw)), **looked))
             record.look_measured = True
-        if used and found is not None and residual is not None and self._look_disagrees(found, record, pose):
-            return self._turn_back_unmeasured(vine, record, pose)
         if used and found is not None and residual is not None:
+            if self._look_disagrees(found, record, pose):
+                return self._turn_back_unmeasured(vine, record, pose)
             record.seen = found
             size = math.hypot(*residual)
             if math.isnan(record.first_m):
@@ -679,10 +681,7 @@ class CheckArrival(MissionLeaf):
         if record.look_first is None:
             record.look_first, record.look_first_at = found, (pose.x, pose.y)
             return False
-        first = record.look_first.shift_at(Pose2D(record.look_first_at[0], record.look_first_at[1], 0.0))
-        now = found.shift_at(pose)
-        step = math.hypot(pose.x - record.look_first_at[0], pose.y - record.look_first_at[1])
-        return math.hypot(now[0] - first[0], now[1] - first[1]) > float(self.get_input("drift_gate")) + 0.3 * step
+        return self._disagree(found, pose, record.look_first, record.look_first_at)
 
     def _turn_back_unmeasured(self, vine: VineTrack, record: Corrections, pose: Pose2D) -> Status:
         """The look's measurements disagree: trust none of them; FAILURE with the ``step`` that turns the base back where the look began (the arrival ends unmeasured)."""
