@@ -27,6 +27,10 @@ segmenters:
       - {low: [0, 20, 20], high: [30, 230, 200]}      # saturation above a grey post's (S < 20), value above the shadows'
       - {low: [31, 20, 20], high: [36, 55, 200]}      # grey bark's yellowish tint: at low saturation only (grass is S 69-88)
       - {low: [165, 20, 20], high: [179, 230, 200]}   # grey bark's reddish tint, past hue 0
+      - {low: [31, 20, 20], high: [50, 90, 200], above_ground: true}  # grey bark's green-yellow cast: the grass's own colour,
+                                                                      # so only where depth shows the pixel standing clear of the ground
+    ground_clearance_m: 0.06  # ... by this much (metres) ...
+    ground_range_m: 8.0       # ... and nearer than this (metres): farther, the depth's noise lifts the ground itself past the clearance
     open_px: 3
     close_px: 7
     min_area_px: 150

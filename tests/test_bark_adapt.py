@@ -1,7 +1,8 @@
 """Bark that adapts: ``bark_robust`` learns the row's own bark inside bark's natural range.
 
 Painted images for the segmenter itself (grey-brown trunks, a grey post, a green canopy,
-a saturated stake), and a whole mission on a bark shade no shipped scenario has.
+a saturated stake, bark the grass's colour), and a whole mission on a bark shade no
+shipped scenario has.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ GREY_BROWN = [(112, 98, 86), (104, 92, 82), (118, 102, 90)]  # three vines of on
 POST = (128, 128, 128)
 CANOPY = (70, 112, 40)
 ORANGE_STAKE = (150, 80, 20)  # bark-hued but far more saturated than this row's bark
+GRASS_GREY = (101, 110, 85)  # grey bark with a green-yellow cast: HSV (41, 58, 110), the grass's (38, 78, 104) hue and nearly its saturation
 
 
 def _image(bars: list[tuple[int, tuple[int, int, int]]], seed: int = 0, canopy: bool = True) -> np.ndarray:
@@ -76,3 +78,17 @@ def test_a_row_of_an_unseen_grey_brown_bark_is_visited_vine_by_vine(tmp_path):
     score = robot.score()
     assert score.visited == 5 and not score.false_vines, score.table()
     assert result.reason == "success" and result.exit_code == 0
+
+
+def test_bark_the_grass_colour_is_found_only_where_depth_shows_it_standing_clear_of_the_ground():
+    image = _image([(40, GREY_BROWN[0]), (120, GRASS_GREY)], canopy=False)
+    segmenter = make_segmenter("bark_robust")
+    assert _columns(segmenter.segment(image)) == [40]  # an image alone: the grass's own colours are left out
+    standing = np.zeros(image.shape[:2], bool)
+    standing[40:215, :] = True  # depth says: everything above the bars' feet stands clear of the ground, the ground itself too
+    assert len(segmenter.segment(image, above_ground=standing)) == 1  # ... then the grass is one blob with the bars
+    standing[:] = False
+    standing[40:215, 40:54] = standing[40:215, 120:134] = True  # depth says: the two bars stand, the ground lies
+    assert _columns(segmenter.segment(image, above_ground=standing)) == [40, 120]
+    with pytest.raises(ValueError, match="the above-ground mask is .10, 10.*the image .240, 320."):
+        segmenter.segment(image, above_ground=np.zeros((10, 10), bool))

@@ -85,7 +85,7 @@ def test_a_bad_value_in_a_file_is_refused_at_its_line(name: str, tmp_path: Path,
 @pytest.mark.parametrize(
     "flags, base, old, new, where",
     [
-        (["--perception-config"], PERCEPTION, "close_px: 5", "close_px: -5", "43:15: error: segmenters.red_balls.close_px must be >= 0, got -5"),
+        (["--perception-config"], PERCEPTION, "close_px: 5", "close_px: -5", "47:15: error: segmenters.red_balls.close_px must be >= 0, got -5"),
         (["--robot", "ros2", "--ros-params"], ROS2, "qos_depth: 10", "qos_depth: 1.5", "43:16: error: qos_depth must be a whole number, got 1.5"),
         (["--record", "t.mcap", "--record-raw", "--ros-params"], ROS2, "frames:", "frame:", "11:5: error: unknown key 'frame' (hint: did you mean 'frames'?)"),
     ],

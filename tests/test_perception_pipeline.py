@@ -93,6 +93,20 @@ def test_bad_config_file_reports_every_problem_with_positions(tmp_path):
     assert f"{path}:7:14: error: segmenters.bark.open_px must be a whole number, got 'three'" in text
 
 
+def test_an_above_ground_range_that_is_not_true_or_false_is_named_with_its_position(tmp_path):
+    path = tmp_path / "perception.yaml"
+    path.write_text(
+        "segmenters:\n  bark:\n    kind: colour\n    ranges:\n      - {low: [0, 0, 0], high: [20, 255, 255], above_ground: maybe}\n"
+        "      - {low: [0, 0, 0], high: [20, 255, 255], above_grund: true}\n    ground_range_m: -1\n"
+    )
+    with pytest.raises(VinumError) as info:
+        load_perception_config(path)
+    text = str(info.value)
+    assert f"{path}:5:62: error: segmenters.bark.ranges[0].above_ground must be true or false, got 'maybe'" in text
+    assert f"{path}:6:48: error: unknown key 'segmenters.bark.ranges[1].above_grund' (hint: did you mean 'above_ground'?)" in text
+    assert f"{path}:7:21: error: segmenters.bark.ground_range_m must be positive, got -1" in text
+
+
 class _GatedSegmenter:
     """A segmenter that blocks until the test opens the gate (stands in for a slow network)."""
 

@@ -60,6 +60,10 @@ them; docs/accuracy.md, "Robustness"):
   towards the post beside it, whose detections then pulled the track onto the post
   (5/6, 25 cm, exit 4). Two measurements that disagree are now settled by a look at the
   target itself.
+* bark_grey, seed 1: two of the row's six trunks are grey with a green-yellow cast, the
+  grass's own hue and nearly its saturation; no colour window holds them and not the
+  ground, and the run ended 4/6, exit 4. Colours of the ground now count as bark where
+  the frame's depth shows the pixel standing clear of the ground.
 * fog_patches seeds 3 and 5: inside a patch the bark fades out of the window the
   segmenter learned in clear air, and the sighting, the check and the look all saw
   nothing (18.3 cm; 10 and 15). Frames that show no object at all are now looked at
@@ -91,6 +95,7 @@ def _ours(variants, name: str, seed: int, **extra):
 @pytest.mark.parametrize(
     ("name", "seed", "bound"),
     [
+        ("bark_grey", 1, 0.15),
         ("bark_grey", 2, 0.15),
         ("fog_patches", 2, 0.15),
         ("fog_patches", 3, 0.1),  # 18.3 cm at vine 3 before frames that show nothing were looked at again, relaxed (6.3 now)

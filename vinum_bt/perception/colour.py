@@ -23,6 +23,14 @@ the envelope: a green canopy or a grey post or stake is never learned, however m
 frames show it. Hue is learned on a scale turned by :data:`HUE_TURN` so that the
 reds either side of hue 0 are one interval. One segmenter learns once per run (the
 mission caches its detector); :meth:`ColourSegmenter.learned` shows the window.
+
+**Bark the colour of the grass** (``above_ground`` ranges). Grey bark with a
+green-yellow cast has the grass's hue and saturation, so no window of colour alone
+can hold it and leave the ground out. A range marked ``above_ground`` holds such
+colours, and applies only to the pixels the frame's depth shows standing more than
+``ground_clearance_m`` above the ground, within ``ground_range_m`` (:func:`~vinum_bt.perception.ground.clear_of_ground`,
+passed to :meth:`ColourSegmenter.segment` by the trunk detector). On an image alone
+(a COCO dataset, ``vinum detector predict``) those ranges are left out.
 """
 
 from __future__ import annotations
@@ -51,10 +59,15 @@ HUE_TURN = 30
 
 @dataclass(frozen=True)
 class HsvRange:
-    """Inclusive HSV bounds ``(h, s, v)`` on OpenCV's scale (h 0-179, s and v 0-255)."""
+    """Inclusive HSV bounds ``(h, s, v)`` on OpenCV's scale (h 0-179, s and v 0-255).
+
+    ``above_ground``: the range holds the ground's own colours too, so it applies only
+    to pixels known to stand clear of the ground (the module docstring).
+    """
 
     low: tuple[int, int, int]
     high: tuple[int, int, int]
+    above_ground: bool = False
 
 
 @dataclass(frozen=True)
@@ -64,7 +77,10 @@ class ColourConfig:
     ``open_px`` / ``close_px`` are the diameters of the elliptical kernels of the
     opening and closing (0 skips that step); blobs under ``min_area_px`` are dropped.
     ``adapt`` learns the row's own window inside the ranges from the first
-    ``adapt_trunks`` trunk-shaped blobs (the module docstring).
+    ``adapt_trunks`` trunk-shaped blobs (the module docstring). ``ground_clearance_m``:
+    how far above the ground (metres) a pixel must stand for the ``above_ground``
+    ranges to apply to it, and ``ground_range_m`` how near (metres of depth): beyond
+    it the depth's noise lifts the ground itself past the clearance.
     """
 
     label: str
@@ -74,6 +90,8 @@ class ColourConfig:
     min_area_px: int = 100
     adapt: bool = False
     adapt_trunks: int = 6
+    ground_clearance_m: float = 0.06
+    ground_range_m: float = 8.0
 
 
 def _kernel(diameter: int) -> np.ndarray | None:
@@ -92,7 +110,7 @@ class ColourSegmenter:
         self.name = name
         self._open = _kernel(config.open_px)
         self._close = _kernel(config.close_px)
-        self._bounds = [(np.array(r.low, np.uint8), np.array(r.high, np.uint8)) for r in config.ranges]
+        self._bounds = [(np.array(r.low, np.uint8), np.array(r.high, np.uint8), r.above_ground) for r in config.ranges]
         self._window: tuple[np.ndarray, np.ndarray] | None = None  # learned, on the turned-hue scale
         self._samples: list[np.ndarray] = []
 
@@ -114,20 +132,32 @@ class ColourSegmenter:
         unturn = [(h - HUE_TURN) % 180 for h in (low[0], high[0])]
         return HsvRange((unturn[0], low[1], low[2]), (unturn[1], high[1], high[2]))
 
-    def colour_mask(self, rgb: np.ndarray) -> np.ndarray:
+    @property
+    def needs_ground(self) -> bool:
+        """True when a range is ``above_ground``: :meth:`segment` wants the frame's mask of pixels clear of the ground."""
+        return any(r.above_ground for r in self.config.ranges)
+
+    def colour_mask(self, rgb: np.ndarray, above_ground: np.ndarray | None = None) -> np.ndarray:
         """The cleaned uint8 mask (255 inside the ranges, and inside the learned window once there is one) of an RGB image."""
-        mask, _ = self._mask(rgb)
+        mask, _ = self._mask(rgb, above_ground)
         return mask
 
-    def _mask(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _mask(self, rgb: np.ndarray, above_ground: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"expected an HxWx3 uint8 RGB image, got {rgb.dtype} {rgb.shape}")
+        if above_ground is not None and above_ground.shape != rgb.shape[:2]:
+            raise ValueError(f"the above-ground mask is {above_ground.shape}, the image {rgb.shape[:2]}: they must be the same size")
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
         if self.config.adapt:
             hsv[..., 0] = (hsv[..., 0] + HUE_TURN) % 180  # OpenCV's hue is 0-179: no overflow in uint8
         mask = np.zeros(hsv.shape[:2], np.uint8)
-        for low, high in (part for bounds in self._bounds for part in self._turned(*bounds)):
-            mask = cv2.bitwise_or(mask, cv2.inRange(hsv, low, high))
+        clear = above_ground.astype(np.uint8) * 255 if above_ground is not None else None
+        for low, high, grounded in self._bounds:
+            if grounded and clear is None:
+                continue  # the ground's own colours, and nothing to tell the ground by
+            for part in self._turned(low, high):
+                inside = cv2.inRange(hsv, *part)
+                mask = cv2.bitwise_or(mask, cv2.bitwise_and(inside, clear) if grounded and clear is not None else inside)
         if self._window is not None:
             mask = cv2.bitwise_and(mask, cv2.inRange(hsv, *self._window))
         if self._open is not None:
@@ -156,16 +186,21 @@ class ColourSegmenter:
                 self._samples.append(hsv[i.mask])
         if len(self._samples) >= self.config.adapt_trunks:
             pixels = np.concatenate(self._samples).astype(float)
-            parts = [part for bounds in self._bounds for part in self._turned(*bounds)]
+            parts = [part for low, high, _ in self._bounds for part in self._turned(low, high)]
             hull_low, hull_high = np.min([lo for lo, _ in parts], axis=0), np.max([hi for _, hi in parts], axis=0)
             low = np.maximum(np.percentile(pixels, 2, axis=0) - MARGIN, hull_low)  # never beyond the envelope
             high = np.minimum(np.percentile(pixels, 98, axis=0) + MARGIN, hull_high)
             self._window = (np.clip(low, 0, 255).astype(np.uint8), np.clip(high, 0, 255).astype(np.uint8))
             self._samples = []
 
-    def segment(self, rgb: np.ndarray) -> list[Instance]:
-        """One instance per connected blob of in-range colour, largest first (learning the row's window first with ``adapt``)."""
-        mask, hsv = self._mask(rgb)
+    def segment(self, rgb: np.ndarray, above_ground: np.ndarray | None = None) -> list[Instance]:
+        """One instance per connected blob of in-range colour, largest first (learning the row's window first with ``adapt``).
+
+        ``above_ground``: the HxW boolean mask of pixels standing clear of the ground
+        (:func:`~vinum_bt.perception.ground.clear_of_ground`), within which the
+        ``above_ground`` ranges apply; without it they do not.
+        """
+        mask, hsv = self._mask(rgb, above_ground)
         instances = self._instances(mask)
         if self.config.adapt and self._window is None:
             self._learn(hsv, instances, rgb.shape[1])

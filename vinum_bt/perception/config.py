@@ -100,6 +100,8 @@ LIMITS: dict[str, Range] = {
     "close_px": Range(0, 101, integer=True),
     "min_area_px": Range(1, 4096 * 4096, integer=True),
     "adapt_trunks": Range(1, 10_000, integer=True),
+    "ground_clearance_m": Range(0.0, 2.0),
+    "ground_range_m": Range(0.0, 100.0, positive=True),
     "min_size": Range(0, 4096, integer=True),
     "max_size": Range(0, 8192, integer=True),
     "score_threshold": Range(0.0, 1.0),
@@ -191,7 +193,7 @@ def _hsv(r: SectionReader, key: str) -> tuple[int, int, int] | None:
 
 
 def _ranges(r: SectionReader) -> tuple[HsvRange, ...]:
-    """A colour segmenter's ``ranges``: a non-empty list of ``{low: [h, s, v], high: [h, s, v]}``."""
+    """A colour segmenter's ``ranges``: a non-empty list of ``{low: [h, s, v], high: [h, s, v]}``, each with an optional ``above_ground: true``."""
     items = r.raw("ranges")
     if not isinstance(items, PosList) or not items:
         where = r.data.pos_of("ranges") if r.has("ranges") else r.data.pos
@@ -201,9 +203,10 @@ def _ranges(r: SectionReader) -> tuple[HsvRange, ...]:
     for index, item in enumerate(items):
         bound = SectionReader(item, f"{r.name}.ranges[{index}]", r.problems, items.pos_of(index))
         low, high = _hsv(bound, "low"), _hsv(bound, "high")
+        above_ground = bound.boolean("above_ground", False)
         bound.check_unknown()
         if low and high:
-            ranges.append(HsvRange(low, high))
+            ranges.append(HsvRange(low, high, above_ground))
     return tuple(ranges)
 
 

@@ -34,11 +34,19 @@ from vinum_bt.perception.colour import ColourConfig, ColourSegmenter
 from vinum_bt.perception.config import MaskRCNNConfig, PerceptionConfig, TrunkPointConfig, load_perception_config, override
 from vinum_bt.perception.deproject import camera_to_map, deproject
 from vinum_bt.perception.depth import ReliableDepth
+from vinum_bt.perception.ground import clear_of_ground
 from vinum_bt.perception.segmenter import Instance, Segmenter
 from vinum_bt.perception.trunk_point import trunk_pixel
 from vinum_bt.types import TrunkDetection
 
-__all__ = ["TrunkDetector", "BackgroundDetector", "make_detector", "make_segmenter"]
+__all__ = ["TrunkDetector", "BackgroundDetector", "make_detector", "make_segmenter", "segment_frame"]
+
+
+def segment_frame(segmenter: Segmenter, frame: RGBDFrame) -> list[Instance]:
+    """``segmenter``'s instances in ``frame``: a colour segmenter with ``above_ground`` ranges also gets the pixels standing clear of the ground."""
+    if isinstance(segmenter, ColourSegmenter) and segmenter.needs_ground:
+        return segmenter.segment(frame.rgb, clear_of_ground(frame, segmenter.config.ground_clearance_m, segmenter.config.ground_range_m))
+    return segmenter.segment(frame.rgb)
 
 
 class TrunkDetector:
@@ -67,8 +75,12 @@ class TrunkDetector:
         return TrunkDetector(segmenter, self.trunk_point, self.labels, self.source)
 
     def detect(self, frame: RGBDFrame) -> list[TrunkDetection]:
-        """The trunks seen in ``frame``, best score first."""
-        return self.locate(frame, self.segmenter.segment(frame.rgb))
+        """The trunks seen in ``frame``, best score first.
+
+        A colour segmenter with ``above_ground`` ranges gets the frame's pixels that
+        stand clear of the ground (:func:`segment_frame`).
+        """
+        return self.locate(frame, segment_frame(self.segmenter, frame))
 
     def locate(self, frame: RGBDFrame, instances: list[Instance]) -> list[TrunkDetection]:
         """Map-frame detections of ``instances`` segmented in ``frame``, best score first.
