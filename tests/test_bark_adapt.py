@@ -80,6 +80,20 @@ def test_a_row_of_an_unseen_grey_brown_bark_is_visited_vine_by_vine(tmp_path):
     assert result.reason == "success" and result.exit_code == 0
 
 
+@pytest.mark.slow
+def test_a_row_of_lichen_grey_bark_the_grass_colour_is_visited_vine_by_vine(tmp_path):
+    """Grey bark with a green-yellow cast, RGB (104, 108, 88): the grass's hue; without the depth's help no row was even found (0/5, exit 1)."""
+    row = write_variant(tmp_path / "lichen.yaml", "default_row", {"rows": {"vines": 5}, "trunk": {"colour": [104, 108, 88], "colour_jitter": 8}})
+    robot = make_sim_robot(row, "hyqreal", seed=1)
+    context = MissionContext(robot=robot)
+    result = Runner(build_tree(load_tree("vineyard_row"), context), context, rate_hz=10.0, max_time=300.0).run()
+    robot.close()
+    score = robot.score()
+    assert score.visited == 5 and not score.false_vines, score.table()
+    assert result.reason == "success" and result.exit_code == 0
+    assert max(score.errors_m) < 0.1
+
+
 def test_bark_the_grass_colour_is_found_only_where_depth_shows_it_standing_clear_of_the_ground():
     image = _image([(40, GREY_BROWN[0]), (120, GRASS_GREY)], canopy=False)
     segmenter = make_segmenter("bark_robust")

@@ -2,7 +2,7 @@
 
 :data:`VARIANTS` derives generated vineyards from ``default_row`` (a 6-vine row, so a
 run stays short): spacing from 0.5 to 1.2 m, bark shades from light brown through dark
-to grey-brown and weathered grey, dense clutter, a line of stakes across the row and one
+to grey-brown, weathered grey and the grass's lichen grey, dense clutter, a line of stakes across the row and one
 beside it, wooden posts the colour of bark (half a spacing from the vines beside them: a
 trunk to any detector), 6 cm lateral jitter, uniform fog and fog patches (the simulator's ``fog``
 faults: thick fog while the robot stands in a region), low light and missing vines. :func:`write_variants` writes them as scenario files
@@ -58,6 +58,7 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("bark_dark", {"rows": _ROW, "trunk": {"colour": [72, 50, 32], "colour_jitter": 10}}, {}, "dark bark"),
     Variant("bark_greybrown", {"rows": _ROW, "trunk": {"colour": [112, 98, 86], "colour_jitter": 8}}, {}, "grey-brown bark, HSV S ~35 as rendered"),
     Variant("bark_ash", {"rows": _ROW, "trunk": {"colour": [128, 117, 104], "colour_jitter": 8}}, {}, "weathered bark, four fifths of the way to grey"),
+    Variant("bark_lichen", {"rows": _ROW, "trunk": {"colour": [104, 108, 88], "colour_jitter": 8}}, {}, "grey bark with a green-yellow cast: the grass's hue"),
     Variant("bark_light", {"rows": _ROW, "trunk": {"colour": [140, 96, 52], "colour_jitter": 8}}, {}, "light, sunlit brown bark"),
     Variant("clutter_dense", {"rows": _ROW, "clutter": {"count": 8, "offset": [0.45, 1.2]}}, {}, "8 bark-coloured stakes off the row"),
     Variant("clutter_across", {"rows": _ROW, "clutter": {"at": [[1.6, 0.45], [1.6, 0.9], [1.6, 1.35], [1.6, 1.8], [1.6, -0.45]]}}, {}, "a stake line across the row"),
