@@ -33,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "fixtu
 from scenes import Scene, render  # noqa: E402
 
 from vinum_bt.perception.depth import ReliableDepth, reliable_depth_reference  # noqa: E402
+from vinum_bt.perception.ground import clear_of_ground  # noqa: E402
 from vinum_bt.perception.pipeline import make_detector  # noqa: E402
 
 
@@ -61,6 +62,10 @@ def colour_path(repeats: int) -> None:
     print(f"  HSV conversion only      {hsv:7.2f}")
     print(f"  bark segmenter           {segment:7.2f}")
     print(f"  TrunkDetector.detect     {detect:7.2f}   (target <= 5 ms: {'met' if detect <= 5 else 'NOT met'})")
+    robust = make_detector("bark_robust")
+    ground = timed(lambda: clear_of_ground(frame, robust.segmenter.config.ground_clearance_m, robust.segmenter.config.ground_range_m), repeats)
+    detect_robust = timed(lambda: robust.detect(frame), repeats)
+    print(f"  bark_robust detect       {detect_robust:7.2f}   (of which the pixels clear of the ground: {ground:.2f})")
 
 
 def reliable_depth(repeats: int) -> None:
