@@ -68,23 +68,16 @@ def test_the_learned_window_is_the_rows_bark():
 
 
 @pytest.mark.slow
-def test_a_row_of_an_unseen_grey_brown_bark_is_visited_vine_by_vine(tmp_path):
-    """Grey-brown, low-saturation bark (HSV S ~35 as rendered): today's window (S >= 40) found none of it."""
-    row = write_variant(tmp_path / "grey_brown.yaml", "default_row", {"rows": {"vines": 5}, "trunk": {"colour": [112, 98, 86], "colour_jitter": 8}})
-    robot = make_sim_robot(row, "hyqreal", seed=0)
-    context = MissionContext(robot=robot)
-    result = Runner(build_tree(load_tree("vineyard_row"), context), context, rate_hz=10.0, max_time=300.0).run()
-    robot.close()
-    score = robot.score()
-    assert score.visited == 5 and not score.false_vines, score.table()
-    assert result.reason == "success" and result.exit_code == 0
-
-
-@pytest.mark.slow
-def test_a_row_of_lichen_grey_bark_the_grass_colour_is_visited_vine_by_vine(tmp_path):
-    """Grey bark with a green-yellow cast, RGB (104, 108, 88): the grass's hue; without the depth's help no row was even found (0/5, exit 1)."""
-    row = write_variant(tmp_path / "lichen.yaml", "default_row", {"rows": {"vines": 5}, "trunk": {"colour": [104, 108, 88], "colour_jitter": 8}})
-    robot = make_sim_robot(row, "hyqreal", seed=1)
+@pytest.mark.parametrize(
+    ("bark", "seed"),
+    [
+        pytest.param((112, 98, 86), 0, id="grey-brown"),  # HSV S ~35 as rendered: the window before bark_robust's envelope (S >= 40) found none of it
+        pytest.param((104, 108, 88), 1, id="lichen-grey"),  # a green-yellow cast, the grass's hue: without the depth's help no row was even found (0/5, exit 1)
+    ],
+)
+def test_a_row_of_an_unseen_bark_is_visited_vine_by_vine(tmp_path, bark, seed):
+    row = write_variant(tmp_path / "bark.yaml", "default_row", {"rows": {"vines": 5}, "trunk": {"colour": list(bark), "colour_jitter": 8}})
+    robot = make_sim_robot(row, "hyqreal", seed=seed)
     context = MissionContext(robot=robot)
     result = Runner(build_tree(load_tree("vineyard_row"), context), context, rate_hz=10.0, max_time=300.0).run()
     robot.close()

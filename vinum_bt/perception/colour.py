@@ -137,12 +137,8 @@ class ColourSegmenter:
         """True when a range is ``above_ground``: :meth:`segment` wants the frame's mask of pixels clear of the ground."""
         return any(r.above_ground for r in self.config.ranges)
 
-    def colour_mask(self, rgb: np.ndarray, above_ground: np.ndarray | None = None) -> np.ndarray:
-        """The cleaned uint8 mask (255 inside the ranges, and inside the learned window once there is one) of an RGB image."""
-        mask, _ = self._mask(rgb, above_ground)
-        return mask
-
     def _mask(self, rgb: np.ndarray, above_ground: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """The cleaned uint8 mask (255 inside the ranges, and inside the learned window once there is one) and the HSV image it was taken on."""
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"expected an HxWx3 uint8 RGB image, got {rgb.dtype} {rgb.shape}")
         if above_ground is not None and above_ground.shape != rgb.shape[:2]:
