@@ -40,8 +40,8 @@ GROUND_BANDS = (0.15, 0.05)
 MAX_SLOPE = 0.5
 """The steepest ground plane believed (rise over run, about 27 degrees); steeper, the ground is level."""
 
-_SAMPLE = 4
-"""The ground is fitted through every this-many-th pixel of every this-many-th row: a plane needs no more."""
+_SAMPLE = 8
+"""The ground is fitted through every this-many-th pixel of every this-many-th row (4 800 points of a 640x480 frame): a plane needs no more."""
 
 
 @functools.lru_cache(maxsize=4)
