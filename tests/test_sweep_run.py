@@ -19,8 +19,15 @@ from vinum_bt.sweep.task import make_tasks, run_task
 def test_a_worker_killed_mid_sweep_loses_no_result(tmp_path, retries):
     out = tmp_path / "out"
     driver = start_sweep(out, "--workers", "2", *(["--retries", str(retries)] if retries is not None else []))
-    wait_for(lambda: read_rows(out), 180, "the first result")
-    victim = wait_for(lambda: local_workers(driver.pid), 30, "a busy worker")[0]  # 3 runs left, both workers busy
+
+    def mid_run() -> list[int]:
+        """The workers other than the one that reported last: busy with a run. (The one that just reported may be dead
+        before the driver hands it its next run: then nothing is lost, and nothing is run again.)"""
+        rows = read_rows(out)
+        last = rows[-1].worker.rsplit(":", 1)[1] if rows else None
+        return [pid for pid in local_workers(driver.pid) if last is not None and str(pid) != last]
+
+    victim = wait_for(mid_run, 180, "the first result, and a worker busy with a run")[0]  # 3 runs left, both workers busy
     os.kill(victim, signal.SIGKILL)
     output = driver.communicate(timeout=300)[0]
     rows = read_rows(out)
