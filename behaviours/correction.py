@@ -180,9 +180,9 @@ class Corrections:
     measured_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
     looked: bool = False  # a look at the target was taken (one per arrival at most)
     look_yaw: float | None = None  # while turned to look: the heading to turn back to
-    walk_to: tuple[float, float] | None = (
-        None  # the walk itself ended turned to look (SightVine: nothing else would be in view there), and was to stop here (odometry x, y): it may creep on past while the turn finishes
-    )
+    # the walk itself ended turned to look (SightVine: nothing else would be in view there), and was to stop here
+    # (odometry x, y): it may creep on past while the turn finishes
+    walk_to: tuple[float, float] | None = None
     look_first: Relocation | None = None  # the look's first measurement used ...
     look_first_at: tuple[float, float] = (0.0, 0.0)  # ... and where the robot stood (odometry x, y)
     why: str | None = None  # why the arrival ends unmeasured, when the look itself was not to be trusted

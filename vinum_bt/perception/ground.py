@@ -62,10 +62,15 @@ def _geometry(frame: RGBDFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return rays, depth, np.asarray(frame.T_map_camera, dtype=np.float64)
 
 
+def _points(rays: np.ndarray, depth: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Map-frame points (rows x columns x 3) of pixels' ``rays`` at their ``depth``, with the camera pose ``T``."""
+    return depth[..., None] * (rays @ T[:3, :3].T) + T[:3, 3]
+
+
 def pixel_points(frame: RGBDFrame, step: int = 1) -> np.ndarray:
     """The map-frame point (metres) of every ``step``-th pixel of every ``step``-th row of ``frame`` (an array of rows x columns x 3); NaN where it has no depth."""
     rays, depth, T = _geometry(frame)
-    return depth[::step, ::step, None] * (rays[::step, ::step] @ T[:3, :3].T) + T[:3, 3]
+    return _points(rays[::step, ::step], depth[::step, ::step], T)
 
 
 def _plane(points: np.ndarray) -> tuple[float, float, float]:
@@ -92,18 +97,18 @@ def fit_ground(points: np.ndarray) -> tuple[float, float, float]:
 def clear_of_ground(frame: RGBDFrame, clearance: float, max_range: float) -> np.ndarray:
     """A boolean HxW mask: the pixels of ``frame`` nearer than ``max_range`` (metres of depth) that stand more than ``clearance`` above its ground.
 
-    None without depth. Beyond ``max_range`` the depth's noise alone lifts the ground
-    past any clearance worth asking for, so no pixel there counts as clear, and those
-    pixels do not go into the ground's fit either.
+    Nothing is clear without depth. Beyond ``max_range`` the depth's noise alone lifts
+    the ground past any clearance worth asking for, so no pixel there counts as clear,
+    and those pixels do not go into the ground's fit either.
     """
-    sample = pixel_points(frame, _SAMPLE)
+    rays, depth, T = _geometry(frame)
     with np.errstate(invalid="ignore"):
-        sample = sample[frame.depth[::_SAMPLE, ::_SAMPLE] < max_range]  # NaN depth is not < anything
+        near = depth < max_range  # NaN depth is not < anything
+    sample = _points(rays[::_SAMPLE, ::_SAMPLE], depth[::_SAMPLE, ::_SAMPLE], T)[near[::_SAMPLE, ::_SAMPLE]]
     if len(sample) < 3:
         return np.zeros(frame.shape, dtype=bool)
     a, b, c = fit_ground(sample)
-    rays, depth, T = _geometry(frame)
     # a pixel's height over the plane, z - a x - b y - c, is linear in its depth along its ray
     over = depth * (rays @ (T[2, :3] - a * T[0, :3] - b * T[1, :3])) + (T[2, 3] - a * T[0, 3] - b * T[1, 3] - c)
     with np.errstate(invalid="ignore"):
-        return (depth < max_range) & (over > clearance)
+        return near & (over > clearance)
