@@ -7,7 +7,7 @@ import random
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from vinum_bt.geometry.clustering import ClusterFilter
@@ -215,6 +215,9 @@ def test_a_narrowed_window_keeps_a_post_a_quarter_metre_from_a_vine_apart_and_ne
 
 
 @given(points=st.lists(st.tuples(coord, coord), min_size=1, max_size=40), radius=st.floats(0.05, 0.29))
+@example(points=[(0.0, 0.0), (0.0, 0.25)], radius=0.25)  # exactly r away: within r, as Algorithm 1's box includes its border
+@example(points=[(0.0, 0.25), (0.0, -6.054383761172986e-82)], radius=0.25)  # ... and two grid cells apart
+@example(points=[(0.0, -6.054383761172986e-82), (0.0, 0.25)], radius=0.25)  # ... a hair beyond r, rounded to r
 def test_after_narrowing_each_detection_joins_the_track_a_linear_scan_finds(points, radius):
     """Re-filed in the narrower grid, the hash lookup still finds the nearest track within the new radius."""
     f = ClusterFilter(radius=0.3, min_hits=0)
@@ -222,6 +225,6 @@ def test_after_narrowing_each_detection_joins_the_track_a_linear_scan_finds(poin
         f.update(x, y)
     f.narrow(radius)
     for x, y in points[len(points) // 2 :]:
-        near = [t for t in f.tracks() if math.hypot(t.x - x, t.y - y) < radius]
+        near = [t for t in f.tracks() if (t.x - x) ** 2 + (t.y - y) ** 2 <= radius * radius]
         update = f.update(x, y)
         assert update.created == (not near)

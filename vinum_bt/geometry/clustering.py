@@ -158,11 +158,15 @@ class ClusterFilter:
         return (math.floor(x / self.radius), math.floor(y / self.radius))
 
     def _nearest(self, x: float, y: float) -> _Track | None:
-        cx, cy = self._cell(x, y)
+        # the cells of the square x +- r, y +- r: the neighbours of (x, y)'s own cell, and one more where a track r away
+        # sits on a cell's border (a detection at -1e-82 and a track at r are two cells apart); a hair wider than r, for a
+        # track whose squared distance rounds to r^2
+        reach = self.radius * (1.0 + 1e-9)
+        (x0, y0), (x1, y1) = self._cell(x - reach, y - reach), self._cell(x + reach, y + reach)
         best: _Track | None = None
         best_d2 = self._r2
-        for gx in (cx - 1, cx, cx + 1):
-            for gy in (cy - 1, cy, cy + 1):
+        for gx in range(x0, x1 + 1):
+            for gy in range(y0, y1 + 1):
                 for track in self._grid.get((gx, gy), ()):
                     d2 = (track.x - x) ** 2 + (track.y - y) ** 2
                     if d2 < best_d2 or (d2 == best_d2 and (best is None or track.key < best.key)):
