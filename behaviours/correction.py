@@ -705,13 +705,14 @@ class CheckArrival(MissionLeaf):
             return self._unmeasured(vine, record, None, why="the vine was not sighted before the walk")
         robot = self.context.robot
         pose = robot.base_pose()
-        if not unsighted and record.seen is not None and record.look_yaw is None:
-            return self._measured(vine, record, self.get_input("sighting"), record.seen, pose)  # after a look: what it measured, no frames needed
+        # a vine not sighted before its walk is measured against the map: its track is the target, the other tracks the landmarks
+        sighting: Sighting = self._track_sighting(vine) if unsighted else self.get_input("sighting")
+        if record.seen is not None and record.look_yaw is None:
+            return self._measured(vine, record, sighting, record.seen, pose, tracks=unsighted)  # after a look: what it measured, no frames needed
         if self._batch is None:
             # a second, relaxed look only where something should be in view: the look's target, the sighting's landmarks, the map's tracks
-            known = self._track_sighting(vine) if unsighted else self.get_input("sighting")
             max_range = float(self.get_input("max_range"))
-            expected = record.look_yaw is not None or expects_objects(self, pose, (known.target, *known.landmarks), max_range)
+            expected = record.look_yaw is not None or expects_objects(self, pose, (sighting.target, *sighting.landmarks), max_range)
             self._batch = frame_batch(self, max_range, relax=expected)
         points = self._batch.poll(pose)
         if points is None:
@@ -719,19 +720,14 @@ class CheckArrival(MissionLeaf):
                 return self._finish(vine, record, None, reason="no frames")
             self.feedback_message = "measuring the arrival"
             return Status.RUNNING
-        if unsighted:
-            tracked = self._track_sighting(vine)
-            found = relocate(tracked, points, float(self.get_input("match_radius")))
-            if found is None:
-                return self._unmeasured(vine, record, None, why="the vine was not sighted before the walk, and no track is seen again")
-            return self._measured(vine, record, tracked, found, pose, tracks=True)
-        sighting: Sighting = self.get_input("sighting")
-        if record.look_yaw is not None:
+        if record.look_yaw is not None:  # turned to look (whichever measurement asked for it): measure the target, then turn back
             return self._turned(vine, record, sighting, points, pose)
         found = relocate(sighting, points, float(self.get_input("match_radius")))
+        if found is None and unsighted:
+            return self._unmeasured(vine, record, None, why="the vine was not sighted before the walk, and no track is seen again")
         if found is None:
             return self._look(vine, record, sighting, pose) or self._unmeasured(vine, record, sighting, why=record.why or "no landmark seen again")
-        return self._measured(vine, record, sighting, found, pose)
+        return self._measured(vine, record, sighting, found, pose, tracks=unsighted)
 
     def _track_sighting(self, vine: VineTrack) -> Sighting:
         """A vine not sighted before its walk: the map stands in for the sighting, its other tracks (vines and stakes alike, all fixed) for the landmarks."""

@@ -10,6 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from vinum_bt.bench.accuracy import METHODS
+from vinum_bt.bench.robustness import VARIANTS, write_variants
 from vinum_bt.events import Corrected, Looked, Residual, Sighted, Staged
 from vinum_bt.geometry.arrival import Sighting, arm_residual, relocate, rigid_fit, step_goal, turn_goal
 from vinum_bt.geometry.clustering import ClusterFilter
@@ -270,9 +272,9 @@ def test_at_half_metre_spacing_every_vine_is_sighted_and_reached_once(tmp_path):
     assert stats["mean_m"] < 0.07 and stats["max_m"] < 0.15
 
 
-def _run_scenario(scenario: str, seed: int, params: dict | None = None):
+def _run_scenario(scenario: str, seed: int, params: dict | None = None, **sim):
     py_trees.blackboard.Blackboard.clear()
-    robot = make_sim_robot(scenario, "hyqreal", seed=seed)
+    robot = make_sim_robot(scenario, "hyqreal", seed=seed, **sim)
     try:
         context = MissionContext(robot=robot)
         events = []
@@ -347,6 +349,23 @@ def test_a_look_that_saw_something_else_than_the_trunk_is_not_used():
     assert spot.visited == spot.total_vines == 8 and spot.false_vines == 0
     looks = [e.data for e in spot_events if isinstance(e, Looked) and e.data["vine_id"] == 8]
     assert looks and looks[0]["seen"] and looks[0]["used"] is False and looks[0]["residual_m"] > 0.2
+
+
+@pytest.mark.slow
+def test_a_look_asked_for_by_an_arrival_measured_against_the_map_turns_back_before_the_arm_starts(tmp_path):
+    # clutter_dense seed 3 (the robustness benchmark's eight stakes among and beside the
+    # row), the camera at the ZED's full 15 fps: a vine is walked to unsighted and
+    # measured against the map's tracks, and the measurement after its corrective step
+    # disagrees with the one before, so the base turns to look at the vine itself. That
+    # look was neither measured nor turned back: the arrival ended there, the base still
+    # turned 0.53 rad from the row, where the arm would have started.
+    variant = next(v for v in VARIANTS if v.name == "clutter_dense")
+    scenario = write_variants(tmp_path)["clutter_dense"]
+    _, score, events = _run_scenario(str(scenario), 3, {**METHODS["ours"], **variant.params}, render_rate_hz=15.0)
+    assert score.visited == score.total_vines == 6 and score.false_vines == 0
+    assert max(abs(a.heading_error_rad) for a in score.arrivals) < 0.15, "every arrival stands along the row: a look always turns back"
+    unsighted = {e.data["vine_id"] for e in events if isinstance(e, Sighted) and not e.data["seen"]}
+    assert any(isinstance(e, Looked) and e.data["vine_id"] in unsighted for e in events), "the look at a vine walked to unsighted is measured"
 
 
 @pytest.mark.slow
