@@ -52,7 +52,9 @@ class SelectNextVine(MissionLeaf):
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines"),
         "row": PortInformation(RowLine, description="the working row line"),
         "book": PortInformation(VineBook, description="the row's vine book: handled vines are never chosen"),
-        "lateral_tolerance": PortInformation(float, description="vines further than this from the row line (metres) belong to another row", default_value=0.4),
+        "lateral_tolerance": PortInformation(
+            float, description="vines further than this from the row line (metres) belong to another row, or are clutter beside it", default_value=0.25
+        ),
         "behind_tolerance": PortInformation(float, description="a vine up to this far (metres) behind the arm base still counts as ahead", default_value=0.25),
         **SAME_VINE_PORTS,
     }

@@ -59,7 +59,7 @@ class RowComplete(MissionLeaf):
         "book": PortInformation(VineBook, description="the row's vine book"),
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines", default_value=[]),
         "row": PortInformation(RowLine, required=False, description="the working row line (for gaps and unvisited vines on it)"),
-        "lateral_tolerance": PortInformation(float, description="confirmed vines within this distance (m) of the row line belong to it", default_value=0.4),
+        "lateral_tolerance": PortInformation(float, description="confirmed vines within this distance (m) of the row line belong to it", default_value=0.25),
         "gap_factor": PortInformation(float, description="a gap longer than this many spacings between handled vines holds a suspected-missing vine", default_value=1.5),
         "expected_vines": PortInformation(int, description="vines the row holds when known (0: unknown); fewer found counts as missing", default_value=0),
         "beside": PortInformation(

@@ -18,7 +18,7 @@ params:
   min_vines: 3             # confirmed vines the initial search needs
   search_timeout: 30.0     # mission seconds for the initial search
   search_step: 0.0         # metres the initial search walks (a second viewpoint, for min_views 2; -0.4 steps back); 0 stands still
-  lateral_tolerance: 0.4   # vines further than this (m) from the row line are another row's
+  lateral_tolerance: 0.25  # vines further than this (m) from the row line are another row's, or clutter beside it (the paper's method: 0.4)
   behind_tolerance: 0.25   # a vine this far (m) behind the arm base still counts as ahead
   same_vine_radius: 0.4    # a vine this close (m) to a handled one is the same trunk seen twice
   same_vine_fraction: 0.65 # ... or this close in spacings once the spacing is known: a row post stands half a spacing from two vines; 0 off

@@ -53,6 +53,7 @@ METHODS: dict[str, dict[str, Any]] = {
         "row_window": 0.0,
         "range_weighting": False,
         "cluster_spacing_fraction": 0.0,
+        "lateral_tolerance": 0.4,
     },
     "ours": {"closed_loop": True, "row_method": "ransac", "trunk_point": "lower_band", "segmenter": "bark_robust"},
 }

@@ -136,7 +136,7 @@ def select_next_vine(
     row: RowLine,
     reference: tuple[float, float],
     handled: Collection[int],
-    lateral_tolerance: float = 0.4,
+    lateral_tolerance: float = 0.25,
     behind_tolerance: float = 0.25,
     same_vine_radius: float = 0.0,
     in_line: float = 0.0,
