@@ -358,10 +358,12 @@ def test_a_look_asked_for_by_an_arrival_measured_against_the_map_turns_back_befo
     # measured against the map's tracks, and the measurement after its corrective step
     # disagrees with the one before, so the base turns to look at the vine itself. That
     # look was neither measured nor turned back: the arrival ended there, the base still
-    # turned 0.53 rad from the row, where the arm would have started.
+    # turned 0.53 rad from the row, where the arm would have started. (The vine was a
+    # track 0.37 m off the row line: at the `lateral_tolerance` of then, 0.4 m; at
+    # today's 0.25 it is not taken for a vine, and this path is not reached.)
     variant = next(v for v in VARIANTS if v.name == "clutter_dense")
     scenario = write_variants(tmp_path)["clutter_dense"]
-    _, score, events = _run_scenario(str(scenario), 3, {**METHODS["ours"], **variant.params}, render_rate_hz=15.0)
+    _, score, events = _run_scenario(str(scenario), 3, {**METHODS["ours"], **variant.params, "lateral_tolerance": 0.4}, render_rate_hz=15.0)
     assert score.visited == score.total_vines == 6 and score.false_vines == 0
     assert max(abs(a.heading_error_rad) for a in score.arrivals) < 0.15, "every arrival stands along the row: a look always turns back"
     unsighted = {e.data["vine_id"] for e in events if isinstance(e, Sighted) and not e.data["seen"]}
