@@ -163,8 +163,12 @@ def test_the_foxglove_client_library_subscribes_and_decodes_every_channel_of_a_r
     # the vine tracks as markers: a cylinder at each track the run logged last, labelled with the number along
     # the row of the true vine it stands at (tracks are in the believed map: off the truth by the odometry's drift)
     vines = [(t.x, t.y) for t in make_layout(load_scenario("default_row"), seed=0).targets]
-    tracks = [e["mission"]["tracks"] for e in log if e["kind"] == "tick" and "tracks" in e.get("mission", {})][-1]
-    markers = watcher.messages("/vinum/tracks")[-1]["message"]["markers"]
+    last = watcher.messages("/vinum/tracks")[-1]
+    markers = last["message"]["markers"]
+    # the tick those markers were sent for (the run logs a few ticks more after the last message the client got)
+    sent_for = min((e for e in log if e["kind"] == "tick" and "tracks" in e.get("mission", {})), key=lambda e: abs(e["t"] * 1e9 - last["logTime"]))
+    assert abs(sent_for["t"] * 1e9 - last["logTime"]) < 1e6, (sent_for["t"], last["logTime"])
+    tracks = sent_for["mission"]["tracks"]
     assert markers[0]["action"] == 3  # DELETEALL, then the current set
     cylinders = [mk for mk in markers if mk["type"] == 3]
     labels = {mk["id"]: mk["text"] for mk in markers if mk["type"] == 9}
