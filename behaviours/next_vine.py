@@ -18,7 +18,7 @@ from py_trees.ports import PortInformation
 
 from behaviours.base import MissionLeaf
 from vinum_bt.geometry.approach import arm_base_of
-from vinum_bt.geometry.next_vine import look_ahead_pose, post_reach, select_next_vine, turn_around_pose
+from vinum_bt.geometry.next_vine import LATERAL_TOLERANCE, look_ahead_pose, post_reach, select_next_vine, turn_around_pose
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import Pose2D, RowLine, VineTrack
 from vinum_bt.validate import Range
@@ -53,7 +53,7 @@ class SelectNextVine(MissionLeaf):
         "row": PortInformation(RowLine, description="the working row line"),
         "book": PortInformation(VineBook, description="the row's vine book: handled vines are never chosen"),
         "lateral_tolerance": PortInformation(
-            float, description="vines further than this from the row line (metres) belong to another row, or are clutter beside it", default_value=0.25
+            float, description="vines further than this from the row line (metres) belong to another row, or are clutter beside it", default_value=LATERAL_TOLERANCE
         ),
         "behind_tolerance": PortInformation(float, description="a vine up to this far (metres) behind the arm base still counts as ahead", default_value=0.25),
         **SAME_VINE_PORTS,

@@ -42,7 +42,7 @@ from behaviours.base import MissionLeaf
 from behaviours.next_vine import SAME_VINE_PORTS, SAME_VINE_RANGES, in_line_reach
 from vinum_bt.events import RowCompleted, SuspectedMissing
 from vinum_bt.geometry.linefit import perpendicular_distances
-from vinum_bt.geometry.next_vine import same_trunk_ids
+from vinum_bt.geometry.next_vine import LATERAL_TOLERANCE, same_trunk_ids
 from vinum_bt.geometry.row_gaps import beside_a_vine, continuing_the_row, distance_from_row, row_spacing, spacing_agreement, suspected_missing
 from vinum_bt.geometry.row_ransac import ransac_inliers
 from vinum_bt.geometry.vine_book import VineBook
@@ -59,7 +59,7 @@ class RowComplete(MissionLeaf):
         "book": PortInformation(VineBook, description="the row's vine book"),
         "tracks": PortInformation(list[VineTrack], description="the confirmed vines", default_value=[]),
         "row": PortInformation(RowLine, required=False, description="the working row line (for gaps and unvisited vines on it)"),
-        "lateral_tolerance": PortInformation(float, description="confirmed vines within this distance (m) of the row line belong to it", default_value=0.25),
+        "lateral_tolerance": PortInformation(float, description="confirmed vines within this distance (m) of the row line belong to it", default_value=LATERAL_TOLERANCE),
         "gap_factor": PortInformation(float, description="a gap longer than this many spacings between handled vines holds a suspected-missing vine", default_value=1.5),
         "expected_vines": PortInformation(int, description="vines the row holds when known (0: unknown); fewer found counts as missing", default_value=0),
         "beside": PortInformation(

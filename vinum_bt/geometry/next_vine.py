@@ -48,9 +48,14 @@ from vinum_bt.types import Pose2D, RowLine, VineTrack, wrap_angle
 POST_LATERAL = 0.15
 """How far (m) across the row from a vine a track still stands in line with it (a post on the row's wire)."""
 
+LATERAL_TOLERANCE = 0.25
+"""How far (m) from the row line a confirmed track may stand and still be this row's vine: further off it is another
+row's, or clutter beside the row (0.4 before 2026-12-24, which took a track 0.37 m off a row fitted to 2 cm for a vine)."""
+
 __all__ = [
     "tracks_near",
     "POST_LATERAL",
+    "LATERAL_TOLERANCE",
     "post_reach",
     "same_trunk_ids",
     "candidates_ahead",
@@ -136,7 +141,7 @@ def select_next_vine(
     row: RowLine,
     reference: tuple[float, float],
     handled: Collection[int],
-    lateral_tolerance: float = 0.25,
+    lateral_tolerance: float = LATERAL_TOLERANCE,
     behind_tolerance: float = 0.25,
     same_vine_radius: float = 0.0,
     in_line: float = 0.0,
