@@ -288,10 +288,10 @@ def _run_scenario(scenario: str, seed: int, params: dict | None = None, **sim):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("seed", "open_loop_m"), [(3, 0.088), (5, 0.060)])
+@pytest.mark.parametrize(("seed", "open_loop_m"), [(0, 0.058), (2, 0.093)])
 def test_the_row_end_vine_is_measured_by_a_look_at_it_and_the_base_turns_back(seed, open_loop_m):
     # default_row: nothing stands beyond the last vine, so no landmark measures its
-    # arrival; its last leg was open loop (8.8 and 6.0 cm at these seeds). The base now
+    # arrival; its last leg was open loop (5.8 and 9.3 cm at these seeds). The base now
     # turns to see the trunk itself, turns back and corrects from what it saw.
     result, score, events = _run_scenario("default_row", seed)
     assert result.exit_code == 0 and score.visited == score.total_vines == 8 and score.false_vines == 0
@@ -339,13 +339,15 @@ def test_a_look_that_saw_something_else_than_the_trunk_is_not_used():
     # falls inside the gate (13 cm); the step it asks for is measured again at 26 cm: the
     # two disagree by more than a step can drift, so neither is used, the base turns back
     # where the look began, and the arrival is reported unmeasured. On the spot
-    # (look_on_walk false) the look is past the gate, as before.
-    result, score, events = _run_scenario("fog", 5)
+    # (look_on_walk false) the look is past the gate, as before. The camera at 5 fps,
+    # the simulator's default when these looks were found: at the ZED's 15 fps the
+    # looks of this seed catch frames the fog left the trunk's depth in.
+    result, score, events = _run_scenario("fog", 5, render_rate_hz=5.0)
     assert score.visited == score.total_vines == 8 and score.false_vines == 0
     assert result.exit_code == 0
     last = [e.data for e in events if isinstance(e, Residual) and e.data["vine_id"] == 8][-1]
     assert not last["measured"] and "disagree" in last["reason"]
-    _, spot, spot_events = _run_scenario("fog", 5, {"look_on_walk": False})
+    _, spot, spot_events = _run_scenario("fog", 5, {"look_on_walk": False}, render_rate_hz=5.0)
     assert spot.visited == spot.total_vines == 8 and spot.false_vines == 0
     looks = [e.data for e in spot_events if isinstance(e, Looked) and e.data["vine_id"] == 8]
     assert looks and looks[0]["seen"] and looks[0]["used"] is False and looks[0]["residual_m"] > 0.2
@@ -363,7 +365,7 @@ def test_a_look_asked_for_by_an_arrival_measured_against_the_map_turns_back_befo
     # today's 0.25 it is not taken for a vine, and this path is not reached.)
     variant = next(v for v in VARIANTS if v.name == "clutter_dense")
     scenario = write_variants(tmp_path)["clutter_dense"]
-    _, score, events = _run_scenario(str(scenario), 3, {**METHODS["ours"], **variant.params, "lateral_tolerance": 0.4}, render_rate_hz=15.0)
+    _, score, events = _run_scenario(str(scenario), 3, {**METHODS["ours"], **variant.params, "lateral_tolerance": 0.4})
     assert score.visited == score.total_vines == 6 and score.false_vines == 0
     assert max(abs(a.heading_error_rad) for a in score.arrivals) < 0.15, "every arrival stands along the row: a look always turns back"
     unsighted = {e.data["vine_id"] for e in events if isinstance(e, Sighted) and not e.data["seen"]}

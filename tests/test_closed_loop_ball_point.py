@@ -8,16 +8,23 @@ the centroid of the part seen is centimetres from the ball's centre.
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from vinum_bt.perception import trunk_point
+from vinum_bt.perception.depth import ReliableDepth
 from vinum_bt.perception.pipeline import make_detector
-from vinum_bt.perception.trunk_point import fit_cone
+from vinum_bt.perception.trunk_point import fit_cone, trunk_pixel
 from vinum_bt.robot.sim import make_sim_robot
 from vinum_bt.types import Pose2D
+
+sys.path.insert(0, str(Path(__file__).parent / "fixtures" / "perception"))
+from scenes import Scene, render  # noqa: E402
 
 
 @given(st.floats(-0.6, 0.6), st.floats(-0.4, 0.4), st.floats(0.02, 0.3))
@@ -57,6 +64,38 @@ def test_sphere_point_finds_a_ball_cut_by_the_image_edge():
     assert max(error for error, cut in centre if cut) > 0.02  # the paper's point on the same ball
 
 
+def test_a_sliver_of_a_ball_at_the_image_edge_gives_no_point_a_larger_cap_its_centre():
+    # a ball rolling into the bottom of the view: the outline of its first sliver is a
+    # short arc, and the cone through it put the centre 5-8 cm off (the lab balls, seed
+    # 7, at 15 fps: a check measured the arm 4.7 cm off where it stood 0.1 cm off)
+    radius, found, dropped = 0.05, [], []
+    for x in np.arange(0.76, 0.90, 0.01):
+        frame = render(Scene(balls=[(float(x), 0.0, radius)]))
+        mask = frame.segmentation == 100
+        rows, cols = np.nonzero(mask)
+        assert rows.max() == frame.shape[0] - 1, "the image bottom cuts the ball"
+        box = (float(cols.min()), float(rows.min()), float(cols.max() + 1), float(rows.max() + 1))
+        point = trunk_pixel("sphere", mask, frame.depth, ReliableDepth(frame.depth), box=box, intrinsics=frame.K)
+        if not math.isfinite(point.depth):
+            dropped.append(x)
+            continue
+        k = frame.K
+        centre = np.array([(point.u - k[0, 2]) / k[0, 0], (point.v - k[1, 2]) / k[1, 1], 1.0]) * point.depth
+        found.append(float(np.linalg.norm(centre - [0.0, 0.5 - radius, x])))  # optical frame, camera 0.5 m up
+    assert dropped and min(dropped) == pytest.approx(0.76) and len(found) >= 8
+    assert max(found) < 0.004
+
+
+def test_the_arc_an_outline_spans_around_its_cone():
+    axis = np.array([0.0, 0.0, 1.0])
+    t = np.linspace(0.0, math.pi / 3, 20)  # a sixth of the outline
+    rays = math.cos(0.1) * axis + math.sin(0.1) * np.column_stack([np.cos(t), np.sin(t), np.zeros_like(t)])
+    assert trunk_point.arc_span(rays, axis) == pytest.approx(math.pi / 3)
+    full = np.linspace(0.0, 2 * math.pi, 72, endpoint=False)
+    ring = math.cos(0.1) * axis + math.sin(0.1) * np.column_stack([np.cos(full), np.sin(full), np.zeros_like(full)])
+    assert trunk_point.arc_span(ring, axis) == pytest.approx(2 * math.pi * 71 / 72)
+
+
 @pytest.mark.slow
 def test_near_views_decide_the_tracks_and_so_the_approach_direction_in_the_lab():
     # lab_red_balls, Aliengo, seed 4: the local line through the balls in view was 20-35 mrad
@@ -70,3 +109,21 @@ def test_near_views_decide_the_tracks_and_so_the_approach_direction_in_the_lab()
     for score in (shipped, local_line):
         assert score.visited == score.total == 5 and score.false_vines == 0 and score.exit_code == 0
     assert float(np.mean(shipped.errors_m)) < 0.012 < 0.02 < float(np.mean(local_line.errors_m))
+
+
+@pytest.mark.slow
+def test_no_check_is_measured_from_a_sliver_of_the_ball_behind(monkeypatch):
+    # lab_red_balls, Aliengo, seed 7, the camera at its 15 fps: after a corrective step at
+    # the fourth ball the ball behind showed as a sliver in the image's corner, its cone
+    # fit moved 4 cm, and the checks measured the arm 4-5 cm off where it stood 0.1 cm
+    # off; the steps they asked for left it 8.2 cm off. Without slivers the checks
+    # measure from the balls seen whole.
+    from vinum_bt.bench.accuracy import DEFAULT_CASES, run_mission
+
+    lab = DEFAULT_CASES[-1]
+    shipped = run_mission(lab, "ours", 7)
+    monkeypatch.setattr(trunk_point, "SPHERE_MIN_ARC", 0.0)
+    slivers = run_mission(lab, "ours", 7)
+    for score in (shipped, slivers):
+        assert score.visited == score.total == 5 and score.false_vines == 0 and score.status == "success"
+    assert max(shipped.errors_m[1:]) < 0.015 < 0.05 < max(slivers.errors_m[1:])

@@ -19,7 +19,12 @@ on a branch, and the mission wants the trunk where it meets the ground. The meth
     radius - leaving out the outline along the crop's border, where the image edge cut
     the ball off, so a ball half out of the frame still gets its own centre (the
     centroid of a cut disc lies inside the part seen, 2-4 cm off at 1 m, and off-axis
-    a sphere's image is an ellipse whose centre is not the centre's image). Each valid
+    a sphere's image is an ellipse whose centre is not the centre's image). An outline
+    of fewer than ``MIN_OUTLINE_PX`` pixels, or one that spans less than ``SPHERE_MIN_ARC``
+    around the fitted axis (a sliver of a ball at the image's edge), gives no point at
+    all (NaN depth; the pipeline drops the mask): a cone fitted to a short arc is
+    ill-conditioned, and on the lab balls such slivers put the centre 2-7 cm off where
+    arcs of a quarter turn or more stay within 0.4 cm. Each valid
     depth inside the cone then gives the centre's range (the ray at angle ``b`` from
     the axis meets the front at ``R (cos b - sqrt(sin^2 a - sin^2 b))``); their median
     is the range. The point returned is the centre itself, width 0: no axis correction.
@@ -43,7 +48,7 @@ import numpy as np
 
 from vinum_bt.perception.depth import ReliableDepth
 
-__all__ = ["TrunkPixel", "METHODS", "trunk_pixel", "fit_cone", "BOTTOM_ROWS", "SPHERE_MAX_S", "DEPTH_GATE_M", "DEPTH_GATE_FRACTION", "MIN_OUTLINE_PX"]
+__all__ = ["TrunkPixel", "METHODS", "trunk_pixel", "fit_cone", "BOTTOM_ROWS", "SPHERE_MAX_S", "DEPTH_GATE_M", "DEPTH_GATE_FRACTION", "MIN_OUTLINE_PX", "SPHERE_MIN_ARC", "arc_span"]
 
 DepthAt = Callable[[int, int], float]
 """The reliable depth at column ``u``, row ``v`` of the (cropped) image a method sees."""
@@ -59,7 +64,10 @@ DEPTH_GATE_FRACTION = 0.1
 """A band's pixels farther than ``max(DEPTH_GATE_M, DEPTH_GATE_FRACTION * z)`` from its depth ``z`` belong to another trunk."""
 
 MIN_OUTLINE_PX = 8
-"""``sphere`` falls back to ``center`` with fewer outline pixels than this (a speck)."""
+"""``sphere`` gives no point from a mask with fewer outline pixels than this off the image edge (a speck)."""
+
+SPHERE_MIN_ARC = math.pi / 2
+"""``sphere`` gives no point from an outline spanning less than this angle (radians) around its cone's axis."""
 
 
 @dataclass(frozen=True)
@@ -136,8 +144,20 @@ def fit_cone(rays: np.ndarray) -> tuple[np.ndarray, float]:
     return m / norm, math.acos(min(1.0, 1.0 / norm))
 
 
+def arc_span(rays: np.ndarray, axis: np.ndarray) -> float:
+    """The angle (radians, 0 to 2 pi) that unit ``rays`` (N x 3) span around the cone ``axis``:
+    a full silhouette's outline spans nearly 2 pi, a ball cut in half by the image edge pi."""
+    side = np.cross(axis, [0.0, 1.0, 0.0])
+    side /= np.linalg.norm(side)
+    up = np.cross(axis, side)
+    angles = np.sort(np.arctan2(rays @ up, rays @ side))
+    gaps = np.diff(np.concatenate([angles, [angles[0] + 2.0 * math.pi]]))
+    return float(2.0 * math.pi - gaps.max())
+
+
 def sphere(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float, intrinsics: np.ndarray | None) -> TrunkPixel:
-    """The centre of a ball: silhouette cone from the outline (cut-off part ignored), range from the depths."""
+    """The centre of a ball: silhouette cone from the outline (cut-off part ignored), range from the depths;
+    NaN depth (no point) where the outline is too short an arc to fit."""
     if intrinsics is None:
         raise ValueError("the sphere trunk point needs the camera intrinsics")
     inner = np.zeros_like(mask)
@@ -146,14 +166,18 @@ def sphere(mask: np.ndarray, depth: np.ndarray, reliable: DepthAt, band: float, 
     outline[[0, -1], :] = False  # the crop's border: where the image edge cuts a ball off
     outline[:, [0, -1]] = False
     rows, cols = np.nonzero(outline)
+    mask_rows, mask_cols = np.nonzero(mask)
+    no_point = TrunkPixel(float(mask_cols.mean()), float(mask_rows.mean()), math.nan, 0.0)
     if rows.size < MIN_OUTLINE_PX:
-        return center(mask, depth, reliable, band, intrinsics)
+        return no_point
+    outline_rays = _rays(cols.astype(float), rows.astype(float), intrinsics)
+    axis, half_angle = fit_cone(outline_rays)
+    if arc_span(outline_rays, axis) < SPHERE_MIN_ARC:
+        return no_point
     # outline pixel centres lie half a pixel inside the silhouette: the cone is widened by that
-    axis, half_angle = fit_cone(_rays(cols.astype(float), rows.astype(float), intrinsics))
     half_angle += 0.5 / float(np.asarray(intrinsics)[0, 0])
-    rows, cols = np.nonzero(mask)
-    z = depth[rows, cols]
-    rays = _rays(cols.astype(float), rows.astype(float), intrinsics)
+    z = depth[mask_rows, mask_cols]
+    rays = _rays(mask_cols.astype(float), mask_rows.astype(float), intrinsics)
     beta = np.arccos(np.clip(rays @ axis, -1.0, 1.0))
     keep = np.isfinite(z) & (beta < SPHERE_MAX_S * half_angle)
     if int(keep.sum()) < 3:

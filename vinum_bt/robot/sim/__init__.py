@@ -30,7 +30,7 @@ def make_sim_robot(scenario: str | Path = "default_row", profile: str | Path = "
     """Build a :class:`SimRobot` from a scenario and a profile (built-in names or paths).
 
     ``overrides`` are SimRobot options: ``noise`` (False: no random faults, no drift),
-    ``render_rate_hz`` (the highest frame rate rendered, default 5), ``step_dt`` (the
+    ``render_rate_hz`` (the highest frame rate rendered, default the camera's ``fps``), ``step_dt`` (the
     base's integration step, default 0.05 s), ``start`` (a Pose2D instead of the
     scenario's start).
     """

@@ -6,8 +6,11 @@ and, being :class:`~vinum_bt.robot.interface.Steppable`, it runs on a simulated 
 that the runner advances between ticks, as fast as the CPU allows.
 
 * ``frame()`` renders lazily: only when asked and when at least one camera period
-  (``1 / min(render_rate_hz, camera.fps)``) of simulated time has passed since the
-  last frame; otherwise it returns the newest frame again, as a topic would.
+  (``1 / camera.fps``, or ``1 / min(render_rate_hz, camera.fps)`` when a lower rate
+  is asked for) of simulated time has passed since the last frame; otherwise it
+  returns the newest frame again, as a topic would. The camera's own rate is the
+  default because the closed loop's looks wait for new frames: a slower simulated
+  camera would charge them time the real one does not.
 * ``navigate(goal)`` pre-empts the previous goal (its task ends CANCELLED with
   ``"preempted"``); the task SUCCEEDS when the follower stops at the goal by its own
   estimate, or FAILS when it has not after a generous deadline.
@@ -69,11 +72,11 @@ class SimRobot(ClosesOnExit):
         *,
         seed: int = 0,
         noise: bool = True,
-        render_rate_hz: float = 5.0,
+        render_rate_hz: float | None = None,
         step_dt: float = 0.05,
         start: Pose2D | None = None,
     ) -> None:
-        if render_rate_hz <= 0 or step_dt <= 0:
+        if (render_rate_hz is not None and render_rate_hz <= 0) or step_dt <= 0:
             raise ValueError("render_rate_hz and step_dt must be positive")
         self.scenario = scenario
         self.profile = profile
@@ -95,7 +98,7 @@ class SimRobot(ClosesOnExit):
             arm_side=profile.arm_side,
         )
         self._arm_rng = np.random.default_rng(arm_seq)
-        self.render_period = 1.0 / min(render_rate_hz, profile.camera.fps)
+        self.render_period = 1.0 / min(render_rate_hz or profile.camera.fps, profile.camera.fps)
         self.step_dt = step_dt
         self._frame: RGBDFrame | None = None
         self._nav: ManualTask | None = None
