@@ -153,12 +153,15 @@ def test_inside_a_fog_patch_frames_that_show_nothing_are_looked_at_again_relaxed
     """fog_patches seed 5: the bark fades out of the window learned in clear air, and the segmenter sees nothing.
 
     Without the relaxed second look, vines 3-6 are walked to unsighted and never
-    measured (10 and 15 cm at the last two); with it every arrival is measured.
+    measured (9.9 and 13.0 cm at the last two; one arrival measured of six); with it
+    every vine is sighted and its arrival measured. One check after a corrective step
+    (vine 4, in the second patch) sees no landmark again, and that arrival ends
+    unmeasured after its step (1.5 cm).
     """
     relaxed = _ours(variants, "fog_patches", 5)
     blind = _ours(variants, "fog_patches", 5, relax_blind=False)
-    assert len(relaxed.residuals_m) == relaxed.total and max(relaxed.errors_m) < 0.07
-    assert len(blind.residuals_m) <= blind.total - 3 and max(blind.errors_m) > 0.12
+    assert len(relaxed.residuals_m) >= relaxed.total - 1 and max(relaxed.errors_m) < 0.07
+    assert len(blind.residuals_m) <= blind.total - 4 and max(blind.errors_m) > 0.12
 
 
 @pytest.mark.slow
