@@ -23,7 +23,7 @@ on a branch, and the mission wants the trunk where it meets the ground. The meth
     of fewer than ``MIN_OUTLINE_PX`` pixels, or one that spans less than ``SPHERE_MIN_ARC``
     around the fitted axis (a sliver of a ball at the image's edge), gives no point at
     all (NaN depth; the pipeline drops the mask): a cone fitted to a short arc is
-    ill-conditioned, and on the lab balls such slivers put the centre 2-7 cm off where
+    ill-conditioned, and on the lab balls such slivers put the centre up to 7 cm off where
     arcs of a quarter turn or more stay within 0.4 cm. Each valid
     depth inside the cone then gives the centre's range (the ray at angle ``b`` from
     the axis meets the front at ``R (cos b - sqrt(sin^2 a - sin^2 b))``); their median
