@@ -112,18 +112,35 @@ def test_near_views_decide_the_tracks_and_so_the_approach_direction_in_the_lab()
 
 
 @pytest.mark.slow
-def test_no_check_is_measured_from_a_sliver_of_the_ball_behind(monkeypatch):
-    # lab_red_balls, Aliengo, seed 7, the camera at its 15 fps: after a corrective step at
-    # the fourth ball the ball behind showed as a sliver in the image's corner, its cone
-    # fit moved 4 cm, and the checks measured the arm 4-5 cm off where it stood 0.1 cm
-    # off; the steps they asked for left it 8.2 cm off. Without slivers the checks
-    # measure from the balls seen whole.
+def test_no_check_is_measured_from_a_sliver_of_a_ball(monkeypatch):
+    # lab_red_balls, Aliengo, the camera at its 15 fps: after a corrective step a
+    # landmark ball can show as a sliver in the image's corner, and the cone fitted to its
+    # short outline arc moves centimetres (seed 7 before landmarks were held within 2 m:
+    # a check measured the arm 4.7 cm off where it stood 0.1 cm off, and the fourth ball
+    # ended 8.2 cm off). Seed 2: with slivers the third ball ends 3.8 cm off, 0.9 without.
     from vinum_bt.bench.accuracy import DEFAULT_CASES, run_mission
 
     lab = DEFAULT_CASES[-1]
-    shipped = run_mission(lab, "ours", 7)
+    shipped = run_mission(lab, "ours", 2)
     monkeypatch.setattr(trunk_point, "SPHERE_MIN_ARC", 0.0)
-    slivers = run_mission(lab, "ours", 7)
+    slivers = run_mission(lab, "ours", 2)
     for score in (shipped, slivers):
         assert score.visited == score.total == 5 and score.false_vines == 0 and score.status == "success"
-    assert max(shipped.errors_m[1:]) < 0.015 < 0.05 < max(slivers.errors_m[1:])
+    assert max(shipped.errors_m) < 0.02 < 0.03 < max(slivers.errors_m)
+
+
+@pytest.mark.slow
+def test_the_lab_measures_with_landmarks_within_two_metres():
+    # lab_red_balls, Aliengo, seed 7: the first ball's sighting took its two landmarks from
+    # the start, 2.1 and 2.9 m off; at 2.9 m the depth noise (0.4 cm x z^2) is 3.4 cm, the
+    # landmarks then disagreed by 3 cm RMS, and the first ball ended 4.3 cm off. The lab
+    # tree holds landmarks within 2 m (`sight_range`).
+    from vinum_bt.bench.accuracy import DEFAULT_CASES
+    from vinum_bt.bench.mission import simulate_mission
+
+    lab = DEFAULT_CASES[-1]
+    near = simulate_mission(lab.tree, lab.scenario, lab.profile, lab.params("ours"), 7)
+    far = simulate_mission(lab.tree, lab.scenario, lab.profile, {**lab.params("ours"), "sight_range": 3.0}, 7)
+    for score in (near, far):
+        assert score.visited == score.total == 5 and score.false_vines == 0 and score.exit_code == 0
+    assert near.errors_m[0] < 0.02 < 0.035 < far.errors_m[0]

@@ -15,6 +15,7 @@ params:
   trunk_point: sphere      # the centre of the ball's silhouette cone (a ball cut by the image edge too); center: the paper's mask centre
   closed_loop: true        # false: the paper's open loop
   residual_tolerance: 0.01 # the Aliengo lands within 2-3 cm open loop: correct what is above 1 cm
+  sight_range: 2.0         # landmarks within 2 m: depth noise (0.4 cm x z^2) is 3.6 cm at 3 m, more than the 1 cm asked for here
   cluster_radius: 0.25     # balls are smaller and closer to the camera than trunks
   row_method: determinant
   look_ahead: 1.5
