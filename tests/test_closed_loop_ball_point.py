@@ -17,6 +17,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from vinum_bt.perception import trunk_point
+from vinum_bt.perception.deproject import deproject
 from vinum_bt.perception.depth import ReliableDepth
 from vinum_bt.perception.pipeline import make_detector
 from vinum_bt.perception.trunk_point import fit_cone, trunk_pixel
@@ -79,8 +80,7 @@ def test_a_sliver_of_a_ball_at_the_image_edge_gives_no_point_a_larger_cap_its_ce
         if not math.isfinite(point.depth):
             dropped.append(x)
             continue
-        k = frame.K
-        centre = np.array([(point.u - k[0, 2]) / k[0, 0], (point.v - k[1, 2]) / k[1, 1], 1.0]) * point.depth
+        centre = deproject(np.array([[point.u, point.v]]), np.array([point.depth]), frame.K, frame.distortion)[0]
         found.append(float(np.linalg.norm(centre - [0.0, 0.5 - radius, x])))  # optical frame, camera 0.5 m up
     assert dropped and min(dropped) == pytest.approx(0.76) and len(found) >= 8
     assert max(found) < 0.004
