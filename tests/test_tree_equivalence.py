@@ -15,6 +15,7 @@ from test_tree_support import make_context
 
 from behaviours.common import CheckValue, Fail, Running, SetValue, Wait
 from vinum_bt.tree import build_tree, load_tree, to_xml, to_yaml
+from vinum_bt.tree.btcpp_nodes import Retry
 from vinum_bt.tree.builder import node_factories
 
 _UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
@@ -65,7 +66,7 @@ def _hand_built(context) -> py_trees.behaviour.Behaviour:
                 ],
             ),
             py_trees.decorators.Inverter("Root.Not", child=leaf(Fail, "Root.Not.Nope", {})),
-            py_trees.decorators.Retry(
+            Retry(  # the tree language's retry: py_trees' own, ticked as BT.CPP ticks it
                 "Root.Again",
                 num_failures=2,
                 child=seq(

@@ -33,8 +33,8 @@ Everything else (``eternal_guard`` and the other py_trees decorators, a parallel
 ``synchronise: false``, BT.CPP's scripts and pre/post conditions, ``Switch``,
 ``IfThenElse`` ...) has no node with the same meaning on the other side and is a
 positioned error, never an approximation. docs/tree-format.md discusses where the
-timing of the mapped nodes differs (BT.CPP retries and repeats synchronous children
-within one tick, py_trees across ticks).
+timing of the mapped nodes differs (a parallel's early return); vinum's ``retry`` and
+``repeat`` re-tick a child within the tick as BT.CPP's do (:mod:`~vinum_bt.tree.btcpp_nodes`).
 """
 
 from __future__ import annotations
