@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from vinum_bt.bench.accuracy import METHODS
 from vinum_bt.bench.robustness import VARIANTS, write_variants
-from vinum_bt.events import Corrected, Looked, Residual, Sighted, Staged
+from vinum_bt.events import Arrived, Corrected, Looked, Residual, Sighted, Staged
 from vinum_bt.geometry.arrival import Sighting, arm_residual, relocate, rigid_fit, step_goal, turn_goal
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.robot.profile import ErrorSpec, MotionSpec
@@ -285,6 +285,34 @@ def _run_scenario(scenario: str, seed: int, params: dict | None = None, **sim):
         robot.close()
         py_trees.blackboard.Blackboard.clear()
     return result, score, events
+
+
+def _checks_after_steps(events: list) -> list[tuple[float, float]]:
+    """(the corrective step's arrival, the accepted residual): mission times of every arrival accepted by the check after a step.
+
+    A look's arrival is left out: after its turn back it is accepted from what the look measured, with no new frame.
+    """
+    pairs = []
+    for before, event in zip(events, events[1:]):
+        after_step = isinstance(event, Residual) and event.data["tries"] >= 1 and not event.data.get("looked")
+        if after_step and isinstance(before, Arrived) and before.data.get("vine_id") is None:
+            pairs.append((before.t, event.t))
+    return pairs
+
+
+@pytest.mark.slow
+def test_the_check_after_a_corrective_step_is_taken_on_the_tick_the_step_ends():
+    # the retry around the steps re-ticks its child within the tick (BT.CPP's timing), and
+    # the check after a step takes one new frame (step_frames: its landmarks were just paired)
+    result, score, events = _run_scenario("default_row", 0)
+    assert result.exit_code == 0 and score.visited == score.total_vines == 8
+    pairs = _checks_after_steps(events)
+    assert len(pairs) >= 5 and all(residual == pytest.approx(step) for step, residual in pairs)
+    assert score.stats()["mean_m"] < 0.03
+    _, slower, slow_events = _run_scenario("default_row", 0, {"step_frames": 2})
+    slow_pairs = _checks_after_steps(slow_events)
+    assert len(slow_pairs) >= 5 and all(residual == pytest.approx(step + 0.1) for step, residual in slow_pairs)  # a second frame: one tick more
+    assert slower.duration > score.duration
 
 
 @pytest.mark.slow
