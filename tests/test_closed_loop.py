@@ -7,7 +7,7 @@ import math
 import numpy as np
 import py_trees
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vinum_bt.bench.accuracy import METHODS
@@ -210,6 +210,26 @@ def test_a_trunk_nearer_another_vines_track_is_not_taken_for_the_target():
     assert take_sighting(4, seen, (0.5, 0.0), row, 0.35, 0.3, rivals=[(1.0, 0.0), (0.0, 0.0)]) is None  # (0.8, 0) is vine 5's
 
 
+@settings(max_examples=60, deadline=None)
+@given(offset=st.floats(0.0, 0.34), others=st.integers(0, 2))
+def test_an_object_seen_alone_is_taken_for_the_target_only_close_to_its_track(offset, others):
+    from vinum_bt.geometry.arrival import take_sighting
+    from vinum_bt.types import RowLine
+
+    # clutter_dense seed 2, with a repeat at BT.CPP's timing (measured, not shipped): the only
+    # object in view after a staging turn stood 26 cm from the target's track, a row post 0.37 m
+    # beyond the trunk; taken for the target, it moved the vine's track, tilted the row line,
+    # and the last vine went unvisited with exit 0 (docs/accuracy.md)
+    row = RowLine(point=(0.0, 0.0), direction=(1.0, 0.0))
+    seen = [(3.0 + offset, 0.0), *[(4.5 + k, 0.1) for k in range(others)]]
+    sighting = take_sighting(11, seen, (3.0, 0.0), row, 0.35, 0.3, lone_radius=0.15)
+    if others or offset <= 0.15:
+        assert sighting is not None and sighting.target == seen[0]  # landmarks beside it: the drift tolerance holds
+    else:
+        assert sighting is None  # alone and far from the track: nothing shows it to be the trunk
+    assert take_sighting(11, seen, (3.0, 0.0), row, 0.35, 0.3) is not None  # without lone_radius: as before
+
+
 def test_the_view_turn_brings_a_trunk_beside_the_camera_into_view():
     from vinum_bt.geometry.viewing import CameraView, view_turn
 
@@ -316,10 +336,10 @@ def test_the_check_after_a_corrective_step_is_taken_on_the_tick_the_step_ends():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("seed", "open_loop_m"), [(0, 0.058), (2, 0.093)])
+@pytest.mark.parametrize(("seed", "open_loop_m"), [(0, 0.068), (4, 0.104)])
 def test_the_row_end_vine_is_measured_by_a_look_at_it_and_the_base_turns_back(seed, open_loop_m):
     # default_row: nothing stands beyond the last vine, so no landmark measures its
-    # arrival; its last leg was open loop (5.8 and 9.3 cm at these seeds). The base now
+    # arrival; its last leg was open loop (6.8 and 10.4 cm at these seeds). The base now
     # turns to see the trunk itself, turns back and corrects from what it saw.
     result, score, events = _run_scenario("default_row", seed)
     assert result.exit_code == 0 and score.visited == score.total_vines == 8 and score.false_vines == 0

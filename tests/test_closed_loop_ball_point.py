@@ -98,14 +98,16 @@ def test_the_arc_an_outline_spans_around_its_cone():
 
 @pytest.mark.slow
 def test_near_views_decide_the_tracks_and_so_the_approach_direction_in_the_lab():
-    # lab_red_balls, Aliengo, seed 4: the local line through the balls in view was 20-35 mrad
-    # off the row (3 cm jitter), so the arm stood 2-5 cm off (mean 2.6) with every relocation
-    # within 0.6 cm. Tracks weighted by range (a ball's view from 1 m decides it) give the row's
-    # tangent instead: 1.3, 0.0, 0.8, 0.3, 0.4 cm.
+    # lab_red_balls, Aliengo: the local line through the balls in view is tens of mrad off
+    # the row (3 cm jitter), so the arm stands centimetres off although every relocation is
+    # within a centimetre. Tracks weighted by range (a ball's view from 1 m decides it) give
+    # the row's tangent instead. Seed 5 (BT.CPP's retry timing, the camera at 15 fps): the
+    # local line 0.1, 4.7, 4.8, 3.3, 2.1 cm; the shipped tree 0.1, 0.5, 0.5, 1.3, 2.3 cm.
+    # (Seed 4 had shown it at 5 fps with py_trees' retry: 2.6 cm against 0.6.)
     from vinum_bt.bench.mission import simulate_mission
 
-    shipped = simulate_mission("lab_red_balls", "lab_red_balls", "aliengo", {}, 4)
-    local_line = simulate_mission("lab_red_balls", "lab_red_balls", "aliengo", {"range_weighting": False, "tangent_window": 0.0}, 4)
+    shipped = simulate_mission("lab_red_balls", "lab_red_balls", "aliengo", {}, 5)
+    local_line = simulate_mission("lab_red_balls", "lab_red_balls", "aliengo", {"range_weighting": False, "tangent_window": 0.0}, 5)
     for score in (shipped, local_line):
         assert score.visited == score.total == 5 and score.false_vines == 0 and score.exit_code == 0
     assert float(np.mean(shipped.errors_m)) < 0.012 < 0.02 < float(np.mean(local_line.errors_m))

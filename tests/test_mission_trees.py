@@ -44,6 +44,18 @@ def test_the_tree_visits_every_vine_and_ends_in_success(tree, scenario, profile,
     assert "row_fitted" in names and "vine_confirmed" in names
 
 
+def test_the_lab_tree_fits_its_row_where_the_papers_determinant_finds_no_line():
+    # lab_red_balls, seed 7: the four balls seen from the start hold no line by eq. 2's
+    # determinant test, and the lab tree (row_method: determinant until 2026-12-24) ended
+    # in FAILURE after 0.2 s, 0 of 5 balls. It fits the row by RANSAC, as the vineyard trees do.
+    from vinum_bt.bench.mission import simulate_mission
+
+    shipped = simulate_mission("lab_red_balls", "lab_red_balls", "aliengo", {}, 7)
+    assert shipped.exit_code == 0 and shipped.visited == shipped.total == 5 and shipped.false_vines == 0
+    determinant = simulate_mission("lab_red_balls", "lab_red_balls", "aliengo", {"row_method": "determinant"}, 7)
+    assert determinant.exit_code != 0 and determinant.visited == 0 and determinant.duration_s < 1.0
+
+
 def test_the_papers_method_is_one_set_of_params_away():
     robot = make_sim_robot("default_row", "hyqreal", seed=0)
     paper = {"closed_loop": False, "row_method": "determinant", "segmenter": "bark", "trunk_point": "center"}

@@ -1,9 +1,9 @@
-"""``retry`` and ``repeat`` tick as BehaviorTree.CPP v4 ticks them, checked tick by tick against BT.CPP itself.
+"""``retry`` ticks as BehaviorTree.CPP v4 ticks ``RetryUntilSuccessful``, checked tick by tick against BT.CPP itself.
 
-A child that ran (RUNNING on an earlier tick) and then fails under a retry, or
-succeeds under a repeat, starts again within the same tick; one that ends on the
-tick it started waits for the next. The closed-loop arrival relies on it: the check
-after a corrective step starts on the tick the step ends (trees/subtrees/closed_loop.yaml).
+A child that ran (RUNNING on an earlier tick) and then fails starts again within the
+same tick; one that fails on the tick it started waits for the next. The closed-loop
+arrival relies on it: the check after a corrective step starts on the tick the step
+ends (trees/subtrees/closed_loop.yaml). ``repeat`` keeps py_trees' timing.
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ class _Check(py_trees.behaviour.Behaviour):
 
 
 def _vinum(decorator: str, count: int, child: str, check_ok: Callable[[int], bool], ticks: int = 12) -> tuple[Log, str]:
-    """The same tree with the tree language's decorator class: ``child`` is walk, check or walk-then-check."""
+    """The same tree with the tree language's ``decorator`` class: ``child`` is walk, check or both (walk then check)."""
     log: Log = []
     tick = [0]
     walk, chk = _Walk(log, tick), _Check(log, tick, check_ok)
@@ -104,15 +104,11 @@ CASES = [
     ("retry", '<RetryUntilSuccessful num_attempts="2"><Sequence><Walk/><Check/></Sequence></RetryUntilSuccessful>', 2, "walk-check", lambda n: False),
     # a check that fails on the tick it starts is tried again on the next tick
     ("retry", '<RetryUntilSuccessful num_attempts="5"><Check/></RetryUntilSuccessful>', 5, "check", lambda n: n >= 2),
-    # a walk repeated: each cycle starts on the tick the one before ended
-    ("repeat", '<Repeat num_cycles="3"><Walk/></Repeat>', 3, "walk", lambda n: True),
-    # an instant child repeated: one cycle a tick
-    ("repeat", '<Repeat num_cycles="3"><Check/></Repeat>', 3, "check", lambda n: True),
 ]
 
 
 @pytest.mark.parametrize(("decorator", "xml", "count", "child", "check_ok"), CASES)
-def test_retry_and_repeat_tick_as_btcpp_does(decorator: str, xml: str, count: int, child: str, check_ok: Callable[[int], bool]) -> None:
+def test_retry_ticks_as_btcpp_does(decorator: str, xml: str, count: int, child: str, check_ok: Callable[[int], bool]) -> None:
     ours = _vinum(decorator, count, child.replace("walk-check", "both"), check_ok)
     theirs = _btcpp(xml, check_ok)
     assert ours == theirs
@@ -139,5 +135,5 @@ def test_the_tree_language_builds_these_classes() -> None:
     root = build_tree(load_tree("demo"), context=None)  # type: ignore[arg-type]
     retries = [node for node in root.iterate() if isinstance(node, py_trees.decorators.Retry)]
     assert retries and all(type(node) is DECORATORS["retry"].cls for node in retries)
-    assert DECORATORS["retry"].cls is not py_trees.decorators.Retry and DECORATORS["repeat"].cls is not py_trees.decorators.Repeat
-    assert DECORATORS["retry"].xml_tag == "Retry" and DECORATORS["repeat"].xml_tag == "Repeat"  # py_trees' XML tags and parameters
+    assert DECORATORS["retry"].cls is not py_trees.decorators.Retry and DECORATORS["retry"].xml_tag == "Retry"  # py_trees' XML tag and parameter
+    assert DECORATORS["repeat"].cls is py_trees.decorators.Repeat

@@ -17,7 +17,7 @@ params:
   residual_tolerance: 0.01 # the Aliengo lands within 2-3 cm open loop: correct what is above 1 cm
   sight_range: 2.0         # landmarks within 2 m: depth noise (0.4 cm x z^2) is 3.6 cm at 3 m, more than the 1 cm asked for here
   cluster_radius: 0.25     # balls are smaller and closer to the camera than trunks
-  row_method: determinant
+  row_method: ransac       # as on the vineyard rows; determinant (the paper's eq. 2) finds no line through seed 7's four balls
   look_ahead: 1.5
 tree:
   subtree: {id: row_mission, name: LabRedBalls}

@@ -33,8 +33,9 @@ Everything else (``eternal_guard`` and the other py_trees decorators, a parallel
 ``synchronise: false``, BT.CPP's scripts and pre/post conditions, ``Switch``,
 ``IfThenElse`` ...) has no node with the same meaning on the other side and is a
 positioned error, never an approximation. docs/tree-format.md discusses where the
-timing of the mapped nodes differs (a parallel's early return); vinum's ``retry`` and
-``repeat`` re-tick a child within the tick as BT.CPP's do (:mod:`~vinum_bt.tree.btcpp_nodes`).
+timing of the mapped nodes differs (a parallel's early return; BT.CPP repeats a child
+within one tick, py_trees across ticks); vinum's ``retry`` re-ticks a failed child within
+the tick as BT.CPP's does (:mod:`~vinum_bt.tree.btcpp_nodes`).
 """
 
 from __future__ import annotations

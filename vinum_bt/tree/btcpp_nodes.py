@@ -1,4 +1,4 @@
-"""py_trees forms of BT.CPP v4 nodes: two py_trees has no class for, and BT.CPP's retry and repeat timing.
+"""py_trees forms of BT.CPP v4 nodes: two py_trees has no class for, and BT.CPP's retry timing.
 
 A BT.CPP tree read by vinum keeps BT.CPP's meaning, so these two nodes of BT.CPP's
 standard library are given py_trees classes with BT.CPP's behaviour:
@@ -11,25 +11,23 @@ standard library are given py_trees classes with BT.CPP's behaviour:
   again after the child finished.
 
 They are the tree language's ``sequence_with_memory`` and ``delay`` node types
-(:mod:`~vinum_bt.tree.kinds`). Its ``retry`` and ``repeat`` are py_trees' own
-decorators, with py_trees' parameters, ticked as BT.CPP v4 ticks its
-``RetryUntilSuccessful`` and ``Repeat``:
-
-* :class:`Retry` and :class:`Repeat` -- a child that ran (RUNNING on an earlier tick)
-  and then fails (retry) or succeeds (repeat) is ticked again *within the same tick*,
-  as long as attempts or cycles are left; a child that ends on the tick it started is
-  ticked again on the next tick. py_trees' own classes always wait a tick, which
-  costs a closed-loop arrival one idle tick between a corrective step and the check
-  after it (``trees/subtrees/closed_loop.yaml``).
+(:mod:`~vinum_bt.tree.kinds`). Its ``retry`` is py_trees' own decorator, with
+py_trees' parameter, ticked as BT.CPP v4 ticks its ``RetryUntilSuccessful``
+(:class:`Retry`): a child that ran (RUNNING on an earlier tick) and then fails is
+tried again *within the same tick*, as long as attempts are left; a child that fails
+on the tick it started is tried again on the next tick. py_trees' own class always
+waits a tick, which cost a closed-loop arrival one idle tick between a corrective
+step and the check after it (``trees/subtrees/closed_loop.yaml``). ``repeat`` keeps
+py_trees' timing (docs/tree-format.md).
 """
 
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 
 import py_trees
 from py_trees.common import Status
 
-__all__ = ["SequenceWithMemory", "Delay", "Retry", "Repeat"]
+__all__ = ["SequenceWithMemory", "Delay", "Retry"]
 
 
 class SequenceWithMemory(py_trees.composites.Sequence):
@@ -74,43 +72,21 @@ class Delay(py_trees.decorators.Decorator):
             self._ready_at = None
 
 
-def _tick_again_at_once(decorator: py_trees.decorators.Decorator, again: Status, more: Callable[[], bool], count: Callable[[], None]) -> Iterator[py_trees.behaviour.Behaviour]:
-    """Tick ``decorator`` (a Retry or Repeat) the way BT.CPP v4 does: re-tick its child in this tick while it ran and ended ``again``.
-
-    ``more()`` says whether an attempt or cycle is left after this one; ``count()``
-    records the one that just ended (the decorator's ``update`` records the last).
-    """
-    if decorator.status != Status.RUNNING:
-        decorator.initialise()
-    child = decorator.decorated
-    while True:
-        ran = child.status == Status.RUNNING
-        yield from child.tick()
-        if not (ran and child.status == again and more()):
-            break
-        count()
-    status = decorator.update()
-    if status != Status.RUNNING:
-        decorator.stop(status)
-    decorator.status = status
-    yield decorator
-
-
 class Retry(py_trees.decorators.Retry):
     """py_trees' Retry (``num_failures`` attempts), ticked as BT.CPP's RetryUntilSuccessful: a child that fails after running is tried again at once."""
 
     def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
-        def count() -> None:
-            self.failures += 1
-
-        yield from _tick_again_at_once(self, Status.FAILURE, lambda: self.failures + 1 < self.num_failures, count)
-
-
-class Repeat(py_trees.decorators.Repeat):
-    """py_trees' Repeat (``num_success`` cycles, -1 forever), ticked as BT.CPP's Repeat: a child that succeeds after running starts again at once."""
-
-    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
-        def count() -> None:
-            self.success += 1
-
-        yield from _tick_again_at_once(self, Status.SUCCESS, lambda: self.num_success == -1 or self.success + 1 < self.num_success, count)
+        if self.status != Status.RUNNING:
+            self.initialise()
+        child = self.decorated
+        while True:
+            ran = child.status == Status.RUNNING
+            yield from child.tick()
+            if not (ran and child.status == Status.FAILURE and self.failures + 1 < self.num_failures):
+                break
+            self.failures += 1  # this attempt failed; ``update`` counts the last one
+        status = self.update()
+        if status != Status.RUNNING:
+            self.stop(status)
+        self.status = status
+        yield self

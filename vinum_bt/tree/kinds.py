@@ -7,8 +7,8 @@ py_trees decorator is available under its snake_case name (``retry``,
 ``running_is_failure``, ``oneshot`` ...) with exactly its own parameters. Two BT.CPP
 v4 nodes py_trees lacks are added (:mod:`~vinum_bt.tree.btcpp_nodes`):
 ``sequence_with_memory`` and ``delay``; py_trees' XML dialect has no form for them.
-``retry`` and ``repeat`` keep py_trees' classes' parameters and XML tags but tick as
-BT.CPP v4's do (a child that ran is re-ticked within the tick).
+``retry`` keeps py_trees' class's parameters and XML tag but ticks as BT.CPP v4's
+does (a child that ran and failed is tried again within the tick).
 
 This module also holds the one conversion of literals used everywhere: a YAML or XML
 literal is turned into the string form py_trees' ``convert_str_to_type`` accepts
@@ -28,7 +28,7 @@ import py_trees
 from py_trees.parsers.behaviour_tree_xml import DECORATOR_NODES
 from py_trees.ports_utils import collect_type_hints, convert_str_to_type
 
-from vinum_bt.tree.btcpp_nodes import Delay, Repeat, Retry, SequenceWithMemory
+from vinum_bt.tree.btcpp_nodes import Delay, Retry, SequenceWithMemory
 from vinum_bt.validate import MAX_SECONDS, Range, check_number
 
 __all__ = [
@@ -128,8 +128,8 @@ def _decorator_params(cls: type) -> dict[str, ParamInfo]:
 DECORATORS: dict[str, DecoratorKind] = {
     _snake(cls.__name__): DecoratorKind(_snake(cls.__name__), cls, _decorator_params(cls)) for cls in sorted(DECORATOR_NODES.values(), key=lambda c: c.__name__)
 }
-# retry and repeat: py_trees' classes and parameters, ticked as BT.CPP v4 ticks them (btcpp_nodes)
-DECORATORS.update({kind: DecoratorKind(kind, cls, _decorator_params(cls)) for kind, cls in (("retry", Retry), ("repeat", Repeat))})
+# retry: py_trees' class and parameters, ticked as BT.CPP v4 ticks RetryUntilSuccessful (btcpp_nodes)
+DECORATORS["retry"] = DecoratorKind("retry", Retry, _decorator_params(Retry))
 # py_trees' XML dialect: its tags (lower case) -> decorator kinds; the BT.CPP-only ones are added below.
 DECORATORS_BY_TAG: dict[str, DecoratorKind] = {kind.xml_tag.lower(): kind for kind in DECORATORS.values()}
 DECORATORS["delay"] = DecoratorKind("delay", Delay, _decorator_params(Delay))
