@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import shutil
+from pathlib import Path
 
 import numpy as np
 import py_trees
@@ -12,7 +14,7 @@ from hypothesis import strategies as st
 
 from vinum_bt.bench.accuracy import METHODS
 from vinum_bt.bench.robustness import VARIANTS, write_variants
-from vinum_bt.events import Arrived, Corrected, Looked, Residual, Sighted, Staged
+from vinum_bt.events import Arrived, Corrected, GoalSent, Looked, Reached, Residual, Sighted, Staged
 from vinum_bt.geometry.arrival import Sighting, arm_residual, relocate, rigid_fit, step_goal, turn_goal
 from vinum_bt.geometry.clustering import ClusterFilter
 from vinum_bt.robot.profile import ErrorSpec, MotionSpec
@@ -377,47 +379,71 @@ def test_the_walk_to_the_row_end_vine_ends_turned_to_see_it_which_saves_the_look
     assert abs(score.arrivals[-1].heading_error_rad - on_the_spot.arrivals[-1].heading_error_rad) < 0.03
 
 
+def _narrowed_look_gate(tmp_path: Path, gate: float) -> Path:
+    """A copy of the shipped trees whose CheckArrival leaves take ``look_gate: gate`` (a port the trees leave at its default)."""
+    trees = tmp_path / "trees"
+    shutil.copytree(Path(__file__).parent.parent / "trees", trees)
+    closed_loop = trees / "subtrees" / "closed_loop.yaml"
+    text = closed_loop.read_text()
+    check = 'track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", tries: "${correction_tries}"}'
+    assert text.count(check) == 2  # CheckArrival and FinalCheck
+    closed_loop.write_text(text.replace(check, check[:-1] + f", look_gate: {gate}}}"))
+    return trees / "vineyard_row.yaml"
+
+
 @pytest.mark.slow
-def test_a_look_that_saw_something_else_than_the_trunk_is_not_used():
-    # fog, seed 5: fog took most of the depth at the look's 0.4 m range, the point
-    # measured stood 14 cm from the trunk, and the step it asked for (24 cm) put the arm
-    # at no vine: a false vine, the true last vine never visited, exit 0. A look that
-    # puts the arm base past `look_gate` (0.2 m) is not used.
-    # With the look on the walk (look_on_walk), the walk ends turned and the first look
-    # falls inside the gate (13 cm); the step it asks for is measured again at 26 cm: the
-    # two disagree by more than a step can drift, so neither is used, the base turns back
-    # where the look began, and the arrival is reported unmeasured. On the spot
-    # (look_on_walk false) the look is past the gate, as before. The camera at 5 fps,
-    # the simulator's default when these looks were found: at the ZED's 15 fps the
-    # looks of this seed catch frames the fog left the trunk's depth in.
-    result, score, events = _run_scenario("fog", 5, render_rate_hz=5.0)
-    assert score.visited == score.total_vines == 8 and score.false_vines == 0
-    assert result.exit_code == 0
+def test_a_look_that_puts_the_arm_base_past_its_gate_is_not_used(tmp_path):
+    # fog, seed 5 (the camera at 5 fps, py_trees' retry): fog took most of the depth at the
+    # look's 0.4 m range, the point measured stood 14 cm from the trunk, and the step it
+    # asked for (24 cm) put the arm at no vine: a false vine, the true last vine never
+    # visited, exit 0. Since then a look that puts the arm base past `look_gate` (0.2 m)
+    # is not used. With the retry at BT.CPP's timing no fog seed of 0-39 gives such a look
+    # (the largest, seed 15's last vine, is a true 16 cm), so the gate is narrowed to 5 cm
+    # in a copy of the trees: that look is then past it, and the arrival goes unmeasured.
+    _, shipped, shipped_events = _run_scenario("fog", 15)
+    looks = [e.data for e in shipped_events if isinstance(e, Looked) and e.data["vine_id"] == 8]
+    assert looks and looks[0]["seen"] and looks[0]["used"] and looks[0]["residual_m"] > 0.1
+    py_trees.blackboard.Blackboard.clear()
+    robot = make_sim_robot("fog", "hyqreal", seed=15)
+    try:
+        context = MissionContext(robot=robot)
+        events: list = []
+        context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
+        result = Runner(build_tree(load_tree(_narrowed_look_gate(tmp_path, 0.05)), context), context, rate_hz=10.0, max_time=600.0).run()
+        narrowed = robot.score()
+    finally:
+        robot.close()
+        py_trees.blackboard.Blackboard.clear()
+    looks = [e.data for e in events if isinstance(e, Looked) and e.data["vine_id"] == 8]
+    assert looks and looks[0]["seen"] and looks[0]["used"] is False and looks[0]["residual_m"] > 0.05
     last = [e.data for e in events if isinstance(e, Residual) and e.data["vine_id"] == 8][-1]
-    assert not last["measured"] and "disagree" in last["reason"]
-    _, spot, spot_events = _run_scenario("fog", 5, {"look_on_walk": False}, render_rate_hz=5.0)
-    assert spot.visited == spot.total_vines == 8 and spot.false_vines == 0
-    looks = [e.data for e in spot_events if isinstance(e, Looked) and e.data["vine_id"] == 8]
-    assert looks and looks[0]["seen"] and looks[0]["used"] is False and looks[0]["residual_m"] > 0.2
+    assert not last["measured"] and not last.get("looked")
+    assert result.exit_code == 0 and narrowed.visited == narrowed.total_vines == 8 and narrowed.false_vines == 0
+    assert abs(narrowed.arrivals[-1].heading_error_rad) < 0.1  # turned back, unmeasured
 
 
 @pytest.mark.slow
 def test_a_look_asked_for_by_an_arrival_measured_against_the_map_turns_back_before_the_arm_starts(tmp_path):
-    # clutter_dense seed 3 (the robustness benchmark's eight stakes among and beside the
-    # row), the camera at the ZED's full 15 fps: a vine is walked to unsighted and
-    # measured against the map's tracks, and the measurement after its corrective step
-    # disagrees with the one before, so the base turns to look at the vine itself. That
-    # look was neither measured nor turned back: the arrival ended there, the base still
-    # turned 0.53 rad from the row, where the arm would have started. (The vine was a
-    # track 0.37 m off the row line: at the `lateral_tolerance` of then, 0.4 m; at
-    # today's 0.25 it is not taken for a vine, and this path is not reached.)
+    # A vine walked to unsighted is measured against the map's tracks; when the measurement
+    # after its corrective step disagrees with the one before, the base turns to look at
+    # the vine itself. That look was once neither measured nor turned back: the arrival
+    # ended there, the base still turned 0.53 rad from the row, where the arm would have
+    # started (clutter_dense seed 3, the camera at 15 fps, py_trees' retry). With the
+    # retry at BT.CPP's timing the path shows at clutter_dense seed 10 (vine 8, whose look
+    # sees nothing). That run fits its row through the clutter from the start (1 of 6
+    # vines, 3 false, exit 4 naming the 5 missing; docs/accuracy.md): the heading checked
+    # is the approach's, not the row's.
     variant = next(v for v in VARIANTS if v.name == "clutter_dense")
     scenario = write_variants(tmp_path)["clutter_dense"]
-    _, score, events = _run_scenario(str(scenario), 3, {**METHODS["ours"], **variant.params, "lateral_tolerance": 0.4})
-    assert score.visited == score.total_vines == 6 and score.false_vines == 0
-    assert max(abs(a.heading_error_rad) for a in score.arrivals) < 0.15, "every arrival stands along the row: a look always turns back"
+    _, _, events = _run_scenario(str(scenario), 10, {**METHODS["ours"], **variant.params})
     unsighted = {e.data["vine_id"] for e in events if isinstance(e, Sighted) and not e.data["seen"]}
-    assert any(isinstance(e, Looked) and e.data["vine_id"] in unsighted for e in events), "the look at a vine walked to unsighted is measured"
+    looked = {e.data["vine_id"] for e in events if isinstance(e, Looked) and e.data["vine_id"] in unsighted}
+    assert looked, "a vine walked to unsighted is looked at"
+    for vine_id in looked:
+        approach_yaw = [e.data["goal"].yaw for e in events if isinstance(e, GoalSent) and e.data["vine_id"] == vine_id][-1]
+        reached = next(k for k, e in enumerate(events) if isinstance(e, Reached) and e.data["vine_id"] == vine_id)
+        stood = [e.data["pose"] for e in events[:reached] if isinstance(e, Arrived)][-1]
+        assert abs(wrap_angle(stood.yaw - approach_yaw)) < 0.15, "turned back along the approach before the arm starts"
 
 
 @pytest.mark.slow
