@@ -14,6 +14,9 @@ the first fit (0: the robot starts facing down the row, as the paper's does), an
 every update stays within it of the robot's direction of travel; with ``spacing`` the
 row's trunks keep that spacing. A line across the row or a line of stakes at another
 spacing is never fitted as the row: RANSAC searches on among the lines that agree.
+Without a spacing, a line of stakes nearer the robot than the row is still not worked:
+RANSAC takes a second line as the row's other side only across an alley of
+``min_alley`` (by default the profile's ``offset_d`` plus half its body width).
 """
 
 from __future__ import annotations
@@ -74,6 +77,11 @@ class FitRow(MissionLeaf):
             float, description="fits further than this (rad) off the row heading, or later off the direction of travel, are rejected; pi/2 accepts any", default_value=0.6
         ),
         "spacing": PortInformation(float, description="the row's vine spacing (m) when known: a line whose trunks do not keep it is not the row; 0 unknown", default_value=0.0),
+        "min_alley": PortInformation(
+            float,
+            description="ransac: a second line whose vines stand nearer than this (metres) to the first is not the row's other side; < 0 uses the robot profile's offset_d plus half its body width (the alley it must stand in), 0 accepts any",
+            default_value=-1.0,
+        ),
         "side": PortInformation(
             RowSideChoice,
             description="initial fit: the nearest line, or the nearest on the robot's left / right; arm: on the robot profile's arm side",
@@ -83,7 +91,13 @@ class FitRow(MissionLeaf):
     OUTPUT_PORTS = {
         "row": PortInformation(RowLine, description="the working row line: first trunk, direction of travel, side, inlier ids"),
     }
-    PORT_RANGES = {"window": Range(0.0, 1000.0), "row_heading": Range(-math.pi, math.pi), "heading_tolerance": Range(0.0, 1.6, positive=True), "spacing": Range(0.0, 20.0)}
+    PORT_RANGES = {
+        "window": Range(0.0, 1000.0),
+        "row_heading": Range(-math.pi, math.pi),
+        "heading_tolerance": Range(0.0, 1.6, positive=True),
+        "spacing": Range(0.0, 20.0),
+        "min_alley": Range(-1.0, 20.0),
+    }
 
     def update(self) -> Status:
         method = str(self.get_input("method"))
@@ -96,6 +110,10 @@ class FitRow(MissionLeaf):
         heading = pose.yaw + (0.0 if previous is not None else float(self.get_input("row_heading")))
         tolerance = float(self.get_input("heading_tolerance"))
         prior = RowPrior(heading, max_angle=tolerance, spacing=float(self.get_input("spacing"))) if tolerance < math.pi / 2 else None
+        min_alley = float(self.get_input("min_alley"))
+        if min_alley < 0:
+            profile = self.context.robot.profile
+            min_alley = profile.approach_offset + 0.5 * profile.body.size[1]
 
         def fit(with_prior: RowPrior | None) -> RowFit | None:
             return fit_row(
@@ -112,6 +130,7 @@ class FitRow(MissionLeaf):
                 window=float(self.get_input("window")),
                 side=side,
                 prior=with_prior,
+                min_alley=min_alley,
             )
 
         found = fit(prior)

@@ -429,13 +429,11 @@ def test_a_look_asked_for_by_an_arrival_measured_against_the_map_turns_back_befo
     # the vine itself. That look was once neither measured nor turned back: the arrival
     # ended there, the base still turned 0.53 rad from the row, where the arm would have
     # started (clutter_dense seed 3, the camera at 15 fps, py_trees' retry). With the
-    # retry at BT.CPP's timing the path shows at clutter_dense seed 10 (vine 8, whose look
-    # sees nothing). That run fits its row through the clutter from the start (1 of 6
-    # vines, 3 false, exit 4 naming the 5 missing; docs/accuracy.md): the heading checked
-    # is the approach's, not the row's.
+    # retry at BT.CPP's timing and the row fit that keeps to one of two lines with no alley
+    # between them, the path shows at clutter_dense seed 28 (vine 6; seeds 0-63 scanned).
     variant = next(v for v in VARIANTS if v.name == "clutter_dense")
     scenario = write_variants(tmp_path)["clutter_dense"]
-    _, _, events = _run_scenario(str(scenario), 10, {**METHODS["ours"], **variant.params})
+    _, _, events = _run_scenario(str(scenario), 28, {**METHODS["ours"], **variant.params})
     unsighted = {e.data["vine_id"] for e in events if isinstance(e, Sighted) and not e.data["seen"]}
     looked = {e.data["vine_id"] for e in events if isinstance(e, Looked) and e.data["vine_id"] in unsighted}
     assert looked, "a vine walked to unsighted is looked at"

@@ -91,6 +91,53 @@ def test_ransac_finds_both_sides_and_the_centre_line():
     assert abs(-math.sin(0.3) * rel[0] + math.cos(0.3) * rel[1]) < 1e-6  # midway: on the robot's line
 
 
+@given(
+    stakes=st.integers(2, 4),
+    beside=st.floats(0.45, 1.0),
+    tilt=st.floats(-0.12, 0.12),
+    start=st.floats(0.2, 1.2),
+    gap=st.floats(0.4, 0.9),
+    seed=st.integers(0, 1000),
+)
+def test_a_line_of_stakes_too_near_the_row_for_an_alley_is_not_worked_as_the_row(stakes, beside, tilt, start, gap, seed):
+    # clutter_dense seeds 10 and 13: three stakes lined up a metre beside a row of four
+    # trunks, between the row and the robot; RANSAC took them for the row's other side and
+    # the nearest line, the stakes, was worked (seed 13: 0 of 6 vines, exit 0). No robot can
+    # stand between two lines this close to work either, so one of them is clutter
+    row = _row(stakes + 1, 0.0, (0.0, 0.0))
+    u = np.array([math.cos(tilt), math.sin(tilt)])
+    line = [tuple(np.array([start, -beside]) + u * gap * k * (1 + 0.5 * (k % 2))) for k in range(stakes)]
+    assume(min(abs(y) for _, y in line) >= 0.4 and max(abs(y) for _, y in line) <= 1.15)  # off the row, short of the robot's side
+    tracks = _tracks(row + line)
+    robot = Pose2D(-1.5, -1.2, 0.0)
+    fit = fit_row(tracks, robot, method="ransac", ransac_threshold=0.1, seed=seed, min_alley=1.2)
+    assert fit is not None
+    assert set(fit.working.inlier_ids) == set(range(1, stakes + 2)) and len(fit.lines) == 1  # the row, and no other side
+
+
+def test_two_lines_with_no_alley_between_them_and_as_many_trunks_the_one_along_the_prior_heading_is_the_row():
+    # clutter_dense seed 14: three trunks of the row (one hidden) and three stakes nearer the
+    # robot, 0.19 rad off the row: on a tie the heading the mission was given decides
+    from vinum_bt.geometry.rowfit import RowPrior
+
+    row = [(0.0, 0.0), (0.8, 0.0), (4.0, 0.0)]
+    stakes = [(0.37, -0.46), (0.91, -0.49), (1.91, -0.75)]
+    tracks = _tracks(row + stakes)
+    robot = Pose2D(-1.5, -1.0, 0.0)
+    fit = fit_row(tracks, robot, method="ransac", prior=RowPrior(0.0), min_alley=1.2)
+    assert fit is not None and set(fit.working.inlier_ids) == {1, 2, 3}
+    nearest = fit_row(tracks, robot, method="ransac", prior=RowPrior(0.0))
+    assert nearest is not None and set(nearest.working.inlier_ids) == {4, 5, 6}  # without the alley rule: the nearer line, the stakes
+
+
+def test_two_rows_an_alley_apart_stay_the_two_sides_and_the_nearer_is_worked():
+    near = _row(5, 0.0, (0.0, 0.0))
+    far = _row(5, 0.0, (0.0, -2.2))
+    fit = fit_row(_tracks(near + far), Pose2D(-1.5, -0.8, 0.0), method="ransac", ransac_threshold=0.1, min_alley=1.2)
+    assert fit is not None and len(fit.lines) == 2 and fit.centre is not None
+    assert set(fit.working.inlier_ids) == set(range(1, 6))
+
+
 def test_update_refines_the_row_with_new_vines_and_keeps_the_direction():
     first = fit_row(_tracks(_row(3, 0.0, (0.0, 1.0))), Pose2D(-0.5, 0.0, 0.0), method="determinant", epsilon=0.05)
     assert first is not None

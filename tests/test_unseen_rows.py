@@ -64,6 +64,11 @@ them; docs/accuracy.md, "Robustness"):
   grass's own hue and nearly its saturation; no colour window holds them and not the
   ground, and the run ended 4/6, exit 4. Colours of the ground now count as bark where
   the frame's depth shows the pixel standing clear of the ground.
+* clutter_dense seeds 10, 13 and 14: three stakes lined up a metre beside the row,
+  between it and the robot, were taken for the row's other side, and the nearer line
+  was worked (seed 13: 0 of 6 vines, 3 false, exit 0). Two lines with no alley between
+  them that the robot could stand in are not both the row: the one holding more
+  trunks is, on a tie the one along the row heading the mission was given.
 * fog_patches seeds 3 and 5: inside a patch the bark fades out of the window the
   segmenter learned in clear air, and the sighting, the check and the look all saw
   nothing (18.3 cm; 10 and 15). Frames that show no object at all are now looked at
@@ -106,6 +111,9 @@ def _ours(variants, name: str, seed: int, **extra):
         ("clutter_beside", 3, 0.15),
         ("clutter_dense", 3, 0.2),  # vine 3: 16.5 cm (41 before the landmarks paired under one drift)
         ("clutter_dense", 5, 0.15),
+        ("clutter_dense", 10, 0.1),  # three stakes a metre beside the row worked as the row: 1/6, 3 false vines, exit 4
+        ("clutter_dense", 13, 0.1),  # the same: 0/6, 3 false vines, exit 0
+        ("clutter_dense", 14, 0.1),  # three stakes and three trunks, the stakes nearer: 0/6, exit 4
         ("posts_wooden", 0, 0.15),
         ("posts_wooden", 2, 0.15),
         ("posts_wooden", 5, 0.15),

@@ -10,7 +10,12 @@ initial fit by the chosen method:
   and their centre line.
 
 The working line (the one whose vines the robot visits) is the determinant line, or
-the RANSAC line nearest the robot. ``side`` narrows the initial choice to the lines
+the RANSAC line nearest the robot. Two RANSAC lines are the row's two sides only with
+an alley of ``min_alley`` between them, where the robot can stand to work either;
+closer together, one of them is clutter, and only the one holding more trunks (of
+those ``side`` and the prior allow; on a tie the one nearer the prior's heading) is
+kept: a line of three stakes a metre beside a row of four, nearer the
+robot than the row, is not worked as the row. ``side`` narrows the initial choice to the lines
 on the robot's ``left`` or ``right`` (seen along its heading): a robot that works
 both sides of a row, arm on its left, walks down with one line on its left, turns
 at the row's end and walks back with the other line on its left.
@@ -91,6 +96,26 @@ def heading_gap(line: RowLine, heading: float) -> float:
     """The angle (radians, 0 to pi/2) between the line, either way along it, and ``heading``."""
     cos = abs(line.direction[0] * math.cos(heading) + line.direction[1] * math.sin(heading))
     return math.acos(min(1.0, cos))
+
+
+def _alley(a: RowLine, b: RowLine, pts: np.ndarray, ids: Sequence[int]) -> float:
+    """The width (metres) between two lines: the least distance of either's trunks from the other line."""
+    where = {i: k for k, i in enumerate(ids)}
+
+    def least(trunks_of: RowLine, line: RowLine) -> float:
+        trunks = pts[[where[i] for i in trunks_of.inlier_ids if i in where]]
+        return float(perpendicular_distances(trunks, np.array(line.point), np.array(line.direction)).min()) if len(trunks) else math.inf
+
+    return min(least(b, a), least(a, b))
+
+
+def _stronger(lines: Sequence[RowLine], robot: Pose2D, prior: RowPrior | None) -> RowLine:
+    """Of lines that cannot all be the row, the one holding the most trunks; on a tie the one along the prior's heading, else the nearest."""
+    most = max(len(line.inlier_ids) for line in lines)
+    best = [line for line in lines if len(line.inlier_ids) == most]
+    if prior is not None:
+        return min(best, key=lambda line: heading_gap(line, prior.heading))
+    return _nearest_line(best, robot)
 
 
 def _nearest_line(lines: Sequence[RowLine], robot: Pose2D) -> RowLine:
@@ -179,6 +204,7 @@ def fit_row(
     side: str = "nearest",
     prior: RowPrior | None = None,
     window: float = 0.0,
+    min_alley: float = 0.0,
 ) -> RowFit | None:
     """Fit (or update) the row through the confirmed ``tracks``; None when no line can be found.
 
@@ -188,6 +214,9 @@ def fit_row(
     ``window`` (updates only): when positive, only the band's trunks within this many
     metres along the row of the robot (at least the ``min_points`` nearest) refine the
     line, so the working line follows a curved row as a local tangent instead of its chord.
+    ``min_alley`` (RANSAC): two lines nearer than this (metres) to each other are not the
+    row's two sides; of those ``side`` and ``prior`` allow, only the one holding more
+    trunks is kept (on a tie the one nearer the prior's heading, without a prior the nearer).
     """
     if method not in ROW_METHODS:
         raise ValueError(f"unknown row-fit method {method!r}; use one of {', '.join(ROW_METHODS)}")
@@ -203,7 +232,7 @@ def fit_row(
         if method == "ransac":
             outside = np.flatnonzero(~np.isin(ids, working.inlier_ids))
             others = ransac_rows(pts[outside], [ids[k] for k in outside], robot, ransac_threshold, ransac_iterations, min_points, seed)
-            lines += [o for o in others if is_other_side(working, o, ransac_threshold)][:1]
+            lines += [o for o in others if is_other_side(working, o, ransac_threshold) and _alley(working, o, pts, ids) >= min_alley][:1]
     elif method == "determinant":
         line = determinant_row(pts, ids, (robot.x, robot.y), epsilon, min_points)
         if line is None or side not in ("nearest", line.side) or (prior is not None and not prior.accepts(line, pts, ids)):
@@ -216,6 +245,10 @@ def fit_row(
         eligible = [line for line in lines if side in ("nearest", line.side) and (prior is None or prior.accepts(line, pts, ids))]
         if not eligible:
             return None
-        working = _nearest_line(eligible, robot)
+        if len(lines) == 2 and _alley(lines[0], lines[1], pts, ids) < min_alley:  # no alley between them: one is clutter
+            working = _stronger(eligible, robot, prior)
+            lines = [working]
+        else:
+            working = _nearest_line(eligible, robot)
     centre = centre_line(lines[0], lines[1]) if len(lines) == 2 else None
     return RowFit(working=working, lines=tuple(lines), centre=centre)
