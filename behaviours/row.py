@@ -79,7 +79,7 @@ class FitRow(MissionLeaf):
         "spacing": PortInformation(float, description="the row's vine spacing (m) when known: a line whose trunks do not keep it is not the row; 0 unknown", default_value=0.0),
         "min_alley": PortInformation(
             float,
-            description="ransac: a second line whose vines stand nearer than this (metres) to the first is not the row's other side; < 0 uses the robot profile's offset_d plus half its body width (the alley it must stand in), 0 accepts any",
+            description="ransac: a second line whose vines stand nearer than this (metres) to the first is not the row's other side; < 0 uses the robot profile's alley width (offset_d plus half its body width), 0 accepts any",
             default_value=-1.0,
         ),
         "side": PortInformation(
@@ -112,8 +112,7 @@ class FitRow(MissionLeaf):
         prior = RowPrior(heading, max_angle=tolerance, spacing=float(self.get_input("spacing"))) if tolerance < math.pi / 2 else None
         min_alley = float(self.get_input("min_alley"))
         if min_alley < 0:
-            profile = self.context.robot.profile
-            min_alley = profile.approach_offset + 0.5 * profile.body.size[1]
+            min_alley = self.context.robot.profile.alley_width
 
         def fit(with_prior: RowPrior | None) -> RowFit | None:
             return fit_row(

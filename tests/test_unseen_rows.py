@@ -77,6 +77,9 @@ them; docs/accuracy.md, "Robustness"):
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import pytest
 
 from vinum_bt.bench.accuracy import METHODS
@@ -179,3 +182,34 @@ def test_in_a_close_row_the_clustering_window_narrows_so_a_post_is_not_averaged_
     fixed = _ours(variants, "posts_close", 0, cluster_spacing_fraction=0.0)
     assert (narrowed.visited, narrowed.false_vines) == (narrowed.total, 0)
     assert fixed.visited < fixed.total and fixed.false_vines > 0
+
+
+def _with_ports(tmp_path: Path, fit_row: dict[str, float], row_complete: dict[str, float]) -> Path:
+    """A copy of the shipped trees whose row mission's FitRow and RowComplete take these ports besides their own."""
+    trees = tmp_path / "trees"
+    shutil.copytree(Path(__file__).parent.parent / "trees", trees)
+    mission = trees / "subtrees" / "row_mission.yaml"
+    text = mission.read_text()
+    fit_anchor = '                side: "${row_side}"\n'
+    complete_anchor = 'same_vine_fraction: "${same_vine_fraction}"}'
+    assert text.count(fit_anchor) == 1 and text.count(complete_anchor) == 1
+    text = text.replace(fit_anchor, fit_anchor + "".join(f"                {k}: {v}\n" for k, v in fit_row.items()))
+    text = text.replace(complete_anchor, complete_anchor[:-1] + "".join(f", {k}: {v}" for k, v in row_complete.items()) + "}")
+    mission.write_text(text)
+    return trees / "vineyard_row.yaml"
+
+
+@pytest.mark.slow
+def test_a_worked_line_of_stakes_with_the_row_an_alley_s_width_beside_it_ends_the_run_incomplete(variants, tmp_path):
+    """clutter_dense seed 13, the row fit left to take the nearer of two lines (``min_alley: 0``).
+
+    Three stakes lined up a metre beside the row are worked as the row; the row's four
+    trunks stand 0.84-1.33 m from that line. Within the old 1 m reach of ``RowComplete``'s
+    check only one of them did, and the run exited 0 with 0 of 6 vines; within the
+    profile's alley width (1.2 m on HyQReal) three do: the run ends incomplete and says why.
+    """
+    params = {**METHODS["ours"], **_PARAMS["clutter_dense"]}
+    caught = simulate_mission(_with_ports(tmp_path / "alley", {"min_alley": 0}, {}), variants["clutter_dense"], "hyqreal", params, 13)
+    assert caught.visited == 0 and caught.exit_code == INCOMPLETE_EXIT
+    missed = simulate_mission(_with_ports(tmp_path / "metre", {"min_alley": 0}, {"beside": 1.0}), variants["clutter_dense"], "hyqreal", params, 13)
+    assert missed.visited == 0 and missed.exit_code == 0  # what it fixes: nothing done, exit 0

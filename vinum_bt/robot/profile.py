@@ -152,6 +152,16 @@ class RobotProfile:
     errors: ErrorSpec = field(default_factory=ErrorSpec)
     pruning: PruningSpec = field(default_factory=PruningSpec)
 
+    @property
+    def alley_width(self) -> float:
+        """The narrowest alley (metres, row line to row line) the robot can work a row from: *d* plus half its body's width.
+
+        Standing at *d* from one row, its far side is this far from that row's line; two
+        lines of trunks closer together than this are not two rows, so one is clutter
+        (the row fit and the row's completeness check use it).
+        """
+        return self.approach_offset + 0.5 * self.body.size[1]
+
 
 def _urdf_exists(name: str) -> bool:
     """True when the simulator will find ``name``: under pybullet_data, or as a path."""
