@@ -140,14 +140,14 @@ class FrameBatch:
         return points
 
 
-def frame_batch(leaf: MissionLeaf, max_range: float, relax: bool = True, frames: str = "frames") -> FrameBatch:
-    """The :class:`FrameBatch` of a leaf's ``frames`` port (or the port named ``frames``), falling back to relaxed thresholds when ``relax`` and its ``relax_blind`` port say so.
+def frame_batch(leaf: MissionLeaf, max_range: float, relax: bool = True) -> FrameBatch:
+    """The :class:`FrameBatch` of a leaf's ``frames`` port, falling back to relaxed thresholds when ``relax`` and its ``relax_blind`` port say so.
 
     ``relax`` false where nothing is expected in view (the row's end beyond its last
     vine in clear air): a relaxed look there would only cost its frames.
     """
     fallback = (lambda: sensing_from_ports(leaf, relaxed=True)) if relax and leaf.get_input("relax_blind") else None
-    return FrameBatch(sensing_from_ports(leaf), int(leaf.get_input(frames)), max_range, fallback)
+    return FrameBatch(sensing_from_ports(leaf), int(leaf.get_input("frames")), max_range, fallback)
 
 
 def expects_objects(leaf: MissionLeaf, pose: Pose2D, where: Iterable[tuple[float, float]], max_range: float, margin: float | None = None) -> bool:
@@ -456,11 +456,6 @@ class CheckArrival(MissionLeaf):
         "corrections": PortInformation(Corrections, required=False, description="the arrival's record of corrective steps (SightVine); absent: counted from none"),
         "tolerance": PortInformation(float, description="residual (metres) below which the arrival is accepted", default_value=0.03),
         "accept": PortInformation(bool, description="true: accept whatever is measured (the check after the last corrective step)", default_value=False),
-        "step_frames": PortInformation(
-            int,
-            description="new frames per measurement after a corrective step (not turned to look): the landmarks were paired a few centimetres away, one frame finds them again",
-            default_value=1,
-        ),
         "match_radius": PortInformation(float, description="a landmark seen now pairs with its sighting within this distance (metres)", default_value=0.3),
         "filter": PortInformation(
             ClusterFilter,
@@ -522,7 +517,6 @@ class CheckArrival(MissionLeaf):
         "look_tolerance": Range(0.0, 10.0),
         "track_tolerance": Range(0.0, 10.0),
         "tries": Range(0, 100, integer=True),
-        "step_frames": Range(1, 100, integer=True),
     }
 
     def __init__(self, name: str, context: MissionContext, **kwargs: Any) -> None:
@@ -734,8 +728,7 @@ class CheckArrival(MissionLeaf):
             # a second, relaxed look only where something should be in view: the look's target, the sighting's landmarks, the map's tracks
             max_range = float(self.get_input("max_range"))
             expected = record.look_yaw is not None or expects_objects(self, pose, (sighting.target, *sighting.landmarks), max_range)
-            after_step = record.steps > 0 and record.look_yaw is None
-            self._batch = frame_batch(self, max_range, relax=expected, frames="step_frames" if after_step else "frames")
+            self._batch = frame_batch(self, max_range, relax=expected)
         points = self._batch.poll(pose)
         if points is None:
             if self.context.now() - self._since >= float(self.get_input("timeout")):

@@ -21,8 +21,7 @@ of a spacing from it along the row, where no other vine can stand -- or past the
 the vines handled: a row bending away from a straight line,
 :func:`~vinum_bt.geometry.row_gaps.continuing_the_row`), no line of unvisited confirmed trunks (at least
 ``min_line``, and three quarters as many as the vines handled: a rival row, not three
-stakes that happen to line up) runs parallel to the row within ``beside`` metres of it (by
-default the robot profile's alley width, 1.2 m on HyQReal: no other row stands that near; the row line may have
+stakes that happen to line up) runs parallel to the row within ``beside`` metres of it (the row line may have
 followed clutter while the vines stood beside it; with ``spacing`` known, only a line
 that keeps it), and at least ``expected_vines``
 (when known) were handled.
@@ -64,9 +63,7 @@ class RowComplete(MissionLeaf):
         "gap_factor": PortInformation(float, description="a gap longer than this many spacings between handled vines holds a suspected-missing vine", default_value=1.5),
         "expected_vines": PortInformation(int, description="vines the row holds when known (0: unknown); fewer found counts as missing", default_value=0),
         "beside": PortInformation(
-            float,
-            description="a line of unvisited confirmed trunks parallel to the row within this distance (m) makes the row suspect; < 0 uses the robot profile's alley width (offset_d plus half its body width: no row stands nearer); 0 never",
-            default_value=-1.0,
+            float, description="a line of unvisited confirmed trunks parallel to the row within this distance (m) makes the row suspect; 0 never", default_value=1.0
         ),
         "min_line": PortInformation(int, description="unvisited trunks such a line must hold", default_value=3),
         **SAME_VINE_PORTS,
@@ -79,7 +76,7 @@ class RowComplete(MissionLeaf):
         "lateral_tolerance": Range(0.0, 10.0, positive=True),
         "gap_factor": Range(1.01, 10.0),
         "expected_vines": Range(0, 100_000, integer=True),
-        "beside": Range(-1.0, 10.0),
+        "beside": Range(0.0, 10.0),
         "min_line": Range(2, 100_000, integer=True),
         "max_skipped": Range(0, 100_000, integer=True),
         "max_failed": Range(0, 100_000, integer=True),
@@ -145,8 +142,6 @@ class RowComplete(MissionLeaf):
     def _line_beside(self, tracks: list[VineTrack], row: RowLine, handled: int) -> list[int]:
         """Ids of the unvisited trunks (at least ``min_line`` and three quarters as many as were handled) lined up parallel to the row within ``beside`` m."""
         reach = float(self.get_input("beside"))
-        if reach < 0:
-            reach = self.context.robot.profile.alley_width
         need = max(int(self.get_input("min_line")), math.ceil(0.75 * handled))
         if reach <= 0 or len(tracks) < need:
             return []

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -323,25 +324,29 @@ def _checks_after_steps(events: list) -> list[tuple[float, float]]:
 
 
 @pytest.mark.slow
-def test_the_check_after_a_corrective_step_is_taken_on_the_tick_the_step_ends():
-    # the retry around the steps re-ticks its child within the tick (BT.CPP's timing), and
-    # the check after a step takes one new frame (step_frames: its landmarks were just paired)
+def test_the_check_after_a_corrective_step_starts_on_the_tick_the_step_ends(monkeypatch):
+    # the retry around the steps re-ticks its child within the tick (BT.CPP's timing): the
+    # check after a step starts as the step ends and is accepted with its second frame, a
+    # tick later; py_trees' own retry waits a tick first
+    from vinum_bt.tree import kinds
+
     result, score, events = _run_scenario("default_row", 0)
     assert result.exit_code == 0 and score.visited == score.total_vines == 8
     pairs = _checks_after_steps(events)
-    assert len(pairs) >= 5 and all(residual == pytest.approx(step) for step, residual in pairs)
+    assert len(pairs) >= 5 and all(residual == pytest.approx(step + 0.1) for step, residual in pairs)
     assert score.stats()["mean_m"] < 0.03
-    _, slower, slow_events = _run_scenario("default_row", 0, {"step_frames": 2})
+    monkeypatch.setitem(kinds.DECORATORS, "retry", replace(kinds.DECORATORS["retry"], cls=py_trees.decorators.Retry))
+    _, slower, slow_events = _run_scenario("default_row", 0)
     slow_pairs = _checks_after_steps(slow_events)
-    assert len(slow_pairs) >= 5 and all(residual == pytest.approx(step + 0.1) for step, residual in slow_pairs)  # a second frame: one tick more
+    assert len(slow_pairs) >= 5 and all(residual == pytest.approx(step + 0.2) for step, residual in slow_pairs)  # an idle tick between the step and the check
     assert slower.duration > score.duration
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("seed", "open_loop_m"), [(0, 0.068), (4, 0.104)])
+@pytest.mark.parametrize(("seed", "open_loop_m"), [(0, 0.058), (2, 0.093)])
 def test_the_row_end_vine_is_measured_by_a_look_at_it_and_the_base_turns_back(seed, open_loop_m):
     # default_row: nothing stands beyond the last vine, so no landmark measures its
-    # arrival; its last leg was open loop (6.8 and 10.4 cm at these seeds). The base now
+    # arrival; its last leg was open loop (5.8 and 9.3 cm at these seeds). The base now
     # turns to see the trunk itself, turns back and corrects from what it saw.
     result, score, events = _run_scenario("default_row", seed)
     assert result.exit_code == 0 and score.visited == score.total_vines == 8 and score.false_vines == 0
@@ -362,9 +367,9 @@ def test_the_walk_to_the_row_end_vine_ends_turned_to_see_it_which_saves_the_look
     # SightVine knows before the walk that nothing will be in view beside the last vine:
     # the walk ends turned towards it (look_on_walk), so the look needs no turn on the
     # spot of its own; measured corrective steps while it is in view, then the turn back.
-    # Every seed of 0-9 ends its last walk turned now; this ran seeds 3 and 5 before the
-    # retry re-ticked within the tick, and they end 7.7 and 6.1 cm off (the look measured
-    # 1.5 and 1.4 cm: the turn back slips unmeasured, docs/accuracy.md); seeds 0-9 1.0-7.7 cm.
+    # This ran seeds 3 and 5 before the retry re-ticked within the tick; seed 5 now ends
+    # 6.0 cm off (5.0 before), its look having measured 1.2 cm: the turn back slips
+    # unmeasured (docs/accuracy.md).
     result, score, events = _run_scenario("default_row", seed)
     assert result.exit_code == 0 and score.visited == score.total_vines == 8 and score.false_vines == 0
     sighted = [e.data for e in events if isinstance(e, Sighted) and e.data["vine_id"] == 8 and e.data["seen"]]
@@ -400,8 +405,9 @@ def test_a_look_that_puts_the_arm_base_past_its_gate_is_not_used(tmp_path):
     # look's 0.4 m range, the point measured stood 14 cm from the trunk, and the step it
     # asked for (24 cm) put the arm at no vine: a false vine, the true last vine never
     # visited, exit 0. Since then a look that puts the arm base past `look_gate` (0.2 m)
-    # is not used. With the retry at BT.CPP's timing no fog seed of 0-39 gives such a look
-    # (the largest, seed 15's last vine, is a true 16 cm), so the gate is narrowed to 5 cm
+    # is not used. With the retry at BT.CPP's timing (and a one-frame check after a step,
+    # since taken out) no fog seed of 0-39 gave such a look (the largest, seed 15's last
+    # vine, a true 16 cm), so the gate is narrowed to 5 cm
     # in a copy of the trees: that look is then past it, and the arrival goes unmeasured.
     _, shipped, shipped_events = _run_scenario("fog", 15)
     looks = [e.data for e in shipped_events if isinstance(e, Looked) and e.data["vine_id"] == 8]
@@ -433,10 +439,10 @@ def test_a_look_asked_for_by_an_arrival_measured_against_the_map_turns_back_befo
     # ended there, the base still turned 0.53 rad from the row, where the arm would have
     # started (clutter_dense seed 3, the camera at 15 fps, py_trees' retry). With the
     # retry at BT.CPP's timing and the row fit that keeps to one of two lines with no alley
-    # between them, the path shows at clutter_dense seed 28 (vine 6; seeds 0-63 scanned).
+    # between them, the path shows at clutter_dense seed 71 (vine 7; seeds 0-113 scanned).
     variant = next(v for v in VARIANTS if v.name == "clutter_dense")
     scenario = write_variants(tmp_path)["clutter_dense"]
-    _, _, events = _run_scenario(str(scenario), 28, {**METHODS["ours"], **variant.params})
+    _, _, events = _run_scenario(str(scenario), 71, {**METHODS["ours"], **variant.params})
     unsighted = {e.data["vine_id"] for e in events if isinstance(e, Sighted) and not e.data["seen"]}
     looked = {e.data["vine_id"] for e in events if isinstance(e, Looked) and e.data["vine_id"] in unsighted}
     assert looked, "a vine walked to unsighted is looked at"

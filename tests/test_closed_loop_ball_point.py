@@ -102,7 +102,7 @@ def test_near_views_decide_the_tracks_and_so_the_approach_direction_in_the_lab()
     # the row (3 cm jitter), so the arm stands centimetres off although every relocation is
     # within a centimetre. Tracks weighted by range (a ball's view from 1 m decides it) give
     # the row's tangent instead. Seed 5 (BT.CPP's retry timing, the camera at 15 fps): the
-    # local line 0.1, 4.7, 4.8, 3.3, 2.1 cm; the shipped tree 0.1, 0.5, 0.5, 1.3, 2.3 cm.
+    # local line 0.1, 5.0, 4.4, 0.4, 2.4 cm; the shipped tree 0.1, 0.7, 0.9, 0.8, 2.6 cm.
     # (Seed 4 had shown it at 5 fps with py_trees' retry: 2.6 cm against 0.6.)
     from vinum_bt.bench.mission import simulate_mission
 

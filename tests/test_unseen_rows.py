@@ -64,9 +64,9 @@ them; docs/accuracy.md, "Robustness"):
   grass's own hue and nearly its saturation; no colour window holds them and not the
   ground, and the run ended 4/6, exit 4. Colours of the ground now count as bark where
   the frame's depth shows the pixel standing clear of the ground.
-* clutter_dense seeds 10, 13 and 14: three stakes lined up a metre beside the row,
+* clutter_dense seeds 10 and 13: three stakes lined up a metre beside the row,
   between it and the robot, were taken for the row's other side, and the nearer line
-  was worked (seed 13: 0 of 6 vines, 3 false, exit 0). Two lines with no alley between
+  was worked (seed 10: 1/6, exit 4; seed 13: 0 of 6 vines, 3 false, exit 0). Two lines with no alley between
   them that the robot could stand in are not both the row: the one holding more
   trunks is, on a tie the one along the row heading the mission was given.
 * fog_patches seeds 3 and 5: inside a patch the bark fades out of the window the
@@ -76,9 +76,6 @@ them; docs/accuracy.md, "Robustness"):
 """
 
 from __future__ import annotations
-
-import shutil
-from pathlib import Path
 
 import pytest
 
@@ -116,7 +113,6 @@ def _ours(variants, name: str, seed: int, **extra):
         ("clutter_dense", 5, 0.15),
         ("clutter_dense", 10, 0.1),  # three stakes a metre beside the row worked as the row: 1/6, 3 false vines, exit 4
         ("clutter_dense", 13, 0.1),  # the same: 0/6, 3 false vines, exit 0
-        ("clutter_dense", 14, 0.1),  # three stakes and three trunks, the stakes nearer: 0/6, exit 4
         ("posts_wooden", 0, 0.15),
         ("posts_wooden", 2, 0.15),
         ("posts_wooden", 5, 0.15),
@@ -182,34 +178,3 @@ def test_in_a_close_row_the_clustering_window_narrows_so_a_post_is_not_averaged_
     fixed = _ours(variants, "posts_close", 0, cluster_spacing_fraction=0.0)
     assert (narrowed.visited, narrowed.false_vines) == (narrowed.total, 0)
     assert fixed.visited < fixed.total and fixed.false_vines > 0
-
-
-def _with_ports(tmp_path: Path, fit_row: dict[str, float], row_complete: dict[str, float]) -> Path:
-    """A copy of the shipped trees whose row mission's FitRow and RowComplete take these ports besides their own."""
-    trees = tmp_path / "trees"
-    shutil.copytree(Path(__file__).parent.parent / "trees", trees)
-    mission = trees / "subtrees" / "row_mission.yaml"
-    text = mission.read_text()
-    fit_anchor = '                side: "${row_side}"\n'
-    complete_anchor = 'same_vine_fraction: "${same_vine_fraction}"}'
-    assert text.count(fit_anchor) == 1 and text.count(complete_anchor) == 1
-    text = text.replace(fit_anchor, fit_anchor + "".join(f"                {k}: {v}\n" for k, v in fit_row.items()))
-    text = text.replace(complete_anchor, complete_anchor[:-1] + "".join(f", {k}: {v}" for k, v in row_complete.items()) + "}")
-    mission.write_text(text)
-    return trees / "vineyard_row.yaml"
-
-
-@pytest.mark.slow
-def test_a_worked_line_of_stakes_with_the_row_an_alley_s_width_beside_it_ends_the_run_incomplete(variants, tmp_path):
-    """clutter_dense seed 13, the row fit left to take the nearer of two lines (``min_alley: 0``).
-
-    Three stakes lined up a metre beside the row are worked as the row; the row's four
-    trunks stand 0.84-1.33 m from that line. Within the old 1 m reach of ``RowComplete``'s
-    check only one of them did, and the run exited 0 with 0 of 6 vines; within the
-    profile's alley width (1.2 m on HyQReal) three do: the run ends incomplete and says why.
-    """
-    params = {**METHODS["ours"], **_PARAMS["clutter_dense"]}
-    caught = simulate_mission(_with_ports(tmp_path / "alley", {"min_alley": 0}, {}), variants["clutter_dense"], "hyqreal", params, 13)
-    assert caught.visited == 0 and caught.exit_code == INCOMPLETE_EXIT
-    missed = simulate_mission(_with_ports(tmp_path / "metre", {"min_alley": 0}, {"beside": 1.0}), variants["clutter_dense"], "hyqreal", params, 13)
-    assert missed.visited == 0 and missed.exit_code == 0  # what it fixes: nothing done, exit 0

@@ -30,7 +30,6 @@ params:
   blind_margin: 0.15          # ... only where an object is expected this far (rad) inside the camera's view and within sight_range (one at the edge is cut off and dropped)
   step_timeout: 15.0          # mission seconds for one corrective step
   sight_frames: 2             # frames per sighting / per residual measurement
-  step_frames: 1              # frames per residual measurement after a corrective step (its landmarks were just paired a few cm away)
   sight_range: 3.0            # objects farther than this (m) are not used as landmarks
   landmark_reach: 0.75        # ... unless none would stay in view after the walk: then those up to this much farther (m) too; 0 never
   stage: true                 # closed loop, no landmark beyond a far target: sight it again from a staging pose first
@@ -81,11 +80,11 @@ subtrees:
                         children:
                           - CheckArrival:
                               name: CheckArrival
-                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", step_frames: "${step_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", tries: "${correction_tries}"}
+                              ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", tolerance: "${residual_tolerance}", frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", tries: "${correction_tries}"}
                           - success_is_failure:
                               name: StepThenCheck
                               child:
                                 NavigateTo: {name: CorrectiveStep, ports: {goal: "{step}", timeout: "${step_timeout}"}}
                 - CheckArrival:
                     name: FinalCheck
-                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", step_frames: "${step_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", tries: "${correction_tries}"}
+                    ports: {enabled: "${closed_loop}", vine: "{vine}", approach: "{approach}", sighting: "{sighting}", corrections: "{corrections}", accept: true, frames: "${sight_frames}", max_range: "${sight_range}", segmenter: "${segmenter}", trunk_point: "${trunk_point}", filter: "{filter}", drift: "{drift}", step: "{step}", residual: "{residual}", last_drift: "{drift}", stride: "{stride}", learn_stride: "${learn_stride}", learned_stride: "{stride}", aligned_at: "{aligned_at}", look: "${look_at_target}", track_landmarks: "${track_landmarks}", relax_blind: "${relax_blind}", blind_margin: "${blind_margin}", tries: "${correction_tries}"}

@@ -158,7 +158,7 @@ class RobotProfile:
 
         Standing at *d* from one row, its far side is this far from that row's line; two
         lines of trunks closer together than this are not two rows, so one is clutter
-        (the row fit and the row's completeness check use it).
+        (the row fit uses it).
         """
         return self.approach_offset + 0.5 * self.body.size[1]
 
