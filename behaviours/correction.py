@@ -256,11 +256,6 @@ class SightVine(MissionLeaf):
         "row": PortInformation(RowLine, description="the working row line"),
         "approach": PortInformation(Approach, description="the approach computed from the vine's track (ComputeApproachPose)"),
         "associate_radius": PortInformation(float, description="the target is the object seen nearest the track within this (metres): drift tolerance", default_value=0.35),
-        "lone_radius": PortInformation(
-            float,
-            description="... but an object seen alone (nothing else in view to check it by) only within this (metres): a row post beside the trunk is not taken for it",
-            default_value=0.15,
-        ),
         "band": PortInformation(float, description="objects within this distance (metres) of the row line refine the local row direction", default_value=0.3),
         "filter": PortInformation(
             ClusterFilter, required=False, description="the row's clustering filter: its confirmed vines give the row direction at the target (tangent_window)"
@@ -374,17 +369,7 @@ class SightVine(MissionLeaf):
         self._set_output("corrections", record)
         tracks = self.get_input("filter").confirmed() if self.blackboard_client.exists("filter") else []
         rivals = [(t.x, t.y) for t in tracks if t.id != vine.id]
-        sighting = take_sighting(
-            vine.id,
-            points,
-            (vine.x, vine.y),
-            row,
-            float(self.get_input("associate_radius")),
-            band,
-            rivals,
-            seen_from=(pose.x, pose.y),
-            lone_radius=float(self.get_input("lone_radius")),
-        )
+        sighting = take_sighting(vine.id, points, (vine.x, vine.y), row, float(self.get_input("associate_radius")), band, rivals, seen_from=(pose.x, pose.y))
         if sighting is not None and tracks:
             tangent = row_tangent([(t.x, t.y) for t in tracks], sighting.target, row, band, float(self.get_input("tangent_window")))
             if tangent is not None:

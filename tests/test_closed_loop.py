@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import py_trees
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from vinum_bt.bench.accuracy import METHODS
@@ -211,26 +211,6 @@ def test_a_trunk_nearer_another_vines_track_is_not_taken_for_the_target():
     seen = [(0.8, 0.0), (1.3, 0.0)]  # 0.5 m spacing; the target's own trunk (0.5) is out of view
     assert take_sighting(4, seen, (0.5, 0.0), row, 0.35, 0.3) is not None  # without rivals: the neighbour 0.3 m away
     assert take_sighting(4, seen, (0.5, 0.0), row, 0.35, 0.3, rivals=[(1.0, 0.0), (0.0, 0.0)]) is None  # (0.8, 0) is vine 5's
-
-
-@settings(max_examples=60, deadline=None)
-@given(offset=st.floats(0.0, 0.34), others=st.integers(0, 2))
-def test_an_object_seen_alone_is_taken_for_the_target_only_close_to_its_track(offset, others):
-    from vinum_bt.geometry.arrival import take_sighting
-    from vinum_bt.types import RowLine
-
-    # clutter_dense seed 2, with a repeat at BT.CPP's timing (measured, not shipped): the only
-    # object in view after a staging turn stood 26 cm from the target's track, a row post 0.37 m
-    # beyond the trunk; taken for the target, it moved the vine's track, tilted the row line,
-    # and the last vine went unvisited with exit 0 (docs/accuracy.md)
-    row = RowLine(point=(0.0, 0.0), direction=(1.0, 0.0))
-    seen = [(3.0 + offset, 0.0), *[(4.5 + k, 0.1) for k in range(others)]]
-    sighting = take_sighting(11, seen, (3.0, 0.0), row, 0.35, 0.3, lone_radius=0.15)
-    if others or offset <= 0.15:
-        assert sighting is not None and sighting.target == seen[0]  # landmarks beside it: the drift tolerance holds
-    else:
-        assert sighting is None  # alone and far from the track: nothing shows it to be the trunk
-    assert take_sighting(11, seen, (3.0, 0.0), row, 0.35, 0.3) is not None  # without lone_radius: as before
 
 
 def test_the_view_turn_brings_a_trunk_beside_the_camera_into_view():

@@ -126,17 +126,13 @@ def take_sighting(
     band: float,
     rivals: Sequence[tuple[float, float]] = (),
     seen_from: tuple[float, float] | None = None,
-    lone_radius: float = math.inf,
 ) -> Sighting | None:
     """The :class:`Sighting` of the point nearest ``guess`` (within ``associate_radius``), or None.
 
     ``points`` are the objects seen from one standpoint (averaged over a few frames).
     ``rivals`` are the other vines' tracks: a point nearer one of them than ``guess``
     is that vine's trunk, not the target (at 0.5 m spacing, 0.35 m of drift would
-    otherwise take the neighbour), so then there is no sighting. A point seen alone
-    (no other object beside it) is taken only within ``lone_radius`` of ``guess``:
-    nothing else in view can show it to be the trunk rather than a post beside it, and
-    the check after the walk has no landmark to catch it. The row direction is refitted
+    otherwise take the neighbour), so then there is no sighting. The row direction is refitted
     through the target and the points within ``band`` of ``row`` when there are at
     least two, else ``row``'s. ``seen_from`` is where the base stands.
     """
@@ -145,7 +141,7 @@ def take_sighting(
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     gap = np.hypot(pts[:, 0] - guess[0], pts[:, 1] - guess[1])
     k = int(np.argmin(gap))
-    if gap[k] > (associate_radius if len(pts) > 1 else min(associate_radius, lone_radius)):
+    if gap[k] > associate_radius:
         return None
     if len(rivals) and float(np.min(np.hypot(*(np.asarray(rivals, dtype=float).reshape(-1, 2) - pts[k]).T))) < gap[k]:
         return None
