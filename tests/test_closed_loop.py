@@ -275,14 +275,14 @@ def test_at_half_metre_spacing_every_vine_is_sighted_and_reached_once(tmp_path):
     assert stats["mean_m"] < 0.07 and stats["max_m"] < 0.15
 
 
-def _run_scenario(scenario: str, seed: int, params: dict | None = None, **sim):
+def _run_scenario(scenario: str, seed: int, params: dict | None = None, tree: str | Path = "vineyard_row", **sim):
     py_trees.blackboard.Blackboard.clear()
     robot = make_sim_robot(scenario, "hyqreal", seed=seed, **sim)
     try:
         context = MissionContext(robot=robot)
         events = []
         context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
-        result = Runner(build_tree(load_tree("vineyard_row", params=params or {}), context), context, rate_hz=10.0, max_time=600.0).run()
+        result = Runner(build_tree(load_tree(tree, params=params or {}), context), context, rate_hz=10.0, max_time=600.0).run()
         score = robot.score()
     finally:
         robot.close()
@@ -392,17 +392,7 @@ def test_a_look_that_puts_the_arm_base_past_its_gate_is_not_used(tmp_path):
     _, shipped, shipped_events = _run_scenario("fog", 15)
     looks = [e.data for e in shipped_events if isinstance(e, Looked) and e.data["vine_id"] == 8]
     assert looks and looks[0]["seen"] and looks[0]["used"] and looks[0]["residual_m"] > 0.1
-    py_trees.blackboard.Blackboard.clear()
-    robot = make_sim_robot("fog", "hyqreal", seed=15)
-    try:
-        context = MissionContext(robot=robot)
-        events: list = []
-        context.events.subscribe(lambda e: events.append(e) if e.kind == "mission" else None)
-        result = Runner(build_tree(load_tree(_narrowed_look_gate(tmp_path, 0.05)), context), context, rate_hz=10.0, max_time=600.0).run()
-        narrowed = robot.score()
-    finally:
-        robot.close()
-        py_trees.blackboard.Blackboard.clear()
+    result, narrowed, events = _run_scenario("fog", 15, tree=_narrowed_look_gate(tmp_path, 0.05))
     looks = [e.data for e in events if isinstance(e, Looked) and e.data["vine_id"] == 8]
     assert looks and looks[0]["seen"] and looks[0]["used"] is False and looks[0]["residual_m"] > 0.05
     last = [e.data for e in events if isinstance(e, Residual) and e.data["vine_id"] == 8][-1]
