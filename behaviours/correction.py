@@ -465,7 +465,10 @@ class CheckArrival(MissionLeaf):
         ),
         "look_gate": PortInformation(
             float,
-            description="a look that puts the arm base farther than this (metres) from its ideal point saw something else than the trunk (fog, a stake): it is not used",
+            description=(
+                "a look that finds the target farther than this (metres) from where its sighting and the learned stride put it"
+                " saw something else than the trunk (fog, a stake): it is not used"
+            ),
             default_value=0.2,
         ),
         "track_landmarks": PortInformation(
@@ -597,6 +600,14 @@ class CheckArrival(MissionLeaf):
         d, _ = approach_geometry(self.get_input("approach"))
         return arm_residual(arm_base_of(pose, self.context.robot.profile.arm_mount), found.target, found.direction, d)
 
+    def _expected_target(self, sighting: Sighting, pose: Pose2D) -> tuple[float, float]:
+        """Where the target should be in the frame believed now: its sighting, carried by the drift the learned stride predicts for the walk since."""
+        stride = self.optional_input("stride")
+        if not isinstance(stride, StrideScale) or sighting.seen_from is None:
+            return sighting.target
+        shift = stride.drift((pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1]))
+        return (sighting.target[0] + shift[0], sighting.target[1] + shift[1])
+
     def _look(self, vine: VineTrack, record: Corrections, sighting: Sighting, pose: Pose2D, why: str = "no landmark") -> Status | None:
         """Start a look: FAILURE with a ``step`` that turns the base on the spot until the target is in view; None when no look is due.
 
@@ -607,12 +618,7 @@ class CheckArrival(MissionLeaf):
         """
         if not self.get_input("look") or record.looked or record.steps + 2 > int(self.get_input("tries")):
             return None
-        target = sighting.target
-        stride = self.optional_input("stride")
-        if isinstance(stride, StrideScale) and sighting.seen_from is not None:  # where the walk's expected drift has carried the target in the frame believed now
-            shift = stride.drift((pose.x - sighting.seen_from[0], pose.y - sighting.seen_from[1]))
-            target = (target[0] + shift[0], target[1] + shift[1])
-        turn = look_turn(self, pose, target)
+        turn = look_turn(self, pose, self._expected_target(sighting, pose))
         if turn is None:
             return None
         record.looked, record.look_yaw = True, pose.yaw
@@ -630,21 +636,20 @@ class CheckArrival(MissionLeaf):
         ``look_tolerance`` (half the usual: the turn back slips, and nothing measures
         it), or when one more step would leave no try for the turn back; the
         checks after it correct from the last measurement here (``seen``), carried
-        through the odometry. A measurement that puts the arm base farther than
-        ``look_gate`` from where it should be (after a walk of a spacing; after a walk
-        that ended turned, the arm base of where that walk was to stop, as it creeps on
-        into its stopping band while the turn finishes) saw something else than the
-        trunk -- depth lost to fog at close range, a stake -- and is not used: without
-        one, the arrival is unmeasured, as without the look.
+        through the odometry. A measurement that finds the target farther than
+        ``look_gate`` from where it should be -- its sighting, carried by the drift the
+        learned stride predicts for the walk since (:meth:`_expected_target`) -- saw
+        something else than the trunk -- depth lost to fog at close range, a stake -- and
+        is not used: without one, the arrival is unmeasured, as without the look. Where
+        the base stopped does not enter the gate: a walk that stopped short of its goal
+        or crept past it only moves the arm, which the steps correct.
         """
         assert record.look_yaw is not None
         own = dataclasses.replace(sighting, landmarks=(sighting.target, *sighting.landmarks))
         found = relocate(own, points, float(self.get_input("match_radius")))
         residual = self._residual(Pose2D(pose.x, pose.y, record.look_yaw), found) if found is not None else None
-        unexplained = residual  # what the odometry does not know of: a walk that ended turned crept on past its goal, and knows it
-        if residual is not None and record.walk_to is not None:
-            unexplained = (residual[0] - (pose.x - record.walk_to[0]), residual[1] - (pose.y - record.walk_to[1]))
-        used = unexplained is not None and math.hypot(*unexplained) <= float(self.get_input("look_gate"))
+        expected = self._expected_target(sighting, pose)
+        used = found is not None and math.hypot(found.target[0] - expected[0], found.target[1] - expected[1]) <= float(self.get_input("look_gate"))
         if not record.look_measured:
             looked: dict[str, Any] = {"seen": found is not None, "on_walk": record.walk_to is not None or None}
             if found is not None and residual is not None:

@@ -23,7 +23,9 @@ the vines handled: a row bending away from a straight line,
 ``min_line``, and three quarters as many as the vines handled: a rival row, not three
 stakes that happen to line up) runs parallel to the row within ``beside`` metres of it (the row line may have
 followed clutter while the vines stood beside it; with ``spacing`` known, only a line
-that keeps it), and at least ``expected_vines``
+that keeps it), no two vines handled stand nearer each other along the row than
+``crowded_fraction`` of its spacing (one of them was a stake or a post:
+:func:`~vinum_bt.geometry.row_gaps.crowded`), and at least ``expected_vines``
 (when known) were handled.
 An incomplete row still succeeds -- the tree goes on, e.g. to the other side -- but
 the leaf tells the runner (:meth:`~vinum_bt.runner.context.MissionContext.incomplete`),
@@ -43,7 +45,7 @@ from behaviours.next_vine import SAME_VINE_PORTS, SAME_VINE_RANGES, in_line_reac
 from vinum_bt.events import RowCompleted, SuspectedMissing
 from vinum_bt.geometry.linefit import perpendicular_distances
 from vinum_bt.geometry.next_vine import LATERAL_TOLERANCE, same_trunk_ids
-from vinum_bt.geometry.row_gaps import beside_a_vine, continuing_the_row, distance_from_row, row_spacing, spacing_agreement, suspected_missing
+from vinum_bt.geometry.row_gaps import beside_a_vine, continuing_the_row, crowded, distance_from_row, row_spacing, spacing_agreement, suspected_missing
 from vinum_bt.geometry.row_ransac import ransac_inliers
 from vinum_bt.geometry.vine_book import VineBook
 from vinum_bt.types import RowLine, VineStatus, VineTrack
@@ -66,6 +68,11 @@ class RowComplete(MissionLeaf):
             float, description="a line of unvisited confirmed trunks parallel to the row within this distance (m) makes the row suspect; 0 never", default_value=1.0
         ),
         "min_line": PortInformation(int, description="unvisited trunks such a line must hold", default_value=3),
+        "crowded_fraction": PortInformation(
+            float,
+            description="two vines handled nearer each other along the row than this many spacings are not both vines (a stake, a post): the row is incomplete; 0 never",
+            default_value=0.33,
+        ),
         **SAME_VINE_PORTS,
         "max_skipped": PortInformation(int, description="skipped vines a complete row may have", default_value=0),
         "max_failed": PortInformation(int, description="vines whose pruning failed that a complete row may have", default_value=0),
@@ -78,6 +85,7 @@ class RowComplete(MissionLeaf):
         "expected_vines": Range(0, 100_000, integer=True),
         "beside": Range(0.0, 10.0),
         "min_line": Range(2, 100_000, integer=True),
+        "crowded_fraction": Range(0.0, 0.95),
         "max_skipped": Range(0, 100_000, integer=True),
         "max_failed": Range(0, 100_000, integer=True),
         "max_missing": Range(0, 100_000, integer=True),
@@ -94,8 +102,11 @@ class RowComplete(MissionLeaf):
         on_row: list[int] = []
         beside: list[int] = []
         missing: list[tuple[float, float]] = []
+        crowded_ids: list[list[int]] = []
         if row is not None:
-            found = book.found(tracks)
+            found_by_id = book.found_by_id(tracks)
+            ids, found = list(found_by_id), list(found_by_id.values())
+            crowded_ids = [[ids[a], ids[b]] for a, b in crowded(found, row, float(self.get_input("spacing")), float(self.get_input("crowded_fraction")))]
             on_row = self._on_row([t for t in tracks if t.id in unvisited], row, found)
             handled = len(found)
             beside = self._line_beside([t for t in tracks if t.id in unvisited and t.id not in on_row], row, handled)
@@ -105,6 +116,11 @@ class RowComplete(MissionLeaf):
             self._record_missing(book, missing)
         counts = {s.value: book.count(s) for s in VineStatus if s is not VineStatus.PENDING}
         problems = self._problems(book, on_row)
+        if crowded_ids:
+            pairs_text = ", ".join(f"{a} and {b}" for a, b in crowded_ids)
+            problems.append(
+                f"vines {pairs_text} were handled less than {float(self.get_input('crowded_fraction')):.2f} spacings apart along the row: one of each pair is no vine of its own (a stake, a post, a trunk handled twice)"
+            )
         if beside:
             problems.append(f"a line of {len(beside)} confirmed trunks beside the row was never visited (tracks {', '.join(map(str, beside))}): the row may have followed clutter")
         complete = not problems
@@ -123,6 +139,7 @@ class RowComplete(MissionLeaf):
                 complete=complete,
                 headline=headline,
                 records=book.records(),
+                crowded=crowded_ids or None,
             )
         )
         self.feedback_message = headline

@@ -380,12 +380,12 @@ def _narrowed_look_gate(tmp_path: Path, gate: float) -> Path:
 
 
 @pytest.mark.slow
-def test_a_look_that_puts_the_arm_base_past_its_gate_is_not_used(tmp_path):
+def test_a_look_that_finds_the_target_past_its_gate_is_not_used(tmp_path):
     # fog, seed 5 (the camera at 5 fps, py_trees' retry): fog took most of the depth at the
     # look's 0.4 m range, the point measured stood 14 cm from the trunk, and the step it
     # asked for (24 cm) put the arm at no vine: a false vine, the true last vine never
-    # visited, exit 0. Since then a look that puts the arm base past `look_gate` (0.2 m)
-    # is not used. With the retry at BT.CPP's timing (and a one-frame check after a step,
+    # visited, exit 0. Since then a look that finds the target farther than `look_gate`
+    # (0.2 m) from where its sighting and the learned stride put it is not used. With the retry at BT.CPP's timing (and a one-frame check after a step,
     # since taken out) no fog seed of 0-39 gave such a look (the largest, seed 15's last
     # vine, a true 16 cm), so the gate is narrowed to 5 cm
     # in a copy of the trees: that look is then past it, and the arrival goes unmeasured.

@@ -12,9 +12,10 @@ from hypothesis import strategies as st
 
 from behaviours.row import RowMethod, RowSideChoice
 from vinum_bt.geometry.row_determinant import determinant_row
+from vinum_bt.geometry.row_gaps import crowded
 from vinum_bt.geometry.row_ransac import ransac_rows, regularity
 from vinum_bt.geometry.rowfit import ROW_METHODS, ROW_SIDES, fit_row
-from vinum_bt.types import Pose2D, VineTrack
+from vinum_bt.types import Pose2D, RowLine, VineTrack
 
 
 def _tracks(points) -> list[VineTrack]:
@@ -271,3 +272,36 @@ def test_two_vines_and_a_line_of_stakes_do_not_outweigh_the_row():
     lines = ransac_rows(pts, [1, 2, 3, 4, 5, 6], Pose2D(-1.2, -0.9, 0.0), 0.15, 200, 3, seed=0)
     assert sorted(lines[0].inlier_ids) == [1, 2, 3]
     assert abs(lines[0].heading) < 0.02
+
+
+@given(
+    heading=st.floats(-math.pi, math.pi),
+    spacing=st.floats(0.5, 1.5),
+    n=st.integers(5, 10),
+    jitter=st.lists(st.floats(-0.1, 0.1), min_size=10, max_size=10),
+    lateral=st.lists(st.floats(-0.06, 0.06), min_size=10, max_size=10),
+    slot=st.integers(0, 9),
+    at=st.floats(-0.25, 0.25),
+    beside=st.floats(-1.2, 1.2),
+)
+def test_a_stake_handled_level_with_a_vine_is_named_and_a_regular_row_is_not(heading, spacing, n, jitter, lateral, slot, at, beside):
+    # vines a spacing apart (+-10 % along the row, +-6 cm across it): no two nearer than a third of the spacing
+    u = np.array([math.cos(heading), math.sin(heading)])
+    nrm = np.array([-u[1], u[0]])
+    vines = [tuple(u * spacing * (k + jitter[k]) + nrm * lateral[k]) for k in range(n)]
+    row = RowLine((0.0, 0.0), (float(u[0]), float(u[1])))
+    assert crowded(vines, row) == []
+    assert crowded(vines, row, spacing=spacing) == []
+    # a stake handled as a vine a quarter spacing or less along the row from vine k, anywhere across it
+    k = slot % n
+    stake = tuple(np.array(vines[k]) + u * spacing * at + nrm * beside)
+    for prior in (0.0, spacing):
+        assert [set(pair) for pair in crowded([*vines, stake], row, spacing=prior)] == [{k, n}]
+
+
+def test_crowded_needs_a_spacing_or_three_vines():
+    row = RowLine((0.0, 0.0), (1.0, 0.0))
+    assert crowded([(0.0, 0.0), (0.1, 0.0)], row) == []  # two vines: no spacing to judge by
+    assert crowded([(0.0, 0.0), (0.1, 0.0)], row, spacing=0.8) == [(0, 1)]
+    assert crowded([(0.0, 0.0), (0.8, 0.0), (0.9, 0.3)], row) == [(1, 2)]
+    assert crowded([(0.0, 0.0), (0.8, 0.0), (0.9, 0.3)], row, fraction=0.0) == []

@@ -568,7 +568,11 @@ class SuspectedMissing(MissionEvent):
 
 @dataclass(frozen=True, kw_only=True)
 class RowCompleted(MissionEvent):
-    """The row's outcome: counts per status, what was never visited, and whether the row is done."""
+    """The row's outcome: counts per status, what was never visited, and whether the row is done.
+
+    ``crowded``: pairs of vines handled nearer each other along the row than a third
+    of its spacing (one of each pair is no vine).
+    """
 
     name: ClassVar[str] = "row_complete"
     counts: dict[str, int]
@@ -580,6 +584,7 @@ class RowCompleted(MissionEvent):
     complete: bool
     headline: str
     records: list[VineRecord]
+    crowded: list[list[int]] | None = optional()
 
 
 @dataclass(frozen=True, kw_only=True)

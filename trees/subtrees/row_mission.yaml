@@ -31,6 +31,7 @@ params:
   max_skipped: 0           # a complete row has at most this many skipped vines (more: exit 4, "row incomplete")
   max_failed: 0            # ... vines whose pruning failed
   max_missing: 0           # ... suspected-missing vines (raise it for a row with known dead plants)
+  crowded_fraction: 0.33   # two vines handled nearer each other along the row than this many spacings are not both vines: incomplete; 0 off
 subtrees:
   row_mission:
     tree:
@@ -116,4 +117,4 @@ subtrees:
                       - subtree: {id: gap_relook, name: Gaps, ports: {book: "{book}", row: "{row}", tracks: "{tracks}", filter: "{filter}", stride: "{stride}", aligned_at: "{aligned_at}"}}
                       - RowComplete:
                           name: RowComplete
-                          ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}"}
+                          ports: {book: "{book}", tracks: "{tracks}", row: "{row}", lateral_tolerance: "${lateral_tolerance}", spacing: "${row_spacing}", gap_factor: "${gap_factor}", expected_vines: "${expected_vines}", max_skipped: "${max_skipped}", max_failed: "${max_failed}", max_missing: "${max_missing}", crowded_fraction: "${crowded_fraction}", same_vine_radius: "${same_vine_radius}", same_vine_fraction: "${same_vine_fraction}"}

@@ -17,6 +17,10 @@ line: :func:`continuing_the_row` finds the points past the last vine handled tha
 on the curve (a parabola in the row's frame) through the vines handled, so a row is
 not declared complete while the confirmed vines its curve leads to were never visited.
 
+Vines stand a spacing apart, so two vines handled nearer each other along the row than
+a third of it are not both vines: :func:`crowded` names such pairs (a stake or a post
+approached as the next vine beside a true one), and the row is not complete.
+
 Before such a vine is given up, the mission looks at the gap again:
 :func:`gap_view_pose` is the pose from which the camera sees the expected position --
 short of where the arm would stand beside that vine, by the least distance at which
@@ -48,6 +52,7 @@ __all__ = [
     "distance_from_row",
     "beside_a_vine",
     "continuing_the_row",
+    "crowded",
     "gap_view_pose",
 ]
 
@@ -134,6 +139,27 @@ def continuing_the_row(found: Sequence[tuple[float, float]], points: Sequence[tu
             taken.append(int(k))
             end = float(qs[k])
     return taken
+
+
+def crowded(positions: Sequence[tuple[float, float]], row: RowLine, spacing: float = 0.0, fraction: float = 0.33) -> list[tuple[int, int]]:
+    """Index pairs of ``positions`` consecutive along ``row`` and nearer each other along it than ``fraction`` of the spacing.
+
+    The spacing is ``spacing`` when positive (a prior), else the median gap between
+    consecutive positions (needs three): one short gap among regular ones does not move
+    it, where :func:`row_spacing` would take it for the unit of a row that lost vines
+    once it is a third of the gaps. Across the row the two may stand any distance
+    apart: a stake beside the row level with a vine is no vine of its own either.
+    """
+    if len(positions) < 2 or fraction <= 0:
+        return []
+    pts = np.asarray(positions, float).reshape(-1, 2)
+    s = along(pts, np.array(row.point, float), np.array(row.direction, float))
+    order = np.argsort(s)
+    gaps = np.diff(s[order])
+    step = spacing if spacing > 0 else (float(np.median(gaps)) if gaps.size >= 2 else 0.0)
+    if step <= 0:
+        return []
+    return [(int(order[k]), int(order[k + 1])) for k in np.flatnonzero(gaps < fraction * step)]
 
 
 def row_spacing(positions: Sequence[tuple[float, float]], row: RowLine) -> float | None:

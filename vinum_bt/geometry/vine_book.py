@@ -68,8 +68,12 @@ class VineBook:
         one of ``tracks`` is where its track is now, in the frame the row line and
         the other tracks are in; the record's position is for a vine with no track.
         """
+        return list(self.found_by_id(tracks).values())
+
+    def found_by_id(self, tracks: Iterable[VineTrack] = ()) -> dict[int, tuple[float, float]]:
+        """:meth:`found`, keyed by vine id."""
         now = {t.id: (t.x, t.y) for t in tracks}
-        return [now.get(r.id, (r.x, r.y)) for r in self._records.values() if r.status in _FOUND]
+        return {r.id: now.get(r.id, (r.x, r.y)) for r in self._records.values() if r.status in _FOUND}
 
     def count(self, status: VineStatus) -> int:
         """How many vines have ``status``."""
