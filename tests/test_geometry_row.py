@@ -305,3 +305,15 @@ def test_crowded_needs_a_spacing_or_three_vines():
     assert crowded([(0.0, 0.0), (0.1, 0.0)], row, spacing=0.8) == [(0, 1)]
     assert crowded([(0.0, 0.0), (0.8, 0.0), (0.9, 0.3)], row) == [(1, 2)]
     assert crowded([(0.0, 0.0), (0.8, 0.0), (0.9, 0.3)], row, fraction=0.0) == []
+
+
+def test_a_tight_row_of_three_beats_four_trunks_strung_loosely_along_the_threshold():
+    # clutter_dense seed 93's initial search: vines 1, 3, 4 on the row (y = 0), stakes 0.5-1.2 m off it;
+    # the line through stakes 5 and 7 also passes vines 1 and 3, 12 and 15 cm off (the threshold is 15):
+    # four inliers, regularly spaced, beat the row's three, and the row was worked at -0.28 rad (5/6, exit 0).
+    # Inliers weigh less the farther they stand off the line, so the row's three, within 5 cm, win.
+    tracks = _tracks([(-0.007, -0.012), (0.298, -0.691), (0.800, 0.022), (1.601, 0.005), (2.186, -0.552), (2.675, -1.164), (2.896, -0.768)])
+    pts = np.array([[t.x, t.y] for t in tracks])
+    lines = ransac_rows(pts, [t.id for t in tracks], Pose2D(-0.6, -0.9, 0.0), 0.15, 200, 3, seed=0)
+    assert sorted(lines[0].inlier_ids) == [1, 3, 4]
+    assert abs(lines[0].heading) < 0.03

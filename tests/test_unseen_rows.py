@@ -75,6 +75,10 @@ them; docs/accuracy.md, "Robustness"):
   gate, applied to the whole shift, refused it: the arrival went unmeasured, the arm
   stood 20 cm short, scored at no vine (5/6, a false vine, exit 0). The gate now
   applies to what the stride does not predict.
+* clutter_dense seed 93: the line through two stakes passed vines 1 and 3 within the
+  15 cm threshold, 12 and 15 cm off: four regularly spaced inliers beat the row's three,
+  and the row was worked at -0.28 rad (5/6, a false vine, exit 0, the last arrival 104
+  cm off). RANSAC's inliers now weigh less the farther they stand off the line.
 * clutter_dense seed 75: the row line tilted onto stakes between the robot and the
   row; three stakes were handled for two vines, one of them 8 cm along the row from
   a true vine, and the run exited 0 with 4/6. Two vines handled nearer each other
@@ -129,6 +133,7 @@ def _ours(variants, name: str, seed: int, **extra):
         ("clutter_dense", 13, 0.1),  # the same: 0/6, 3 false vines, exit 0
         ("clutter_dense", 66, 0.1),  # the last vine's look, gated on the whole shift, refused a true 20 cm: 5/6, exit 0
         ("clutter_dense", 111, 0.1),  # the same, a true 21 cm
+        ("clutter_dense", 93, 0.3),  # the first row line through two vines and two stakes, at -0.28 rad: 5/6, exit 0 (vine 1: 27.8 cm, its sighting moved 29 cm)
         ("posts_wooden", 0, 0.15),
         ("posts_wooden", 2, 0.15),
         ("posts_wooden", 5, 0.15),

@@ -2,11 +2,13 @@
 
 The determinant rule trusts every confirmed trunk; a false positive that survived the
 filter can capture the initial line. RANSAC (random sample consensus) instead draws
-pairs of trunks, counts how many trunks lie within ``threshold`` metres of the line
-through each pair, keeps the pair with the most *regularly spaced* support (the count
-times the share of the inliers' gaps along the line that are a whole number of their
-smallest gap, within a quarter: a row's vines stand a spacing apart, a line of clutter
-that happens to pass two vines does not; ties: the smallest summed distance),
+pairs of trunks, finds the trunks within ``threshold`` metres of the line through each
+pair, keeps the pair with the most *close, regularly spaced* support (each inlier
+counted as ``1 - (d / threshold)**2`` for its distance ``d`` off the line, as MSAC
+does: a row's trunks stand within a few centimetres of it, a line of clutter that
+passes two vines a decimetre off does not; times the share of the inliers' gaps along
+the line that are a whole number of their smallest gap, within a quarter: a row's
+vines stand a spacing apart, clutter does not; ties: the smallest summed distance),
 and refits that consensus set by total least squares, twice, re-selecting the inliers
 of the refined line in between. Outliers far from the row cannot move the result.
 
@@ -79,7 +81,8 @@ def ransac_inliers(
     counts = inside.sum(axis=1)
     cost = np.where(inside, dist, threshold).sum(axis=1)
     along_line = pts @ v.T  # (points, hypotheses): each point's position along each hypothesis
-    support = np.array([counts[h] * regularity(along_line[inside[h], h]) if counts[h] >= max(2, min_points) else 0.0 for h in range(len(i))])
+    closeness = np.where(inside, 1.0 - (dist / threshold) ** 2, 0.0).sum(axis=1)  # each inlier counts less the farther it stands off the line
+    support = np.array([closeness[h] * regularity(along_line[inside[h], h]) if counts[h] >= max(2, min_points) else 0.0 for h in range(len(i))])
     best = int(np.lexsort((cost, -support))[0])
     mask = inside[best]
     for _ in range(2):  # refine: TLS on the consensus set, re-select inliers
