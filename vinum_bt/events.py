@@ -570,8 +570,8 @@ class SuspectedMissing(MissionEvent):
 class RowCompleted(MissionEvent):
     """The row's outcome: counts per status, what was never visited, and whether the row is done.
 
-    ``crowded``: pairs of vines handled nearer each other along the row than a third
-    of its spacing (one of each pair is no vine).
+    ``crowded``: pairs of vines handled nearer each other along the row than
+    RowComplete's ``crowded_fraction`` of its spacing (one of each pair is no vine).
     """
 
     name: ClassVar[str] = "row_complete"
