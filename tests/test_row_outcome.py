@@ -11,6 +11,8 @@ import math
 import pytest
 from sim_truth import MissionEvents
 
+from vinum_bt.bench.accuracy import METHODS
+from vinum_bt.bench.robustness import VARIANTS, write_variants
 from vinum_bt.events import PruneStarted, RowCompleted, RunEnded, SuspectedMissing
 from vinum_bt.mission.ledger import Ledger, RowLedger
 from vinum_bt.robot.sim import make_sim_robot
@@ -122,3 +124,22 @@ def test_vines_left_where_a_row_bends_away_from_a_straight_line_make_it_incomple
     assert not done["complete"] and done["unvisited_on_row"], done["headline"]
     assert result.reason == "incomplete" and result.exit_code == INCOMPLETE_EXIT
     assert all(str(track) in done["headline"] for track in done["unvisited_on_row"])
+
+
+def test_a_stake_handled_as_a_vine_level_with_another_makes_the_row_incomplete(tmp_path):
+    """clutter_dense seed 75: stakes between the robot and the row tilted the row line onto two of them.
+
+    Two vines were never visited and three stakes were handled in their stead, one of
+    them 8 cm along the row from the last true vine: 4/6, 3 false vines, exit 0. Two
+    vines handled nearer each other along the row than a third of its spacing are not
+    both vines, and the row now ends incomplete, naming them.
+    """
+    variant = next(v for v in VARIANTS if v.name == "clutter_dense")
+    result, score, events = _mission(write_variants(tmp_path)["clutter_dense"], {**METHODS["ours"], **variant.params}, seed=75)
+    assert score.visited < score.total_vines and score.false_vines  # what the row line did
+    (done,) = [e.data for e in events if isinstance(e, RowCompleted)]
+    assert done["crowded"] and not done["complete"]
+    assert result.exit_code == INCOMPLETE_EXIT and result.reason == "incomplete"
+    (headline,) = result.incomplete
+    a, b = done["crowded"][0]
+    assert f"vines {a} and {b} were handled less than 0.33 spacings apart" in headline

@@ -82,7 +82,7 @@ them; docs/accuracy.md, "Robustness"):
 * clutter_dense seed 75: the row line tilted onto stakes between the robot and the
   row; three stakes were handled for two vines, one of them 8 cm along the row from
   a true vine, and the run exited 0 with 4/6. Two vines handled nearer each other
-  along the row than a third of its spacing now make the row incomplete (exit 4).
+  along the row than a third of its spacing now make the row incomplete (exit 4). (tests/test_row_outcome.py)
 * fog_patches seeds 3 and 5: inside a patch the bark fades out of the window the
   segmenter learned in clear air, and the sighting, the check and the look all saw
   nothing (18.3 cm; 10 and 15). Frames that show no object at all are now looked at
@@ -96,11 +96,7 @@ import pytest
 from vinum_bt.bench.accuracy import METHODS
 from vinum_bt.bench.mission import simulate_mission
 from vinum_bt.bench.robustness import VARIANTS, write_variants
-from vinum_bt.events import RowCompleted
-from vinum_bt.robot.sim import make_sim_robot
-from vinum_bt.runner.context import MissionContext
-from vinum_bt.runner.loop import INCOMPLETE_EXIT, Runner
-from vinum_bt.tree import build_tree, load_tree
+from vinum_bt.runner.loop import INCOMPLETE_EXIT
 
 _PARAMS = {v.name: v.params for v in VARIANTS}
 
@@ -151,32 +147,6 @@ def test_every_vine_of_a_vineyard_never_shipped_is_visited_and_nothing_else(vari
     *measured, last = score.errors_m
     assert max(measured) < bound
     assert last < 0.2  # the row's last vine: no landmark after its walk, its last leg is open loop (docs/accuracy.md, "Still open")
-
-
-@pytest.mark.slow
-def test_a_stake_handled_as_a_vine_level_with_another_makes_the_row_incomplete(variants):
-    """clutter_dense seed 75: stakes between the robot and the row tilted the row line onto two of them.
-
-    Two vines were never visited and three stakes were handled in their stead, one of
-    them 8 cm along the row from the last true vine: 4/6, 3 false vines, exit 0. Two
-    vines handled nearer each other along the row than a third of its spacing are not
-    both vines, and the row now ends incomplete, naming them.
-    """
-    robot = make_sim_robot(variants["clutter_dense"], "hyqreal", seed=75)
-    context = MissionContext(robot=robot)
-    done: list[RowCompleted] = []
-    context.events.subscribe(lambda e: done.append(e) if isinstance(e, RowCompleted) else None)
-    root = build_tree(load_tree("vineyard_row", params={**METHODS["ours"], **_PARAMS["clutter_dense"]}), context)
-    result = Runner(root, context, rate_hz=10.0, max_time=900.0).run()
-    score = robot.score()
-    robot.close()
-    assert score.visited < score.total_vines and score.false_vines  # what the row line did
-    (row,) = done
-    assert row.crowded and not row.complete
-    assert result.exit_code == INCOMPLETE_EXIT and result.reason == "incomplete"
-    (headline,) = result.incomplete
-    a, b = row.crowded[0]
-    assert f"vines {a} and {b} were handled less than 0.33 spacings apart" in headline
 
 
 @pytest.mark.slow
